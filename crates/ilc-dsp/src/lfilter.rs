@@ -1,0 +1,173 @@
+//! Direct-form II transposed filtering, the same recursion as SciPy's `lfilter`.
+
+use crate::DspError;
+use nalgebra::{DMatrix, DVector};
+
+/// Normalised coefficients of `B(q⁻¹)/A(q⁻¹)`, padded to equal length with `a[0] = 1`.
+///
+/// This is the allocation-free kernel behind every filter in this crate: build it once, then
+/// run [`Recursion::run_forward`] / [`Recursion::run_backward`] over buffers in place.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Recursion {
+    b: Vec<f64>,
+    a: Vec<f64>,
+    state: Vec<f64>,
+}
+
+impl Recursion {
+    /// Normalises `b` and `a` by `a[0]` and pads the shorter one with zeros.
+    pub fn new(b: &[f64], a: &[f64]) -> Result<Self, DspError> {
+        check_poly(b, "numerator")?;
+        check_poly(a, "denominator")?;
+        let a0 = a[0];
+        if a0 == 0.0 {
+            return Err(DspError::BadLeadingCoefficient { value: a0 });
+        }
+        let n = b.len().max(a.len());
+        let mut bn = vec![0.0; n];
+        let mut an = vec![0.0; n];
+        for (dst, src) in bn.iter_mut().zip(b) {
+            *dst = src / a0;
+        }
+        for (dst, src) in an.iter_mut().zip(a) {
+            *dst = src / a0;
+        }
+        Ok(Self {
+            b: bn,
+            a: an,
+            state: vec![0.0; n - 1],
+        })
+    }
+
+    /// Filter order: the number of delay states (`max(len b, len a) − 1`).
+    pub fn order(&self) -> usize {
+        self.state.len()
+    }
+
+    /// The normalised numerator.
+    pub fn b(&self) -> &[f64] {
+        &self.b
+    }
+
+    /// The normalised denominator (`a[0] = 1`).
+    pub fn a(&self) -> &[f64] {
+        &self.a
+    }
+
+    /// Sets the delay states (SciPy's `zi`); `None` resets them to zero.
+    pub fn set_state(&mut self, zi: Option<&[f64]>) -> Result<(), DspError> {
+        match zi {
+            None => self.state.fill(0.0),
+            Some(z) => {
+                if z.len() != self.state.len() {
+                    return Err(DspError::BadInitialState {
+                        expected: self.state.len(),
+                        got: z.len(),
+                    });
+                }
+                self.state.copy_from_slice(z);
+            }
+        }
+        Ok(())
+    }
+
+    /// Zeroes the delay states (the filter at rest).
+    pub fn reset(&mut self) {
+        self.state.fill(0.0);
+    }
+
+    /// Sets the states to `zi · scale` without allocating.
+    pub(crate) fn set_state_scaled(&mut self, zi: &[f64], scale: f64) {
+        for (s, z) in self.state.iter_mut().zip(zi) {
+            *s = z * scale;
+        }
+    }
+
+    #[inline(always)]
+    fn step(&mut self, x: f64) -> f64 {
+        let y = self.b[0] * x + self.state.first().copied().unwrap_or(0.0);
+        let m = self.state.len();
+        for i in 0..m {
+            let next = if i + 1 < m { self.state[i + 1] } else { 0.0 };
+            self.state[i] = self.b[i + 1] * x - self.a[i + 1] * y + next;
+        }
+        y
+    }
+
+    /// Filters `buf` in place from first to last sample, continuing from the current state.
+    pub fn run_forward(&mut self, buf: &mut [f64]) {
+        for v in buf.iter_mut() {
+            *v = self.step(*v);
+        }
+    }
+
+    /// Filters `buf` in place from last to first sample (time-reversed), continuing from the
+    /// current state.
+    pub fn run_backward(&mut self, buf: &mut [f64]) {
+        for v in buf.iter_mut().rev() {
+            *v = self.step(*v);
+        }
+    }
+
+    /// The initial state for a step response in steady state (SciPy's `lfilter_zi`):
+    /// solves `(I − Aᵀ_companion) zi = b[1..] − a[1..]·b[0]`.
+    pub fn steady_state(&self) -> Result<Vec<f64>, DspError> {
+        let m = self.order();
+        if m == 0 {
+            return Ok(Vec::new());
+        }
+        // I − companion(a)ᵀ: first column carries a[1..], the super-diagonal −1.
+        let mut lhs = DMatrix::<f64>::identity(m, m);
+        for i in 0..m {
+            lhs[(i, 0)] += self.a[i + 1];
+            if i + 1 < m {
+                lhs[(i, i + 1)] -= 1.0;
+            }
+        }
+        let rhs = DVector::from_iterator(m, (0..m).map(|i| self.b[i + 1] - self.a[i + 1] * self.b[0]));
+        let lu = lhs.lu();
+        let zi = lu.solve(&rhs).ok_or(DspError::NoSteadyState)?;
+        if zi.iter().any(|v| !v.is_finite()) {
+            return Err(DspError::NoSteadyState);
+        }
+        Ok(zi.iter().copied().collect())
+    }
+}
+
+fn check_poly(p: &[f64], which: &'static str) -> Result<(), DspError> {
+    if p.is_empty() {
+        return Err(DspError::EmptyPolynomial { which });
+    }
+    if let Some((index, &value)) = p.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(DspError::NonFiniteCoefficient { which, index, value });
+    }
+    Ok(())
+}
+
+/// Filters `x` by `B(q⁻¹)/A(q⁻¹)` from zero initial state (SciPy `lfilter(b, a, x)`).
+pub fn lfilter(b: &[f64], a: &[f64], x: &[f64]) -> Result<Vec<f64>, DspError> {
+    let mut r = Recursion::new(b, a)?;
+    let mut y = x.to_vec();
+    r.run_forward(&mut y);
+    Ok(y)
+}
+
+/// Filters `x` from the initial state `zi` (SciPy `lfilter(b, a, x, zi=zi)`), returning the
+/// output and the final state.
+pub fn lfilter_with_state(
+    b: &[f64],
+    a: &[f64],
+    x: &[f64],
+    zi: &[f64],
+) -> Result<(Vec<f64>, Vec<f64>), DspError> {
+    let mut r = Recursion::new(b, a)?;
+    r.set_state(Some(zi))?;
+    let mut y = x.to_vec();
+    r.run_forward(&mut y);
+    Ok((y, r.state))
+}
+
+/// SciPy's `lfilter_zi(b, a)`: the state for which a unit step input is already in steady state.
+pub fn lfilter_zi(b: &[f64], a: &[f64]) -> Result<Vec<f64>, DspError> {
+    Recursion::new(b, a)?.steady_state()
+}

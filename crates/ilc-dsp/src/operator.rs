@@ -1,0 +1,170 @@
+//! Discrete transfer operators in the shift operator q, with delays and non-causal advances.
+
+use crate::{DspError, Recursion};
+use nalgebra::Complex;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// A SISO discrete transfer operator `H(q) = q^shift · B(q⁻¹) / A(q⁻¹)`.
+///
+/// `B(q⁻¹) = b₀ + b₁q⁻¹ + …`, `A(q⁻¹) = a₀ + a₁q⁻¹ + …` (stored normalised to `a₀ = 1`).
+/// `shift > 0` is a non-causal advance (the paper's `L(q) = γ q^δ`, eq. 21), `shift < 0` a delay
+/// (the motor model `Gm(q) = q⁻⁵ · 0.03 / (1 − 0.97 q⁻¹)`, eq. 20).
+///
+/// Applied to a finite signal of N samples ([`TransferOperator::apply`]) the operator starts from
+/// rest and treats samples outside `0..N` as zero: exactly the lifted matrix of
+/// [`crate::lifted_matrix`], the convention of lifted ILC analysis.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "RawOperator", into = "RawOperator")]
+pub struct TransferOperator {
+    recursion: Recursion,
+    shift: i64,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawOperator {
+    b: Vec<f64>,
+    a: Vec<f64>,
+    #[serde(default)]
+    shift: i64,
+}
+
+impl TryFrom<RawOperator> for TransferOperator {
+    type Error = DspError;
+    fn try_from(r: RawOperator) -> Result<Self, DspError> {
+        Self::new(&r.b, &r.a, r.shift)
+    }
+}
+
+impl From<TransferOperator> for RawOperator {
+    fn from(t: TransferOperator) -> Self {
+        RawOperator {
+            b: t.recursion.b().to_vec(),
+            a: t.recursion.a().to_vec(),
+            shift: t.shift,
+        }
+    }
+}
+
+impl TransferOperator {
+    /// `q^shift · B(q⁻¹)/A(q⁻¹)` from coefficient slices in increasing powers of q⁻¹.
+    pub fn new(b: &[f64], a: &[f64], shift: i64) -> Result<Self, DspError> {
+        Ok(Self {
+            recursion: Recursion::new(b, a)?,
+            shift,
+        })
+    }
+
+    /// A pure gain and shift, `γ q^shift`.
+    pub fn gain_shift(gain: f64, shift: i64) -> Result<Self, DspError> {
+        Self::new(&[gain], &[1.0], shift)
+    }
+
+    /// The identity operator.
+    pub fn identity() -> Self {
+        Self::gain_shift(1.0, 0).expect("unit gain is a valid operator")
+    }
+
+    /// Normalised numerator coefficients (padded to the denominator's length).
+    pub fn b(&self) -> &[f64] {
+        self.recursion.b()
+    }
+
+    /// Normalised denominator coefficients, `a[0] = 1`.
+    pub fn a(&self) -> &[f64] {
+        self.recursion.a()
+    }
+
+    /// The power of q in front (positive: advance, negative: delay), samples.
+    pub fn shift(&self) -> i64 {
+        self.shift
+    }
+
+    /// This operator multiplied by `q^extra` (an extra advance when positive).
+    pub fn shifted(&self, extra: i64) -> Self {
+        Self {
+            recursion: self.recursion.clone(),
+            shift: self.shift + extra,
+        }
+    }
+
+    /// `y = H x` over one finite trial (zero initial state, zero outside the trial).
+    pub fn apply(&self, x: &[f64]) -> Vec<f64> {
+        let mut y = vec![0.0; x.len()];
+        self.apply_into(x, &mut y, &mut Vec::new());
+        y
+    }
+
+    /// `y = H x` into a caller's buffer; `scratch` is grown once and reused (no allocation when
+    /// it is already large enough).
+    ///
+    /// # Panics
+    /// If `x` and `y` differ in length (a caller bug).
+    #[track_caller]
+    pub fn apply_into(&self, x: &[f64], y: &mut [f64], scratch: &mut Vec<f64>) {
+        assert_eq!(x.len(), y.len(), "apply_into: input and output lengths differ");
+        let n = x.len();
+        scratch.clear();
+        scratch.extend_from_slice(x);
+        let mut r = self.recursion.clone();
+        r.reset();
+        r.run_forward(scratch);
+        for (t, out) in y.iter_mut().enumerate() {
+            let src = t as i64 + self.shift;
+            *out = if (0..n as i64).contains(&src) {
+                scratch[src as usize]
+            } else {
+                0.0
+            };
+        }
+    }
+
+    /// Causal impulse response of `B/A` (without the shift), `len` samples.
+    pub fn impulse_response(&self, len: usize) -> Vec<f64> {
+        let mut h = vec![0.0; len];
+        if let Some(first) = h.first_mut() {
+            *first = 1.0;
+        }
+        let mut r = self.recursion.clone();
+        r.reset();
+        r.run_forward(&mut h);
+        h
+    }
+
+    /// `H(e^{iωTs})` at one frequency `freq_hz` for sample rate `fs_hz`.
+    pub fn response_at(&self, freq_hz: f64, fs_hz: f64) -> Complex<f64> {
+        let w = 2.0 * PI * freq_hz / fs_hz;
+        let eval = |c: &[f64]| {
+            c.iter()
+                .enumerate()
+                .fold(Complex::new(0.0, 0.0), |acc, (k, &ck)| {
+                    acc + Complex::from_polar(ck, -w * k as f64)
+                })
+        };
+        Complex::from_polar(1.0, w * self.shift as f64) * eval(self.b()) / eval(self.a())
+    }
+
+    /// `H(e^{iωTs})` on a grid of frequencies (Hz).
+    pub fn frequency_response(&self, freqs_hz: &[f64], fs_hz: f64) -> Vec<Complex<f64>> {
+        freqs_hz.iter().map(|&f| self.response_at(f, fs_hz)).collect()
+    }
+
+    /// Static gain `H(1)` (the shift does not change it).
+    pub fn dc_gain(&self) -> f64 {
+        self.b().iter().sum::<f64>() / self.a().iter().sum::<f64>()
+    }
+}
+
+/// `n` equally spaced frequencies from 0 to the Nyquist frequency `fs_hz / 2`, inclusive (Hz),
+/// like `numpy.linspace(0, fs/2, n)`.
+pub fn frequency_grid(n: usize, fs_hz: f64) -> Vec<f64> {
+    match n {
+        0 => Vec::new(),
+        1 => vec![0.0],
+        _ => {
+            let step = fs_hz / 2.0 / (n - 1) as f64;
+            (0..n).map(|i| i as f64 * step).collect()
+        }
+    }
+}

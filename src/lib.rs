@@ -1,0 +1,10 @@
+//! `ilc`: estimation-based iterative learning control for robots.
+//!
+//! This facade re-exports the framework crates so a user depends on one package:
+//! [`core`] (signals, the four traits, the iteration engine, reports), [`dsp`] (transfer
+//! operators, Butterworth, zero-phase filtering, lifted matrices) and [`learn`] (learning laws
+//! and convergence analysis). Robots are plugins under `robots/`; see the README.
+
+pub use ilc_core as core;
+pub use ilc_dsp as dsp;
+pub use ilc_learn as learn;

@@ -1,0 +1,46 @@
+//! Shared helpers for the workspace tests: the SciPy / pykalman reference vectors.
+#![allow(dead_code)]
+
+use serde_json::Value;
+use std::path::PathBuf;
+
+/// Directory of the reference vectors: `$ILC_TESTDATA`, else `../shared/testdata` beside the
+/// repository (where CI and every developer machine have it).
+pub fn testdata_dir() -> PathBuf {
+    if let Ok(dir) = std::env::var("ILC_TESTDATA") {
+        return PathBuf::from(dir);
+    }
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/testdata")
+}
+
+/// Parses one reference file; panics with the path if it is missing (a test must not skip).
+pub fn load(name: &str) -> Value {
+    let path = testdata_dir().join(name);
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("reference vectors {} not readable: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// A JSON array of numbers as `Vec<f64>`.
+pub fn vec_f64(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .expect("array")
+        .iter()
+        .map(|x| x.as_f64().expect("number"))
+        .collect()
+}
+
+/// A JSON array of arrays of numbers.
+pub fn mat_f64(v: &Value) -> Vec<Vec<f64>> {
+    v.as_array().expect("array").iter().map(vec_f64).collect()
+}
+
+/// Largest |a − b| relative to the largest |b| (1 if b is all zeros).
+pub fn max_rel_err(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len(), "length mismatch");
+    let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(f64::MIN_POSITIVE);
+    a.iter()
+        .zip(b)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+        / if scale > 0.0 { scale } else { 1.0 }
+}
