@@ -3,9 +3,7 @@
 
 mod common;
 use common::{load, max_rel_err, vec_f64};
-use ilc::dsp::{
-    BandType, Padding, TransferOperator, ZeroPhase, butter, filtfilt, lfilter, lifted_matrix,
-};
+use ilc::dsp::{BandType, Padding, TransferOperator, ZeroPhase, butter, filtfilt, lfilter, lifted_matrix};
 
 #[test]
 fn butterworth_coefficients_match_scipy() {
@@ -25,7 +23,10 @@ fn butterworth_coefficients_match_scipy() {
         let (b_ref, a_ref) = (vec_f64(&c["b"]), vec_f64(&c["a"]));
         let eb = max_rel_err(&b, &b_ref);
         let ea = max_rel_err(&a, &a_ref);
-        assert!(eb < 1e-12 && ea < 1e-12, "order {order} {cutoff} Hz {band:?}: b err {eb:e}, a err {ea:e}");
+        assert!(
+            eb < 1e-12 && ea < 1e-12,
+            "order {order} {cutoff} Hz {band:?}: b err {eb:e}, a err {ea:e}"
+        );
     }
 }
 
@@ -38,7 +39,11 @@ fn lfilter_and_filtfilt_match_scipy_and_matlab_padding() {
         let (b, a, x) = (vec_f64(&d["b"]), vec_f64(&d["a"]), vec_f64(&d["x"]));
         let order = d["order"].as_u64().unwrap() as usize;
         let cutoff = d["cutoff_hz"].as_f64().unwrap();
-        let band = if d["btype"] == "high" { BandType::High } else { BandType::Low };
+        let band = if d["btype"] == "high" {
+            BandType::High
+        } else {
+            BandType::Low
+        };
         let label = format!("order {order} {cutoff} Hz {band:?}");
         // The coefficients in the file are SciPy's butter; ours must agree too.
         let (bb, ab) = butter(order, cutoff, band, d["fs_hz"].as_f64().unwrap()).unwrap();

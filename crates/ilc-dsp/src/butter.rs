@@ -21,12 +21,7 @@ pub enum BandType {
 /// `fs_hz` is the sample rate in Hz. The result equals `scipy.signal.butter(order, cutoff_hz,
 /// btype, fs=fs_hz)`: analog prototype poles `−exp(iπm/2N)`, frequency pre-warping
 /// `ω = 4 tan(π Wn / 2)`, bilinear transform, zeros at `z = −1` (low) or `z = 1` (high).
-pub fn butter(
-    order: usize,
-    cutoff_hz: f64,
-    band: BandType,
-    fs_hz: f64,
-) -> Result<(Vec<f64>, Vec<f64>), DspError> {
+pub fn butter(order: usize, cutoff_hz: f64, band: BandType, fs_hz: f64) -> Result<(Vec<f64>, Vec<f64>), DspError> {
     if order == 0 {
         return Err(DspError::ZeroOrder);
     }

@@ -44,7 +44,9 @@ pub enum DspError {
         nyquist_hz: f64,
     },
     /// The signal is too short for the edge padding of zero-phase filtering.
-    #[error("signal of {len} samples is too short for zero-phase filtering with {padlen} samples of padding (need more than {padlen})")]
+    #[error(
+        "signal of {len} samples is too short for zero-phase filtering with {padlen} samples of padding (need more than {padlen})"
+    )]
     SignalTooShort {
         /// Samples in the signal.
         len: usize,

@@ -83,30 +83,58 @@ impl Recursion {
         }
     }
 
+    /// Runs the recursion over samples in the iterator's order, in place. Orders 1 and 2 (the
+    /// paper's filters) keep their states in registers.
     #[inline(always)]
-    fn step(&mut self, x: f64) -> f64 {
-        let y = self.b[0] * x + self.state.first().copied().unwrap_or(0.0);
-        let m = self.state.len();
-        for i in 0..m {
-            let next = if i + 1 < m { self.state[i + 1] } else { 0.0 };
-            self.state[i] = self.b[i + 1] * x - self.a[i + 1] * y + next;
+    fn run<'a>(&mut self, samples: impl Iterator<Item = &'a mut f64>) {
+        let (b, a) = (&self.b, &self.a);
+        match self.state.as_mut_slice() {
+            [] => samples.for_each(|v| *v *= b[0]),
+            [z0] => {
+                let mut s0 = *z0;
+                for v in samples {
+                    let x = *v;
+                    let y = b[0] * x + s0;
+                    s0 = b[1] * x - a[1] * y;
+                    *v = y;
+                }
+                *z0 = s0;
+            }
+            [z0, z1] => {
+                let (mut s0, mut s1) = (*z0, *z1);
+                for v in samples {
+                    let x = *v;
+                    let y = b[0] * x + s0;
+                    s0 = b[1] * x - a[1] * y + s1;
+                    s1 = b[2] * x - a[2] * y;
+                    *v = y;
+                }
+                (*z0, *z1) = (s0, s1);
+            }
+            state => {
+                let m = state.len();
+                for v in samples {
+                    let x = *v;
+                    let y = b[0] * x + state[0];
+                    for i in 0..m - 1 {
+                        state[i] = b[i + 1] * x - a[i + 1] * y + state[i + 1];
+                    }
+                    state[m - 1] = b[m] * x - a[m] * y;
+                    *v = y;
+                }
+            }
         }
-        y
     }
 
     /// Filters `buf` in place from first to last sample, continuing from the current state.
     pub fn run_forward(&mut self, buf: &mut [f64]) {
-        for v in buf.iter_mut() {
-            *v = self.step(*v);
-        }
+        self.run(buf.iter_mut());
     }
 
     /// Filters `buf` in place from last to first sample (time-reversed), continuing from the
     /// current state.
     pub fn run_backward(&mut self, buf: &mut [f64]) {
-        for v in buf.iter_mut().rev() {
-            *v = self.step(*v);
-        }
+        self.run(buf.iter_mut().rev());
     }
 
     /// The initial state for a step response in steady state (SciPy's `lfilter_zi`):
@@ -154,12 +182,7 @@ pub fn lfilter(b: &[f64], a: &[f64], x: &[f64]) -> Result<Vec<f64>, DspError> {
 
 /// Filters `x` from the initial state `zi` (SciPy `lfilter(b, a, x, zi=zi)`), returning the
 /// output and the final state.
-pub fn lfilter_with_state(
-    b: &[f64],
-    a: &[f64],
-    x: &[f64],
-    zi: &[f64],
-) -> Result<(Vec<f64>, Vec<f64>), DspError> {
+pub fn lfilter_with_state(b: &[f64], a: &[f64], x: &[f64], zi: &[f64]) -> Result<(Vec<f64>, Vec<f64>), DspError> {
     let mut r = Recursion::new(b, a)?;
     r.set_state(Some(zi))?;
     let mut y = x.to_vec();

@@ -28,10 +28,7 @@ pub fn lifted_matrix(op: &TransferOperator, n: usize) -> Mat<f64> {
 /// filtering with edge padding).
 ///
 /// `map(x, y)` must write the response to `x` into `y` and be linear in `x`.
-pub fn lifted_from_map<E>(
-    n: usize,
-    mut map: impl FnMut(&[f64], &mut [f64]) -> Result<(), E>,
-) -> Result<Mat<f64>, E> {
+pub fn lifted_from_map<E>(n: usize, mut map: impl FnMut(&[f64], &mut [f64]) -> Result<(), E>) -> Result<Mat<f64>, E> {
     let mut m = Mat::zeros(n, n);
     let mut e = vec![0.0; n];
     let mut y = vec![0.0; n];

@@ -136,11 +136,9 @@ impl TransferOperator {
     pub fn response_at(&self, freq_hz: f64, fs_hz: f64) -> Complex<f64> {
         let w = 2.0 * PI * freq_hz / fs_hz;
         let eval = |c: &[f64]| {
-            c.iter()
-                .enumerate()
-                .fold(Complex::new(0.0, 0.0), |acc, (k, &ck)| {
-                    acc + Complex::from_polar(ck, -w * k as f64)
-                })
+            c.iter().enumerate().fold(Complex::new(0.0, 0.0), |acc, (k, &ck)| {
+                acc + Complex::from_polar(ck, -w * k as f64)
+            })
         };
         Complex::from_polar(1.0, w * self.shift as f64) * eval(self.b()) / eval(self.a())
     }

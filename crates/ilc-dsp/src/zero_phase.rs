@@ -82,7 +82,10 @@ impl ZeroPhase {
     /// Filters `x` into `y` (same length). Errors if `x` is not longer than the padding.
     pub fn filter_into(&mut self, x: &[f64], y: &mut [f64]) -> Result<(), DspError> {
         if y.len() != x.len() {
-            return Err(DspError::LengthMismatch { input: x.len(), output: y.len() });
+            return Err(DspError::LengthMismatch {
+                input: x.len(),
+                output: y.len(),
+            });
         }
         y.copy_from_slice(self.run(x)?);
         Ok(())

@@ -1,1 +1,22 @@
-//! placeholder while building
+//! Learning laws for ILC and the analysis that says whether they converge.
+//!
+//! - [`QLearning`]: the paper's `u_{k+1} = Q(u_k + L ε_k)` (eq. 3) with any operator L and a
+//!   zero-phase Q.
+//! - [`Criterion`]: `max_ω |Q(1 − L T)|` (eq. 8) on a frequency grid.
+//!
+//! ```
+//! use ilc_learn::{Criterion, QLearning};
+//! use ilc_dsp::{frequency_grid, TransferOperator};
+//! // The paper's case 1 (eqs. 20–22): Gm, L = 0.9 q^5, Q = 2nd-order Butterworth 10 Hz.
+//! let law = QLearning::p_type(0.9, 5, Some((2, 10.0)), 250.0)?;
+//! let gm = TransferOperator::new(&[0.03], &[1.0, -0.97], -5)?;
+//! let c = Criterion::siso(law.q(), law.l(), &gm, &frequency_grid(2000, 250.0), 250.0);
+//! assert!(c.stability(0.95).satisfied); // max ≈ 0.921 at ≈ 3.9 Hz
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+mod criterion;
+mod q_l;
+
+pub use criterion::Criterion;
+pub use q_l::QLearning;

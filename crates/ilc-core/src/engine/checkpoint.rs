@@ -1,0 +1,112 @@
+//! The run state saved after every iteration, from which a run resumes.
+
+use super::EngineError;
+use crate::{IterationRecord, Signals, StopReason};
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::Path;
+
+/// Format version written into every checkpoint.
+pub const CHECKPOINT_FORMAT: u32 = 1;
+
+/// Everything needed to continue a run at iteration `next_k` exactly as if it never stopped.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Checkpoint {
+    /// [`CHECKPOINT_FORMAT`].
+    pub format: u32,
+    /// Hash of the problem, plant, estimator, learning law and limits: a checkpoint of another
+    /// run is refused.
+    pub fingerprint: String,
+    /// The next iteration to run.
+    pub next_k: usize,
+    /// `u_{next_k}`.
+    pub next_input: Signals,
+    /// Samples of `next_input` changed by the limits.
+    pub next_limited: usize,
+    /// Iteration with the smallest total control error so far.
+    pub best_k: usize,
+    /// Its input.
+    pub best_input: Signals,
+    /// Records of iterations 0..next_k.
+    pub records: Vec<IterationRecord>,
+    /// Set once the run has ended.
+    pub stop: Option<StopReason>,
+}
+
+impl Checkpoint {
+    /// Reads a checkpoint file.
+    pub fn load(path: &Path) -> Result<Self, EngineError> {
+        let err = |reason: String| EngineError::Checkpoint {
+            path: path.to_owned(),
+            reason,
+        };
+        let text = std::fs::read_to_string(path).map_err(|e| err(e.to_string()))?;
+        let c: Checkpoint = serde_json::from_str(&text).map_err(|e| err(format!("corrupt: {e}")))?;
+        if c.format != CHECKPOINT_FORMAT {
+            return Err(err(format!(
+                "format {} (this build reads {CHECKPOINT_FORMAT})",
+                c.format
+            )));
+        }
+        if c.records.len() != c.next_k {
+            return Err(err(format!(
+                "{} records for next iteration {}",
+                c.records.len(),
+                c.next_k
+            )));
+        }
+        Ok(c)
+    }
+
+    /// Writes atomically: a crash leaves either the previous checkpoint or this one, never half.
+    pub fn save(&self, path: &Path) -> Result<(), EngineError> {
+        let err = |reason: String| EngineError::Checkpoint {
+            path: path.to_owned(),
+            reason,
+        };
+        let json = serde_json::to_vec(self).map_err(|e| err(e.to_string()))?;
+        let tmp = path.with_extension("json.tmp");
+        let mut f = std::fs::File::create(&tmp).map_err(|e| err(e.to_string()))?;
+        f.write_all(&json).map_err(|e| err(e.to_string()))?;
+        f.sync_all().map_err(|e| err(e.to_string()))?;
+        std::fs::rename(&tmp, path).map_err(|e| err(e.to_string()))?;
+        Ok(())
+    }
+}
+
+/// FNV-1a: a stable, dependency-free fingerprint (not for security).
+pub(crate) struct Fnv(u64);
+
+impl Fnv {
+    pub(crate) fn new() -> Self {
+        Self(0xcbf2_9ce4_8422_2325)
+    }
+
+    pub(crate) fn bytes(&mut self, bytes: &[u8]) -> &mut Self {
+        for b in bytes {
+            self.0 = (self.0 ^ *b as u64).wrapping_mul(0x0000_0100_0000_01b3);
+        }
+        self
+    }
+
+    pub(crate) fn str(&mut self, s: &str) -> &mut Self {
+        self.bytes(s.as_bytes()).bytes(&[0xff])
+    }
+
+    /// Every bit of a signal: sample time, names, units, samples.
+    pub(crate) fn signals(&mut self, s: &Signals) -> &mut Self {
+        self.bytes(&s.sample_time_s().to_bits().to_le_bytes());
+        for c in s.channels() {
+            self.str(&c.name).str(&c.unit);
+            for v in &c.values {
+                self.bytes(&v.to_bits().to_le_bytes());
+            }
+        }
+        self
+    }
+
+    pub(crate) fn finish(&self) -> u64 {
+        self.0
+    }
+}

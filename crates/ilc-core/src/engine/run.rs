@@ -1,0 +1,417 @@
+//! The iteration engine: one loop for every robot, estimator and learning law.
+
+use super::checkpoint::{CHECKPOINT_FORMAT, Checkpoint, Fnv};
+use super::{EngineError, IterationView, Observer, RunStart};
+use crate::{
+    EngineConfig, Estimator, InputLimits, IterationRecord, LearningFilter, LimitAction, PerChannel, Plant, PlantError,
+    Problem, RunResult, Signals, StopReason, TrialCommand, TrialData,
+};
+use std::path::PathBuf;
+
+/// Runs ILC iterations of a [`Problem`] on any [`Plant`], with any [`Estimator`] and
+/// [`LearningFilter`].
+///
+/// Iteration k: run trial k with `u_k` → `ẑ_k = estimate(y_k)` → `ε_k = target − ẑ_k` (eq. 4)
+/// → record → stop? → `u_{k+1} = update(u_k, ε_k)` (eq. 3) → limits → checkpoint. The first
+/// input `u_0` is zero unless [`Engine::with_initial_input`] sets one.
+#[derive(Debug, Clone)]
+pub struct Engine {
+    problem: Problem,
+    config: EngineConfig,
+    initial_input: Option<Signals>,
+    checkpoint: Option<PathBuf>,
+    resume: bool,
+}
+
+impl Engine {
+    /// Validates the problem and the settings.
+    pub fn new(problem: Problem, config: EngineConfig) -> Result<Self, EngineError> {
+        problem.validate().map_err(EngineError::Problem)?;
+        let positive = |field: &'static str, v: Option<f64>, min: f64| match v {
+            Some(x) if !(x.is_finite() && x > min) => Err(EngineError::Config {
+                field,
+                reason: format!("{x} must be finite and greater than {min}"),
+            }),
+            _ => Ok(()),
+        };
+        positive("tolerance_rms", config.tolerance_rms, 0.0)?;
+        positive("divergence_factor", config.divergence_factor, 1.0)?;
+        positive("limits.max_abs", config.limits.max_abs, 0.0)?;
+        positive("limits.max_step", config.limits.max_step, 0.0)?;
+        Ok(Self {
+            problem,
+            config,
+            initial_input: None,
+            checkpoint: None,
+            resume: false,
+        })
+    }
+
+    /// Starts from `u_0 = input` (layout of the target) instead of zero.
+    pub fn with_initial_input(mut self, input: Signals) -> Result<Self, EngineError> {
+        self.problem
+            .target
+            .check_same_layout(&input)
+            .map_err(EngineError::Problem)?;
+        input.check_finite().map_err(EngineError::Problem)?;
+        self.initial_input = Some(input);
+        Ok(self)
+    }
+
+    /// Saves the run state to `path` after every iteration.
+    pub fn with_checkpoint(mut self, path: impl Into<PathBuf>) -> Self {
+        self.checkpoint = Some(path.into());
+        self
+    }
+
+    /// Continues from the checkpoint instead of starting over (it must exist and match).
+    pub fn resuming(mut self, resume: bool) -> Self {
+        self.resume = resume;
+        self
+    }
+
+    /// The problem being solved.
+    pub fn problem(&self) -> &Problem {
+        &self.problem
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &EngineConfig {
+        &self.config
+    }
+
+    /// Runs (or resumes) the iterations.
+    pub fn run(
+        &self,
+        plant: &mut dyn Plant,
+        estimator: &mut dyn Estimator,
+        learning: &mut dyn LearningFilter,
+        observer: &mut dyn Observer,
+    ) -> Result<RunResult, EngineError> {
+        let info = plant.describe();
+        let p = &self.problem;
+        let plant_err = |k: usize, source: PlantError| EngineError::Plant {
+            k,
+            plant: info.name.clone(),
+            source,
+        };
+        if !info.injection_points.contains(&p.injection) {
+            return Err(plant_err(0, PlantError::UnsupportedInjection(p.injection)));
+        }
+        let ts = p.reference.sample_time_s();
+        if (info.sample_time_s - ts).abs() > 1e-9 * ts {
+            return Err(plant_err(
+                0,
+                PlantError::Failed(format!(
+                    "plant samples every {} s, the reference every {ts} s",
+                    info.sample_time_s
+                )),
+            ));
+        }
+        let fingerprint = self.fingerprint(&info.name, &estimator.name(), &learning.name());
+        let mut state = self.initial_state(&fingerprint)?;
+        if let Some(stop) = state.stop {
+            let result = finish(&state, stop);
+            observer
+                .on_finish(&result)
+                .map_err(|e| EngineError::Observer(e.to_string()))?;
+            return Ok(result);
+        }
+        let last_k = self.config.iterations;
+        observer
+            .on_start(&RunStart {
+                plant: &info,
+                first_k: state.next_k,
+                last_k,
+            })
+            .map_err(|e| EngineError::Observer(e.to_string()))?;
+
+        loop {
+            let k = state.next_k;
+            let command = TrialCommand {
+                iteration: k,
+                reference: p.reference.clone(),
+                input: state.next_input.clone(),
+                injection: p.injection,
+            };
+            let trial = plant.run_trial(&command).map_err(|e| plant_err(k, e))?;
+            check_trial(p, &trial).map_err(|e| plant_err(k, PlantError::Signal(e)))?;
+            let estimate = estimator
+                .estimate(&command, &trial.measured)
+                .map_err(|source| EngineError::Estimate {
+                    k,
+                    estimator: estimator.name(),
+                    source,
+                })?;
+            let error = p.target.minus(&estimate).map_err(|source| EngineError::Signal {
+                k,
+                what: "estimate does not match the target",
+                source,
+            })?;
+            let record = measure(
+                p,
+                &state.records,
+                k,
+                &command.input,
+                state.next_limited,
+                &trial,
+                &estimate,
+                &error,
+            )
+            .map_err(|(what, source)| EngineError::Signal { k, what, source })?;
+
+            let total = record.total_control_error();
+            let best_total = state.records.get(state.best_k).map(|r| r.total_control_error());
+            let diverged = !total.is_finite()
+                || matches!((self.config.divergence_factor, best_total), (Some(f), Some(b)) if total > f * b);
+            if total.is_finite() && best_total.is_none_or(|b| total < b) {
+                state.best_k = k;
+                state.best_input = command.input.clone();
+            }
+            let converged = self
+                .config
+                .tolerance_rms
+                .is_some_and(|tol| error.rms().iter().all(|r| *r <= tol));
+            let stop = if diverged {
+                Some(StopReason::Diverged)
+            } else if converged {
+                Some(StopReason::Converged)
+            } else if k >= last_k {
+                Some(StopReason::Completed)
+            } else {
+                None
+            };
+
+            observer
+                .on_iteration(&IterationView {
+                    record: &record,
+                    command: &command,
+                    trial: &trial,
+                    estimate: &estimate,
+                    error: &error,
+                    last_k,
+                })
+                .map_err(|e| EngineError::Observer(e.to_string()))?;
+            state.records.push(record);
+
+            if stop.is_none() {
+                let mut next = learning
+                    .update(&command.input, &error)
+                    .map_err(|source| EngineError::Learn { k, source })?;
+                command
+                    .input
+                    .check_same_layout(&next)
+                    .map_err(|source| EngineError::Signal {
+                        k,
+                        what: "learning filter changed the layout of u",
+                        source,
+                    })?;
+                state.next_limited = apply_limits(&mut next, &self.config.limits, k)?;
+                state.next_input = next;
+            }
+            state.next_k = k + 1;
+            state.stop = stop;
+            if let Some(path) = &self.checkpoint {
+                state.save(path)?;
+            }
+            if let Some(stop) = stop {
+                let result = finish(&state, stop);
+                observer
+                    .on_finish(&result)
+                    .map_err(|e| EngineError::Observer(e.to_string()))?;
+                return Ok(result);
+            }
+        }
+    }
+
+    fn initial_state(&self, fingerprint: &str) -> Result<Checkpoint, EngineError> {
+        if self.resume {
+            let path = self.checkpoint.as_ref().ok_or(EngineError::Config {
+                field: "resume",
+                reason: "resuming needs a checkpoint file".into(),
+            })?;
+            let c = Checkpoint::load(path)?;
+            if c.fingerprint != fingerprint {
+                return Err(EngineError::Checkpoint {
+                    path: path.clone(),
+                    reason: "it belongs to a different run (problem, plant, estimator, learning law or limits differ)"
+                        .into(),
+                });
+            }
+            return Ok(c);
+        }
+        let u0 = self
+            .initial_input
+            .clone()
+            .unwrap_or_else(|| self.problem.target.zeros_like());
+        Ok(Checkpoint {
+            format: CHECKPOINT_FORMAT,
+            fingerprint: fingerprint.to_owned(),
+            next_k: 0,
+            best_input: u0.clone(),
+            next_input: u0,
+            next_limited: 0,
+            best_k: 0,
+            records: Vec::new(),
+            stop: None,
+        })
+    }
+
+    fn fingerprint(&self, plant: &str, estimator: &str, learning: &str) -> String {
+        let p = &self.problem;
+        let mut h = Fnv::new();
+        h.signals(&p.reference).signals(&p.target).str(&p.injection.to_string());
+        for s in [&p.tool_reference, &p.motor_reference, &self.initial_input] {
+            match s {
+                Some(s) => h.str("some").signals(s),
+                None => h.str("none"),
+            };
+        }
+        h.str(&serde_json::to_string(&self.config.limits).unwrap_or_default());
+        h.str(plant).str(estimator).str(learning);
+        format!("{:016x}", h.finish())
+    }
+}
+
+fn finish(state: &Checkpoint, stop: StopReason) -> RunResult {
+    RunResult {
+        records: state.records.clone(),
+        stop,
+        best_k: state.best_k,
+        best_input: state.best_input.clone(),
+        last_input: state.next_input.clone(),
+    }
+}
+
+fn check_trial(p: &Problem, trial: &TrialData) -> Result<(), crate::SignalError> {
+    p.reference.check_same_timing(&trial.measured)?;
+    if let Some(t) = &trial.truth {
+        p.reference.check_same_timing(t)?;
+    }
+    Ok(())
+}
+
+type MeasureError = (&'static str, crate::SignalError);
+
+#[allow(clippy::too_many_arguments)]
+fn measure(
+    p: &Problem,
+    previous: &[IterationRecord],
+    k: usize,
+    input: &Signals,
+    limited_samples: usize,
+    trial: &TrialData,
+    estimate: &Signals,
+    error: &Signals,
+) -> Result<IterationRecord, MeasureError> {
+    let by_name = |s: &Signals, values: Vec<f64>| -> PerChannel { s.names().map(str::to_owned).zip(values).collect() };
+    let control_error_norm = by_name(error, error.norms());
+    let (tool_error_norm, estimate_error_rms) = match &trial.truth {
+        Some(truth) => {
+            let tool = match &p.tool_reference {
+                Some(r) => by_name(r, r.minus(truth).map_err(|e| ("tool reference vs truth", e))?.norms()),
+                None => PerChannel::new(),
+            };
+            let mut est = PerChannel::new();
+            for c in estimate.channels() {
+                if let Ok(t) = truth.channel(&c.name)
+                    && t.unit == c.unit
+                {
+                    let n = c.values.len() as f64;
+                    let ss: f64 = c.values.iter().zip(&t.values).map(|(a, b)| (a - b) * (a - b)).sum();
+                    est.insert(c.name.clone(), (ss / n).sqrt());
+                }
+            }
+            (tool, est)
+        }
+        None => (PerChannel::new(), PerChannel::new()),
+    };
+    let motor_error_norm = match &p.motor_reference {
+        Some(rm) => rm
+            .minus(&trial.measured)
+            .map_err(|e| ("motor reference vs measured", e))?
+            .norms(),
+        None => Vec::new(),
+    };
+    let first = previous.first();
+    let pct = |now: f64, base: Option<f64>| {
+        let base = base.unwrap_or(now);
+        if base > 0.0 {
+            100.0 * now / base
+        } else if now == 0.0 {
+            0.0
+        } else {
+            100.0
+        }
+    };
+    let pct_map = |now: &PerChannel, base: Option<&PerChannel>| -> PerChannel {
+        now.iter()
+            .map(|(name, v)| (name.clone(), pct(*v, base.and_then(|b| b.get(name).copied()))))
+            .collect()
+    };
+    Ok(IterationRecord {
+        k,
+        tool_error_percent: pct_map(&tool_error_norm, first.map(|r| &r.tool_error_norm)),
+        motor_error_percent: motor_error_norm
+            .iter()
+            .enumerate()
+            .map(|(i, v)| pct(*v, first.and_then(|r| r.motor_error_norm.get(i).copied())))
+            .collect(),
+        control_error_percent: pct_map(&control_error_norm, first.map(|r| &r.control_error_norm)),
+        tool_error_norm,
+        motor_error_norm,
+        estimate_error_rms,
+        control_error_norm,
+        input_rms: by_name(input, input.rms()),
+        limited_samples,
+    })
+}
+
+/// Applies amplitude then rate limits in place; returns how many samples changed.
+fn apply_limits(u: &mut Signals, limits: &InputLimits, k: usize) -> Result<usize, EngineError> {
+    if limits.max_abs.is_none() && limits.max_step.is_none() {
+        return Ok(0);
+    }
+    let names: Vec<String> = u.names().map(str::to_owned).collect();
+    let mut changed = 0;
+    for (ci, name) in names.iter().enumerate() {
+        let values = u.values_mut(ci);
+        let mut prev = 0.0;
+        for (i, v) in values.iter_mut().enumerate() {
+            let mut w = *v;
+            if let Some(m) = limits.max_abs
+                && w.abs() > m
+            {
+                if limits.action == LimitAction::Refuse {
+                    return Err(refusal(k, name, i, w, "max_abs", m));
+                }
+                w = w.clamp(-m, m);
+            }
+            if let Some(d) = limits.max_step
+                && (w - prev).abs() > d
+            {
+                if limits.action == LimitAction::Refuse {
+                    return Err(refusal(k, name, i, w - prev, "max_step", d));
+                }
+                w = w.clamp(prev - d, prev + d);
+            }
+            if w != *v {
+                changed += 1;
+                *v = w;
+            }
+            prev = w;
+        }
+    }
+    Ok(changed)
+}
+
+fn refusal(k: usize, channel: &str, sample: usize, value: f64, limit_name: &'static str, limit: f64) -> EngineError {
+    EngineError::InputLimit {
+        k,
+        channel: channel.to_owned(),
+        sample,
+        value,
+        limit_name,
+        limit,
+    }
+}

@@ -1,0 +1,98 @@
+//! The `Plant` trait: anything that can execute one trial.
+
+use crate::{InjectionPoint, SignalError, TrialCommand, TrialData};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Name and unit of one channel a plant produces.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ChannelSpec {
+    /// Channel name.
+    pub name: String,
+    /// Unit of its samples.
+    pub unit: String,
+}
+
+impl ChannelSpec {
+    /// A channel description.
+    pub fn new(name: impl Into<String>, unit: impl Into<String>) -> Self {
+        Self {
+            name: name.into(),
+            unit: unit.into(),
+        }
+    }
+}
+
+/// What a plant is and what it accepts and produces.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlantInfo {
+    /// Short identifier, e.g. `gantry-tau`.
+    pub name: String,
+    /// Sample time of commands and measurements, s.
+    pub sample_time_s: f64,
+    /// The injection points this plant accepts.
+    pub injection_points: Vec<InjectionPoint>,
+    /// Channels of [`TrialData::measured`].
+    pub measured: Vec<ChannelSpec>,
+    /// Channels of [`TrialData::truth`] (empty for real hardware).
+    pub truth: Vec<ChannelSpec>,
+}
+
+/// Why a trial could not be run or completed.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum PlantError {
+    /// The command itself is malformed (wrong channels, lengths, sample time, NaN).
+    #[error("bad command: {0}")]
+    Signal(#[from] SignalError),
+    /// The plant does not accept input at this injection point.
+    #[error("this plant does not accept ILC input at the {0}")]
+    UnsupportedInjection(InjectionPoint),
+    /// A safety check refused the command before anything moved.
+    #[error("command refused at sample {sample}: {reason}")]
+    Refused {
+        /// First offending sample.
+        sample: usize,
+        /// What was violated (names the limit, link pair, axis…).
+        reason: String,
+    },
+    /// The trial started but was stopped (lost connection, fault, divergence of a simulation).
+    #[error("trial aborted at sample {sample}: {reason}")]
+    Aborted {
+        /// Sample at which it stopped.
+        sample: usize,
+        /// Why.
+        reason: String,
+    },
+    /// Anything else, said in words.
+    #[error("{0}")]
+    Failed(String),
+}
+
+/// Anything that can execute one trial: a simulation, recorded data, or real hardware.
+///
+/// # Implementation
+/// - `run_trial` executes the whole trial and returns measurements with the command's sample
+///   time and length.
+/// - A simulation must be reproducible: its noise for trial k depends only on its seed and
+///   `cmd.iteration` (see [`crate::trial_seed`]), so re-running trial k gives the same bits and
+///   a run resumed from a checkpoint equals an uninterrupted one.
+/// - Refuse unsafe commands with [`PlantError::Refused`] before moving anything.
+pub trait Plant {
+    /// What the plant accepts and produces.
+    fn describe(&self) -> PlantInfo;
+    /// Executes one trial.
+    fn run_trial(&mut self, cmd: &TrialCommand) -> Result<TrialData, PlantError>;
+}
+
+/// The RNG seed of trial `iteration` of a run seeded with `seed` (SplitMix64 mixing, so nearby
+/// seeds and iterations give unrelated streams).
+pub fn trial_seed(seed: u64, iteration: usize) -> u64 {
+    fn mix(mut z: u64) -> u64 {
+        z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    mix(seed ^ mix(iteration as u64 ^ 0xA5A5_5A5A_C3C3_3C3C))
+}

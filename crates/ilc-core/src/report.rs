@@ -1,0 +1,241 @@
+//! `report.json` (the contract of DESIGN.md) and CSV files of every iteration's signals.
+
+use crate::{
+    IterationRecord, IterationView, Observer, ObserverError, PerChannel, Problem, RunResult, Signals, StopReason,
+};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// A report file could not be written or read.
+#[derive(Debug, Error)]
+#[error("{}: {reason}", path.display())]
+pub struct ReportError {
+    /// The file.
+    pub path: PathBuf,
+    /// What went wrong.
+    pub reason: String,
+}
+
+impl ReportError {
+    fn at(path: &Path, e: impl std::fmt::Display) -> Self {
+        Self {
+            path: path.to_owned(),
+            reason: e.to_string(),
+        }
+    }
+}
+
+/// The eq. 8 criterion as reported: `max_ω |Q(1 − L(Fu + Fy Tuy))|` and whether it is below
+/// the threshold.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Stability {
+    /// Largest magnitude over the frequency grid.
+    pub max_magnitude: f64,
+    /// `max_magnitude < threshold`.
+    pub satisfied: bool,
+    /// Threshold used (1 for eq. 8, 0.95 for the paper's eq. 22).
+    pub threshold: f64,
+    /// Frequency of the maximum, Hz.
+    pub argmax_hz: f64,
+}
+
+/// Who ran what: the labels of a report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunLabels {
+    /// Robot plugin, e.g. `gantry-tau`.
+    pub robot: String,
+    /// Case label, e.g. `case2`.
+    pub case: String,
+    /// Estimator name.
+    pub estimator: String,
+    /// Learning law description.
+    pub learning: String,
+    /// Seed of the simulation (0 for hardware).
+    pub seed: u64,
+}
+
+/// The contents of `report.json` (contract: DESIGN.md, "Reports").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    /// Robot plugin.
+    pub robot: String,
+    /// Case label.
+    pub case: String,
+    /// Estimator name.
+    pub estimator: String,
+    /// Learning law description.
+    pub learning: String,
+    /// Sample time, s.
+    pub sample_time: f64,
+    /// Samples per trial.
+    pub samples: usize,
+    /// Simulation seed.
+    pub seed: u64,
+    /// One entry per finished iteration.
+    pub iterations: Vec<IterationRecord>,
+    /// Paper Table 3: mean of eq. 18 over iterations 5..=10 per tool axis, %.
+    pub table3: PerChannel,
+    /// The eq. 8 criterion of the design, when it was evaluated.
+    pub stability: Option<Stability>,
+    /// Why the run ended.
+    pub stop: StopReason,
+    /// Iteration with the smallest control error.
+    pub best_k: usize,
+}
+
+impl Report {
+    /// Assembles the report of a finished run.
+    pub fn new(labels: RunLabels, problem: &Problem, result: &RunResult, stability: Option<Stability>) -> Self {
+        Self {
+            robot: labels.robot,
+            case: labels.case,
+            estimator: labels.estimator,
+            learning: labels.learning,
+            sample_time: problem.reference.sample_time_s(),
+            samples: problem.reference.len(),
+            seed: labels.seed,
+            table3: table3(&result.records),
+            iterations: result.records.clone(),
+            stability,
+            stop: result.stop,
+            best_k: result.best_k,
+        }
+    }
+
+    /// Writes `dir/report.json` (pretty-printed), creating `dir`.
+    pub fn write(&self, dir: &Path) -> Result<PathBuf, ReportError> {
+        std::fs::create_dir_all(dir).map_err(|e| ReportError::at(dir, e))?;
+        let path = dir.join("report.json");
+        let json = serde_json::to_string_pretty(self).map_err(|e| ReportError::at(&path, e))?;
+        std::fs::write(&path, json).map_err(|e| ReportError::at(&path, e))?;
+        Ok(path)
+    }
+
+    /// Reads a `report.json`.
+    pub fn load(path: &Path) -> Result<Self, ReportError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ReportError::at(path, e))?;
+        serde_json::from_str(&text).map_err(|e| ReportError::at(path, e))
+    }
+}
+
+/// Paper Table 3: per tool axis, the mean of eq. 18 over the iterations 5..=10 that exist.
+pub fn table3(records: &[IterationRecord]) -> PerChannel {
+    let window: Vec<&IterationRecord> = records.iter().filter(|r| (5..=10).contains(&r.k)).collect();
+    let mut out = PerChannel::new();
+    if let Some(first) = window.first() {
+        for axis in first.tool_error_percent.keys() {
+            let vals: Vec<f64> = window
+                .iter()
+                .filter_map(|r| r.tool_error_percent.get(axis).copied())
+                .collect();
+            out.insert(axis.clone(), vals.iter().sum::<f64>() / vals.len() as f64);
+        }
+    }
+    out
+}
+
+/// Picks one per-channel column group out of a record.
+type ColumnOf = fn(&IterationRecord) -> &PerChannel;
+
+/// Writes `iterations.csv`: one row per iteration with every per-channel number of the records.
+pub fn write_iterations_csv(dir: &Path, records: &[IterationRecord]) -> Result<PathBuf, ReportError> {
+    let path = dir.join("iterations.csv");
+    let mut w = csv::Writer::from_path(&path).map_err(|e| ReportError::at(&path, e))?;
+    let Some(first) = records.first() else {
+        return Ok(path);
+    };
+    let mut header = vec!["k".to_owned(), "limited_samples".to_owned()];
+    let maps: [(&str, ColumnOf); 6] = [
+        ("tool_error_norm_m", |r| &r.tool_error_norm),
+        ("tool_error_percent", |r| &r.tool_error_percent),
+        ("control_error_norm", |r| &r.control_error_norm),
+        ("control_error_percent", |r| &r.control_error_percent),
+        ("estimate_error_rms", |r| &r.estimate_error_rms),
+        ("input_rms", |r| &r.input_rms),
+    ];
+    for (label, get) in &maps {
+        header.extend(get(first).keys().map(|k| format!("{label}.{k}")));
+    }
+    for i in 0..first.motor_error_percent.len() {
+        header.push(format!("motor_error_percent.{}", i + 1));
+    }
+    w.write_record(&header).map_err(|e| ReportError::at(&path, e))?;
+    for r in records {
+        let mut row = vec![r.k.to_string(), r.limited_samples.to_string()];
+        for (_, get) in &maps {
+            row.extend(
+                get(first)
+                    .keys()
+                    .map(|k| get(r).get(k).map_or(String::new(), |v| v.to_string())),
+            );
+        }
+        row.extend(r.motor_error_percent.iter().map(|v| v.to_string()));
+        w.write_record(&row).map_err(|e| ReportError::at(&path, e))?;
+    }
+    w.flush().map_err(|e| ReportError::at(&path, e))?;
+    Ok(path)
+}
+
+/// Writes signals side by side as CSV: a `t_s` column, then `PREFIX.NAME [UNIT]` per channel.
+/// All signals must share the first one's timing.
+pub fn write_signals_csv(path: &Path, groups: &[(&str, &Signals)]) -> Result<(), ReportError> {
+    let Some((_, first)) = groups.first() else {
+        return Err(ReportError::at(path, "nothing to write"));
+    };
+    for (_, s) in groups {
+        first.check_same_timing(s).map_err(|e| ReportError::at(path, e))?;
+    }
+    if let Some(parent) = path.parent() {
+        std::fs::create_dir_all(parent).map_err(|e| ReportError::at(parent, e))?;
+    }
+    let mut w = csv::Writer::from_path(path).map_err(|e| ReportError::at(path, e))?;
+    let mut header = vec!["t_s".to_owned()];
+    for (prefix, s) in groups {
+        header.extend(s.channels().iter().map(|c| format!("{prefix}.{} [{}]", c.name, c.unit)));
+    }
+    w.write_record(&header).map_err(|e| ReportError::at(path, e))?;
+    let ts = first.sample_time_s();
+    let mut row = Vec::with_capacity(header.len());
+    for i in 0..first.len() {
+        row.clear();
+        row.push((i as f64 * ts).to_string());
+        for (_, s) in groups {
+            row.extend(s.channels().iter().map(|c| c.values[i].to_string()));
+        }
+        w.write_record(&row).map_err(|e| ReportError::at(path, e))?;
+    }
+    w.flush().map_err(|e| ReportError::at(path, e))
+}
+
+/// Observer writing `DIR/signals/iter_K.csv` after each iteration: `r`, `u`, `zhat`, `eps`,
+/// the measurements `y`, and the truth when the plant has one.
+#[derive(Debug, Clone)]
+pub struct SignalCsvWriter {
+    dir: PathBuf,
+}
+
+impl SignalCsvWriter {
+    /// Writes under `dir/signals/`.
+    pub fn new(dir: impl Into<PathBuf>) -> Self {
+        Self { dir: dir.into() }
+    }
+}
+
+impl Observer for SignalCsvWriter {
+    fn on_iteration(&mut self, v: &IterationView<'_>) -> Result<(), ObserverError> {
+        let path = self.dir.join("signals").join(format!("iter_{}.csv", v.record.k));
+        let mut groups = vec![
+            ("r", &v.command.reference),
+            ("u", &v.command.input),
+            ("zhat", v.estimate),
+            ("eps", v.error),
+            ("y", &v.trial.measured),
+        ];
+        if let Some(t) = &v.trial.truth {
+            groups.push(("truth", t));
+        }
+        write_signals_csv(&path, &groups)?;
+        Ok(())
+    }
+}

@@ -1,0 +1,359 @@
+//! Multi-channel sampled signals: one sample time, named channels with units, equal lengths.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Relative tolerance when comparing two sample times (s).
+const SAMPLE_TIME_RTOL: f64 = 1e-9;
+
+/// Problems with the shape or content of a [`Signals`].
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum SignalError {
+    /// The sample time is not a positive finite number.
+    #[error("sample time {value} s must be positive and finite")]
+    BadSampleTime {
+        /// The offending value, s.
+        value: f64,
+    },
+    /// No channels were given.
+    #[error("a signal needs at least one channel")]
+    NoChannels,
+    /// Channels were given but hold no samples.
+    #[error("channel `{channel}` has no samples")]
+    NoSamples {
+        /// Name of the empty channel.
+        channel: String,
+    },
+    /// Channels differ in length.
+    #[error("channel `{channel}` has {got} samples, expected {expected}")]
+    LengthMismatch {
+        /// The channel whose length differs.
+        channel: String,
+        /// Length of the first channel (or of the other signal).
+        expected: usize,
+        /// Its length.
+        got: usize,
+    },
+    /// Two channels share a name.
+    #[error("channel name `{name}` appears twice")]
+    DuplicateChannel {
+        /// The repeated name.
+        name: String,
+    },
+    /// A channel that was asked for does not exist.
+    #[error("no channel named `{name}` (have: {available})")]
+    MissingChannel {
+        /// The name asked for.
+        name: String,
+        /// Comma-separated names that do exist.
+        available: String,
+    },
+    /// A sample is NaN or infinite where finite data is required.
+    #[error("channel `{channel}` sample {sample} is not finite ({value})")]
+    NonFinite {
+        /// Channel name.
+        channel: String,
+        /// Sample index (0-based).
+        sample: usize,
+        /// The value found.
+        value: f64,
+    },
+    /// Two signals that must share a sample time do not.
+    #[error("sample time mismatch: expected {expected} s, got {got} s")]
+    SampleTimeMismatch {
+        /// The sample time required, s.
+        expected: f64,
+        /// The sample time found, s.
+        got: f64,
+    },
+    /// Two signals that must share units do not.
+    #[error("channel `{channel}` is in `{got}`, expected `{expected}`")]
+    UnitMismatch {
+        /// Channel name.
+        channel: String,
+        /// Unit required.
+        expected: String,
+        /// Unit found.
+        got: String,
+    },
+}
+
+/// One named channel of samples with its unit (SI: `m`, `rad`, `m/s^2`, …).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Channel {
+    /// Channel name, unique within a [`Signals`] (e.g. `x`, `theta_m1`).
+    pub name: String,
+    /// Unit of the samples.
+    pub unit: String,
+    /// The samples, one per sample time.
+    pub values: Vec<f64>,
+}
+
+impl Channel {
+    /// A channel from its name, unit and samples.
+    pub fn new(name: impl Into<String>, unit: impl Into<String>, values: Vec<f64>) -> Self {
+        Self {
+            name: name.into(),
+            unit: unit.into(),
+            values,
+        }
+    }
+}
+
+/// Several channels sampled together at a fixed sample time.
+///
+/// Invariants, checked on construction and deserialisation: sample time positive and finite, at
+/// least one channel, all channels the same non-zero length, unique names. Samples may be NaN
+/// (a measurement can mark a missing sample that way); [`Signals::check_finite`] refuses them
+/// where they are not allowed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "RawSignals")]
+pub struct Signals {
+    sample_time_s: f64,
+    channels: Vec<Channel>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSignals {
+    sample_time_s: f64,
+    channels: Vec<Channel>,
+}
+
+impl TryFrom<RawSignals> for Signals {
+    type Error = SignalError;
+    fn try_from(r: RawSignals) -> Result<Self, SignalError> {
+        Signals::new(r.sample_time_s, r.channels)
+    }
+}
+
+impl Signals {
+    /// Validates and wraps channels sampled every `sample_time_s` seconds.
+    pub fn new(sample_time_s: f64, channels: Vec<Channel>) -> Result<Self, SignalError> {
+        if !(sample_time_s.is_finite() && sample_time_s > 0.0) {
+            return Err(SignalError::BadSampleTime { value: sample_time_s });
+        }
+        let first = channels.first().ok_or(SignalError::NoChannels)?;
+        let n = first.values.len();
+        if n == 0 {
+            return Err(SignalError::NoSamples {
+                channel: first.name.clone(),
+            });
+        }
+        for (i, c) in channels.iter().enumerate() {
+            if c.values.len() != n {
+                return Err(SignalError::LengthMismatch {
+                    channel: c.name.clone(),
+                    expected: n,
+                    got: c.values.len(),
+                });
+            }
+            if channels[..i].iter().any(|o| o.name == c.name) {
+                return Err(SignalError::DuplicateChannel { name: c.name.clone() });
+            }
+        }
+        Ok(Self {
+            sample_time_s,
+            channels,
+        })
+    }
+
+    /// `len` zero samples in each of the named `(name, unit)` channels.
+    pub fn zeros(sample_time_s: f64, layout: &[(&str, &str)], len: usize) -> Result<Self, SignalError> {
+        Self::new(
+            sample_time_s,
+            layout
+                .iter()
+                .map(|(n, u)| Channel::new(*n, *u, vec![0.0; len]))
+                .collect(),
+        )
+    }
+
+    /// Zeros with this signal's sample time, names, units and length.
+    pub fn zeros_like(&self) -> Self {
+        let mut z = self.clone();
+        for c in &mut z.channels {
+            c.values.fill(0.0);
+        }
+        z
+    }
+
+    /// Sample time, s.
+    pub fn sample_time_s(&self) -> f64 {
+        self.sample_time_s
+    }
+
+    /// Samples per channel.
+    pub fn len(&self) -> usize {
+        self.channels[0].values.len()
+    }
+
+    /// Always false: a valid signal has at least one sample.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// Duration covered, `len · Ts` in s.
+    pub fn duration_s(&self) -> f64 {
+        self.len() as f64 * self.sample_time_s
+    }
+
+    /// The channels in order.
+    pub fn channels(&self) -> &[Channel] {
+        &self.channels
+    }
+
+    /// Number of channels.
+    pub fn num_channels(&self) -> usize {
+        self.channels.len()
+    }
+
+    /// Channel names in order.
+    pub fn names(&self) -> impl Iterator<Item = &str> {
+        self.channels.iter().map(|c| c.name.as_str())
+    }
+
+    /// Position of the channel called `name`.
+    pub fn index_of(&self, name: &str) -> Option<usize> {
+        self.channels.iter().position(|c| c.name == name)
+    }
+
+    /// The channel called `name`, or an error listing the names that exist.
+    pub fn channel(&self, name: &str) -> Result<&Channel, SignalError> {
+        self.index_of(name)
+            .map(|i| &self.channels[i])
+            .ok_or_else(|| self.missing(name))
+    }
+
+    /// Samples of the channel called `name`.
+    pub fn get(&self, name: &str) -> Result<&[f64], SignalError> {
+        Ok(&self.channel(name)?.values)
+    }
+
+    /// Mutable samples of channel `index` (the length cannot change).
+    ///
+    /// # Panics
+    /// If `index` is out of range (a caller bug).
+    #[track_caller]
+    pub fn values_mut(&mut self, index: usize) -> &mut [f64] {
+        &mut self.channels[index].values
+    }
+
+    /// Mutable samples of the channel called `name`.
+    pub fn get_mut(&mut self, name: &str) -> Result<&mut [f64], SignalError> {
+        let i = self.index_of(name).ok_or_else(|| self.missing(name))?;
+        Ok(&mut self.channels[i].values)
+    }
+
+    fn missing(&self, name: &str) -> SignalError {
+        SignalError::MissingChannel {
+            name: name.to_owned(),
+            available: self.names().collect::<Vec<_>>().join(", "),
+        }
+    }
+
+    /// A new signal with the named channels, in the order given.
+    pub fn select(&self, names: &[&str]) -> Result<Self, SignalError> {
+        let channels = names
+            .iter()
+            .map(|n| self.channel(n).cloned())
+            .collect::<Result<Vec<_>, _>>()?;
+        Self::new(self.sample_time_s, channels)
+    }
+
+    /// Errors on the first NaN or infinite sample.
+    pub fn check_finite(&self) -> Result<(), SignalError> {
+        for c in &self.channels {
+            if let Some((sample, &value)) = c.values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                return Err(SignalError::NonFinite {
+                    channel: c.name.clone(),
+                    sample,
+                    value,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Errors unless `other` has this sample time (to 1e-9 relative) and length.
+    pub fn check_same_timing(&self, other: &Signals) -> Result<(), SignalError> {
+        let (a, b) = (self.sample_time_s, other.sample_time_s);
+        if (a - b).abs() > SAMPLE_TIME_RTOL * a.max(b) {
+            return Err(SignalError::SampleTimeMismatch { expected: a, got: b });
+        }
+        if other.len() != self.len() {
+            return Err(SignalError::LengthMismatch {
+                channel: other.channels[0].name.clone(),
+                expected: self.len(),
+                got: other.len(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Errors unless `other` has this timing and the same channel names and units, in order.
+    pub fn check_same_layout(&self, other: &Signals) -> Result<(), SignalError> {
+        self.check_same_timing(other)?;
+        for (i, c) in self.channels.iter().enumerate() {
+            let o = other
+                .channels
+                .get(i)
+                .filter(|o| o.name == c.name)
+                .ok_or_else(|| other.missing(&c.name))?;
+            if o.unit != c.unit {
+                return Err(SignalError::UnitMismatch {
+                    channel: c.name.clone(),
+                    expected: c.unit.clone(),
+                    got: o.unit.clone(),
+                });
+            }
+        }
+        if other.channels.len() != self.channels.len() {
+            let extra = &other.channels[self.channels.len()];
+            return Err(SignalError::MissingChannel {
+                name: extra.name.clone(),
+                available: self.names().collect::<Vec<_>>().join(", "),
+            });
+        }
+        Ok(())
+    }
+
+    /// `self − other` channel by channel, matching `other`'s channels by name (units must agree;
+    /// `other` may have extra channels). The result has `self`'s layout.
+    pub fn minus(&self, other: &Signals) -> Result<Self, SignalError> {
+        self.check_same_timing(other)?;
+        let mut out = self.clone();
+        for c in &mut out.channels {
+            let o = other.channel(&c.name)?;
+            if o.unit != c.unit {
+                return Err(SignalError::UnitMismatch {
+                    channel: c.name.clone(),
+                    expected: c.unit.clone(),
+                    got: o.unit.clone(),
+                });
+            }
+            for (v, w) in c.values.iter_mut().zip(&o.values) {
+                *v -= w;
+            }
+        }
+        Ok(out)
+    }
+
+    /// Euclidean 2-norm of each channel, `‖x‖₂ = √Σ x²` (the paper's eqs. 17–18 use it).
+    pub fn norms(&self) -> Vec<f64> {
+        self.channels.iter().map(|c| norm2(&c.values)).collect()
+    }
+
+    /// Root-mean-square of each channel, `‖x‖₂ / √N`.
+    pub fn rms(&self) -> Vec<f64> {
+        let s = (self.len() as f64).sqrt();
+        self.norms().into_iter().map(|n| n / s).collect()
+    }
+}
+
+/// Euclidean norm of a sample vector, `√Σ x²`.
+pub fn norm2(x: &[f64]) -> f64 {
+    x.iter().map(|v| v * v).sum::<f64>().sqrt()
+}

@@ -1,0 +1,49 @@
+//! What goes into one trial and what comes out of it.
+
+use crate::Signals;
+use serde::{Deserialize, Serialize};
+
+/// Where the ILC input `u` is added to the commanded motion.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InjectionPoint {
+    /// Added to the motor angle references `rm` (paper case 1): `u` has one channel per motor.
+    MotorReference,
+    /// Added to the tool position reference `r` (paper cases 2–3): `u` has one channel per axis.
+    ToolReference,
+}
+
+impl std::fmt::Display for InjectionPoint {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            InjectionPoint::MotorReference => "motor reference",
+            InjectionPoint::ToolReference => "tool reference",
+        })
+    }
+}
+
+/// Everything a plant needs to execute trial `iteration`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrialCommand {
+    /// Iteration index k (0 = the first trial, without learned input). Simulated plants derive
+    /// their trial noise from `(seed, iteration)`, so a resumed run repeats it exactly.
+    pub iteration: usize,
+    /// The tool position reference `r(t)` of the task, the same every trial.
+    pub reference: Signals,
+    /// The ILC input `u_k(t)`, added at [`TrialCommand::injection`].
+    pub input: Signals,
+    /// Where `input` is added.
+    pub injection: InjectionPoint,
+}
+
+/// What one trial produced: the measurements, and for a simulation only, the ground truth.
+///
+/// The two are separate fields so that the engine hands estimators [`TrialData::measured`]
+/// alone: an estimator cannot read the truth by accident.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrialData {
+    /// Measured channels (motor angles, accelerations, gauges…); NaN marks a missing sample.
+    pub measured: Signals,
+    /// Ground truth (true tool position, cart positions…), when the plant is a simulation.
+    pub truth: Option<Signals>,
+}

@@ -1,0 +1,83 @@
+//! The frequency-domain convergence criterion of eq. 8.
+
+use ilc_core::report::Stability;
+use ilc_dsp::{Complex, TransferOperator, ZeroPhase};
+use serde::{Deserialize, Serialize};
+
+/// `|Q(e^{iω}) (1 − L(e^{iω}) T(e^{iω}))|` over a frequency grid, with `T = Fu + Fy Tuy` the map
+/// from the ILC input to the estimate (eq. 8; for case 1, `T = Tuy = Gm`, eq. 22).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Criterion {
+    /// Grid, Hz.
+    pub freq_hz: Vec<f64>,
+    /// The magnitude at each grid frequency.
+    pub magnitude: Vec<f64>,
+    /// `|1 − L T|` without Q (for the paper's Fig. 12 comparison with `|Q⁻¹|`).
+    pub magnitude_without_q: Vec<f64>,
+    /// `|Q|` at each grid frequency.
+    pub q_magnitude: Vec<f64>,
+}
+
+impl Criterion {
+    /// From complex responses of Q, L and T on a common grid.
+    ///
+    /// # Panics
+    /// If the slices differ in length (a caller bug).
+    #[track_caller]
+    pub fn from_responses(freq_hz: &[f64], q: &[Complex<f64>], l: &[Complex<f64>], t: &[Complex<f64>]) -> Self {
+        let n = freq_hz.len();
+        assert!(
+            q.len() == n && l.len() == n && t.len() == n,
+            "responses must share the grid"
+        );
+        let one = Complex::new(1.0, 0.0);
+        let without_q: Vec<f64> = l.iter().zip(t).map(|(l, t)| (one - l * t).norm()).collect();
+        let q_mag: Vec<f64> = q.iter().map(|q| q.norm()).collect();
+        Self {
+            freq_hz: freq_hz.to_vec(),
+            magnitude: without_q.iter().zip(&q_mag).map(|(a, b)| a * b).collect(),
+            magnitude_without_q: without_q,
+            q_magnitude: q_mag,
+        }
+    }
+
+    /// For a SISO design: zero-phase Q (or none), operator L, model T, sample rate `fs_hz`.
+    pub fn siso(
+        q: Option<&ZeroPhase>,
+        l: &TransferOperator,
+        t: &TransferOperator,
+        freq_hz: &[f64],
+        fs_hz: f64,
+    ) -> Self {
+        let qr: Vec<Complex<f64>> = freq_hz
+            .iter()
+            .map(|&f| q.map_or(Complex::new(1.0, 0.0), |q| q.response_at(f, fs_hz)))
+            .collect();
+        Self::from_responses(
+            freq_hz,
+            &qr,
+            &l.frequency_response(freq_hz, fs_hz),
+            &t.frequency_response(freq_hz, fs_hz),
+        )
+    }
+
+    /// Largest magnitude and the frequency (Hz) where it occurs.
+    pub fn max(&self) -> (f64, f64) {
+        self.magnitude.iter().zip(&self.freq_hz).fold(
+            (f64::NEG_INFINITY, 0.0),
+            |best, (&m, &f)| if m > best.0 { (m, f) } else { best },
+        )
+    }
+
+    /// The criterion as reported: satisfied when the maximum is below `threshold`
+    /// (1 for eq. 8; the paper designs case 1 for 0.95, eq. 22).
+    pub fn stability(&self, threshold: f64) -> Stability {
+        let (max_magnitude, argmax_hz) = self.max();
+        Stability {
+            max_magnitude,
+            satisfied: max_magnitude < threshold,
+            threshold,
+            argmax_hz,
+        }
+    }
+}
