@@ -42,7 +42,8 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
 
     let model = TransferOperator::new(&[0.03], &[1.0, -0.97], -5)?;
     let mut law = QLearning::p_type(0.9, 5, Some((2, 10.0)), 1.0 / TS)?;
-    let stability = Criterion::siso(law.q(), law.l(), &model, &frequency_grid(4000, 1.0 / TS), 1.0 / TS).stability(0.95);
+    let stability =
+        Criterion::siso(law.q(), law.l(), &model, &frequency_grid(4000, 1.0 / TS), 1.0 / TS).stability(0.95);
     println!(
         "eq. 8 on the model: max |Q(1 - L Gm)| = {:.4} at {:.2} Hz (< {}: {})",
         stability.max_magnitude, stability.argmax_hz, stability.threshold, stability.satisfied
