@@ -175,7 +175,10 @@ impl GantryTauConfig {
             if n == 3 {
                 Ok(())
             } else {
-                Err((field.to_owned(), format!("needs exactly 3 entries (one per cluster/cart), got {n}")))
+                Err((
+                    field.to_owned(),
+                    format!("needs exactly 3 entries (one per cluster/cart), got {n}"),
+                ))
             }
         };
         pos("sample_time_s", self.sample_time_s)?;
@@ -187,16 +190,32 @@ impl GantryTauConfig {
         three("true_deviation.offsets", self.true_deviation.offsets.len())?;
         three("true_deviation.lengths", self.true_deviation.lengths.len())?;
         three("servo.true_poles", self.servo.true_poles.len())?;
-        for (i, p) in self.servo.true_poles.iter().chain([&self.servo.design_pole]).enumerate() {
+        for (i, p) in self
+            .servo
+            .true_poles
+            .iter()
+            .chain([&self.servo.design_pole])
+            .enumerate()
+        {
             if !(0.0..1.0).contains(p) {
-                let field = if i < 3 { format!("servo.true_poles[{i}]") } else { "servo.design_pole".into() };
-                return Err((field, format!("{p} must lie in [0, 1) for a stable, non-oscillating loop")));
+                let field = if i < 3 {
+                    format!("servo.true_poles[{i}]")
+                } else {
+                    "servo.design_pole".into()
+                };
+                return Err((
+                    field,
+                    format!("{p} must lie in [0, 1) for a stable, non-oscillating loop"),
+                ));
             }
         }
         nonneg("servo.disturbance_std_rad", self.servo.disturbance_std_rad)?;
         pos("servo.disturbance_cutoff_hz", self.servo.disturbance_cutoff_hz)?;
         if self.servo.disturbance_cutoff_hz >= 0.5 / self.sample_time_s {
-            return Err(("servo.disturbance_cutoff_hz".into(), "must be below the Nyquist frequency".into()));
+            return Err((
+                "servo.disturbance_cutoff_hz".into(),
+                "must be below the Nyquist frequency".into(),
+            ));
         }
         if self.servo.encoder_counts_per_rev == 0 {
             return Err(("servo.encoder_counts_per_rev".into(), "must be at least 1".into()));
@@ -204,7 +223,10 @@ impl GantryTauConfig {
         for (i, m) in self.modes.iter().enumerate() {
             pos(&format!("modes[{i}].frequency_hz"), m.frequency_hz)?;
             if m.frequency_hz >= 0.5 / self.sample_time_s {
-                return Err((format!("modes[{i}].frequency_hz"), "must be below the Nyquist frequency".into()));
+                return Err((
+                    format!("modes[{i}].frequency_hz"),
+                    "must be below the Nyquist frequency".into(),
+                ));
             }
             nonneg(&format!("modes[{i}].damping"), m.damping)?;
             let n = m.shape.iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -218,8 +240,11 @@ impl GantryTauConfig {
         pos("gauges.range_m", self.gauges.range_m)?;
         three("limits.cart_stroke", self.limits.cart_stroke.len())?;
         for (i, [lo, hi]) in self.limits.cart_stroke.iter().enumerate() {
-            if !(lo < hi) {
-                return Err((format!("limits.cart_stroke[{i}]"), format!("min {lo} must be below max {hi}")));
+            if lo >= hi || !lo.is_finite() || !hi.is_finite() {
+                return Err((
+                    format!("limits.cart_stroke[{i}]"),
+                    format!("min {lo} must be below max {hi}"),
+                ));
             }
         }
         self.nominal_kinematics()

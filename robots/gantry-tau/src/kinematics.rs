@@ -117,7 +117,11 @@ impl GantryTauKinematics {
         let (r1, r2, r3) = (c1.r(), c2.r(), c3.r());
         let x = [r1.x + q[0], r2.x + q[1], r3.x + q[2]];
         let w = |xi: f64, r: &Vector3<f64>, l: f64| xi * xi + r.y * r.y + r.z * r.z - l * l;
-        let (w1, w2, w3) = (w(x[0], &r1, c1.length), w(x[1], &r2, c2.length), w(x[2], &r3, c3.length));
+        let (w1, w2, w3) = (
+            w(x[0], &r1, c1.length),
+            w(x[1], &r2, c2.length),
+            w(x[2], &r3, c3.length),
+        );
         // Subtracting sphere 1 from spheres 2 and 3 leaves two planes: [y; z] = A x + B.
         let a = self.m_inv * Vector2::new(-(x[1] - x[0]), -(x[2] - x[0]));
         let b = self.m_inv * Vector2::new((w2 - w1) / 2.0, (w3 - w1) / 2.0);
@@ -140,11 +144,7 @@ impl GantryTauKinematics {
             let px = (-qb + sigma * disc.sqrt()) / (2.0 * qa);
             let yz = a * px + b;
             let p = Vector3::new(px, yz.x, yz.y);
-            let consistent = self
-                .clusters
-                .iter()
-                .zip(x)
-                .all(|(c, xi)| (p.x - xi) * c.branch >= 0.0);
+            let consistent = self.clusters.iter().zip(x).all(|(c, xi)| (p.x - xi) * c.branch >= 0.0);
             // On a branch tie (both roots consistent) prefer the one whose IK reproduces q best.
             if consistent {
                 let err = self.inverse3(&p).map(|qq| (qq - q).norm()).unwrap_or(f64::INFINITY);
@@ -171,14 +171,14 @@ impl GantryTauKinematics {
         let p = self.forward3(q)?;
         let d = self.link_vectors(&p, q);
         let mut ji = Matrix3::zeros();
-        for i in 0..3 {
-            if d[i].x.abs() < 1e-12 {
+        for (i, di) in d.iter().enumerate() {
+            if di.x.abs() < 1e-12 {
                 return Err(KinematicsError::Singular {
                     which: "serial",
-                    measure: d[i].x,
+                    measure: di.x,
                 });
             }
-            ji.set_row(i, &(d[i].transpose() / d[i].x));
+            ji.set_row(i, &(di.transpose() / di.x));
         }
         Ok(ji)
     }

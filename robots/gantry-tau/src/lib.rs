@@ -3,11 +3,16 @@
 //! - [`GantryTauKinematics`]: closed-form inverse / forward kinematics, Jacobians, cart rates,
 //!   singularity margins.
 //! - [`GantryTauConfig`]: every parameter, from `gantry_tau.toml`.
+//! - [`GantryTauSim`]: the simulated flexible robot, a [`ilc_core::Plant`].
+//! - [`path`]: the paper's test path, a circle, paths from CSV.
 
 mod config;
 mod kinematics;
+pub mod path;
+mod sim;
 
 pub use config::{
     Accelerometer, ConfigError, DEFAULT_TOML, Deviation, GantryTauConfig, Gauges, Geometry, Limits, Mode, Servo,
 };
 pub use kinematics::{Cluster, GantryTauKinematics, SingularityMargins};
+pub use sim::{GantryTauSim, MOTOR_CHANNELS};

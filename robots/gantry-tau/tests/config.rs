@@ -21,7 +21,10 @@ fn the_shipped_config_loads() {
 fn missing_field_is_named() {
     let text = DEFAULT_TOML.replace("gear_ratio_m_per_rad = 0.005", "");
     let err = load(&text).unwrap_err();
-    assert!(err.starts_with("robot.toml: ") && err.contains("gear_ratio_m_per_rad"), "{err}");
+    assert!(
+        err.starts_with("robot.toml: ") && err.contains("gear_ratio_m_per_rad"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -40,7 +43,10 @@ fn bad_values_are_named() {
         .unwrap_err();
     assert!(err.contains("servo.true_poles[1]"), "{err}");
     let err = load(&DEFAULT_TOML.replace("frequency_hz = 7.4", "frequency_hz = 300.0")).unwrap_err();
-    assert!(err.contains("modes[0].frequency_hz") && err.contains("Nyquist"), "{err}");
+    assert!(
+        err.contains("modes[0].frequency_hz") && err.contains("Nyquist"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -1,0 +1,350 @@
+//! The simulated Gantry-Tau: servo loops, true (mis-calibrated) kinematics, structural modes,
+//! and the sensors of the paper.
+
+use crate::{ConfigError, GantryTauConfig, GantryTauKinematics};
+use ilc_core::{
+    Channel, ChannelSpec, InjectionPoint, Plant, PlantError, PlantInfo, Signals, TrialCommand, TrialData, trial_seed,
+};
+use ilc_dsp::TransferOperator;
+use nalgebra::{Matrix2, Matrix3, Rotation3, Vector2, Vector3};
+use rand::SeedableRng;
+use rand::rngs::Xoshiro256PlusPlus;
+use rand_distr::{Distribution, StandardNormal};
+use std::f64::consts::PI;
+
+/// Motor angle channel names, one per cart.
+pub const MOTOR_CHANNELS: [&str; 3] = ["theta_m1", "theta_m2", "theta_m3"];
+
+/// One structural mode discretised exactly for a sample-and-hold base acceleration.
+#[derive(Debug, Clone)]
+struct DiscreteMode {
+    phi: Matrix2<f64>,
+    gamma: Vector2<f64>,
+    shape: Vector3<f64>,
+    gain: f64,
+    omega: f64,
+    zeta: f64,
+}
+
+/// A simulated Gantry-Tau that runs a whole trial at the controller rate.
+///
+/// Per sample: tool reference (+ u at the tool reference) → nominal IK and gear ratio → motor
+/// references (+ u at the motor references) → true cart loops `q^-d (1 − p_i)/(1 − p_i q⁻¹)` with
+/// a non-repeatable disturbance → carts → true kinematics → rigid tool point → base-excited
+/// structural modes → tool position. Measured: quantised motor angles, accelerometer (noise,
+/// bias, misalignment, gravity on Z), length gauges (NaN outside their range), and the derived
+/// kinematic estimate `yc = FK_nominal(θm η)`. Truth: tool `x, y, z`, carts `q1..q3` and the
+/// structural deflection `dx, dy, dz` (tool minus rigid point).
+#[derive(Debug, Clone)]
+pub struct GantryTauSim {
+    cfg: GantryTauConfig,
+    nominal: GantryTauKinematics,
+    actual: GantryTauKinematics,
+    loops: Vec<TransferOperator>,
+    modes: Vec<DiscreteMode>,
+    accel_rotation: Matrix3<f64>,
+    seed: u64,
+}
+
+impl GantryTauSim {
+    /// A simulator for `cfg`; all randomness derives from `seed` and the iteration.
+    pub fn new(cfg: GantryTauConfig, seed: u64) -> Result<Self, ConfigError> {
+        let text = toml::to_string(&cfg).map_err(|e| ConfigError {
+            file: "<in memory>".into(),
+            field: "(all)".into(),
+            reason: e.to_string(),
+        })?;
+        let cfg = GantryTauConfig::from_toml_str(&text, std::path::Path::new("<in memory>"))?;
+        let nominal = cfg.nominal_kinematics().expect("validated");
+        let actual = cfg.true_kinematics().expect("validated");
+        let d = cfg.servo.delay_samples as i64;
+        let loops = cfg
+            .servo
+            .true_poles
+            .iter()
+            .map(|p| TransferOperator::new(&[1.0 - p], &[1.0, -p], -d).expect("validated pole"))
+            .collect();
+        let ts = cfg.sample_time_s;
+        let modes = cfg
+            .modes
+            .iter()
+            .map(|m| {
+                let omega = 2.0 * PI * m.frequency_hz;
+                // exp([[A, B], [0, 0]] Ts) gives Φ = e^{A Ts} and Γ = ∫ e^{Aτ} dτ B.
+                let aug = Matrix3::new(
+                    0.0,
+                    1.0,
+                    0.0,
+                    -omega * omega,
+                    -2.0 * m.damping * omega,
+                    1.0,
+                    0.0,
+                    0.0,
+                    0.0,
+                ) * ts;
+                let e = aug.exp();
+                DiscreteMode {
+                    phi: e.fixed_view::<2, 2>(0, 0).into_owned(),
+                    gamma: e.fixed_view::<2, 1>(0, 2).into_owned(),
+                    shape: Vector3::from(m.shape).normalize(),
+                    gain: m.gain,
+                    omega,
+                    zeta: m.damping,
+                }
+            })
+            .collect();
+        let mis = Vector3::from(cfg.accelerometer.misalignment_deg).map(f64::to_radians);
+        Ok(Self {
+            accel_rotation: Rotation3::from_scaled_axis(mis).into_inner(),
+            cfg,
+            nominal,
+            actual,
+            loops,
+            modes,
+            seed,
+        })
+    }
+
+    /// The shipped configuration with `seed`.
+    pub fn default_robot(seed: u64) -> Self {
+        Self::new(GantryTauConfig::default_config(), seed).expect("the shipped config is valid")
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &GantryTauConfig {
+        &self.cfg
+    }
+
+    /// The controller's (nominal) kinematic model.
+    pub fn nominal_kinematics(&self) -> &GantryTauKinematics {
+        &self.nominal
+    }
+
+    /// Motor references `rm = IK_nominal(r) / η` (rad) for a tool reference with `x, y, z`
+    /// channels (m): the target of the paper's case 1. Errors name the first unreachable sample.
+    pub fn motor_reference(&self, r: &Signals) -> Result<Signals, PlantError> {
+        let (x, y, z) = (r.get("x")?, r.get("y")?, r.get("z")?);
+        let eta = self.cfg.gear_ratio_m_per_rad;
+        let mut rm: [Vec<f64>; 3] = std::array::from_fn(|_| Vec::with_capacity(r.len()));
+        for i in 0..r.len() {
+            let q = self
+                .nominal
+                .inverse3(&Vector3::new(x[i], y[i], z[i]))
+                .map_err(|e| PlantError::Refused {
+                    sample: i,
+                    reason: e.to_string(),
+                })?;
+            for c in 0..3 {
+                rm[c].push(q[c] / eta);
+            }
+        }
+        let channels = MOTOR_CHANNELS
+            .iter()
+            .zip(rm)
+            .map(|(n, v)| Channel::new(*n, "rad", v))
+            .collect();
+        Ok(Signals::new(r.sample_time_s(), channels)?)
+    }
+
+    fn check_strokes(&self, rm: &Signals) -> Result<(), PlantError> {
+        let eta = self.cfg.gear_ratio_m_per_rad;
+        for (c, ch) in rm.channels().iter().enumerate() {
+            let [lo, hi] = self.cfg.limits.cart_stroke[c];
+            if let Some((i, v)) = ch
+                .values
+                .iter()
+                .enumerate()
+                .find(|(_, v)| !(lo..=hi).contains(&(*v * eta)))
+            {
+                return Err(PlantError::Refused {
+                    sample: i,
+                    reason: format!(
+                        "cart {} commanded to {:.6} m, outside its stroke [{lo}, {hi}] m",
+                        c + 1,
+                        v * eta
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Plant for GantryTauSim {
+    fn describe(&self) -> PlantInfo {
+        let spec = |names: &[&str], unit: &str| names.iter().map(|n| ChannelSpec::new(*n, unit)).collect::<Vec<_>>();
+        let mut measured = spec(&MOTOR_CHANNELS, "rad");
+        measured.extend(spec(&["acc_x", "acc_y", "acc_z"], "m/s^2"));
+        measured.extend(spec(&["gauge_x", "gauge_y", "yc_x", "yc_y", "yc_z"], "m"));
+        PlantInfo {
+            name: "gantry-tau".into(),
+            sample_time_s: self.cfg.sample_time_s,
+            injection_points: vec![InjectionPoint::MotorReference, InjectionPoint::ToolReference],
+            measured,
+            truth: spec(&["x", "y", "z", "q1", "q2", "q3", "dx", "dy", "dz"], "m"),
+        }
+    }
+
+    fn run_trial(&mut self, cmd: &TrialCommand) -> Result<TrialData, PlantError> {
+        let cfg = &self.cfg;
+        let ts = cfg.sample_time_s;
+        let n = cmd.reference.len();
+        cmd.reference.check_same_timing(&cmd.input)?;
+        cmd.reference.check_finite()?;
+        cmd.input.check_finite()?;
+        if (cmd.reference.sample_time_s() - ts).abs() > 1e-9 * ts {
+            return Err(PlantError::Failed(format!(
+                "the robot samples every {ts} s, the command every {} s",
+                cmd.reference.sample_time_s()
+            )));
+        }
+
+        // Commanded tool path, then motor references.
+        let mut tool = cmd.reference.clone();
+        if cmd.injection == InjectionPoint::ToolReference {
+            for c in cmd.input.channels() {
+                let dst = tool.get_mut(&c.name)?;
+                dst.iter_mut().zip(&c.values).for_each(|(d, u)| *d += u);
+            }
+        }
+        let mut rm = self.motor_reference(&tool)?;
+        if cmd.injection == InjectionPoint::MotorReference {
+            for c in cmd.input.channels() {
+                let dst = rm.get_mut(&c.name)?;
+                dst.iter_mut().zip(&c.values).for_each(|(d, u)| *d += u);
+            }
+        }
+        self.check_strokes(&rm)?;
+
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(self.seed, cmd.iteration));
+        let mut gauss = move || -> f64 { StandardNormal.sample(&mut rng) };
+
+        // Servo loops from rest at the first reference, plus a slow non-repeatable disturbance:
+        // white noise through two first-order low-passes (a smooth drift whose acceleration is
+        // negligible next to the accelerometer noise), scaled to the configured σ and started
+        // in steady state by a warm-up.
+        let p = (-2.0 * PI * cfg.servo.disturbance_cutoff_hz * ts).exp();
+        let gain = cfg.servo.disturbance_std_rad / ((1.0 - p).powi(2) * (1.0 + p * p) / (1.0 - p * p).powi(3)).sqrt();
+        let warm_up = (5.0 / (1.0 - p)).ceil() as usize;
+        let mut theta = Vec::with_capacity(3);
+        for (c, op) in self.loops.iter().enumerate() {
+            let r = &rm.channels()[c].values;
+            let r0 = r[0];
+            let rel: Vec<f64> = r.iter().map(|v| v - r0).collect();
+            let mut th = op.apply(&rel);
+            let (mut d1, mut d2) = (0.0, 0.0);
+            for i in 0..warm_up + n {
+                d1 = p * d1 + gain * gauss();
+                d2 = p * d2 + (1.0 - p) * d1;
+                if i >= warm_up {
+                    th[i - warm_up] += r0 + d2;
+                }
+            }
+            theta.push(th);
+        }
+
+        // Rigid tool point from the true geometry, then the structural deflection.
+        let eta = cfg.gear_ratio_m_per_rad;
+        let mut rigid = Vec::with_capacity(n);
+        for (i, ((a, b), c)) in theta[0].iter().zip(&theta[1]).zip(&theta[2]).enumerate() {
+            let q = Vector3::new(*a, *b, *c) * eta;
+            let p = self.actual.forward3(&q).map_err(|e| PlantError::Aborted {
+                sample: i,
+                reason: e.to_string(),
+            })?;
+            rigid.push(p);
+        }
+        let rigid_acc: Vec<Vector3<f64>> = (0..n)
+            .map(|i| {
+                if i == 0 || i + 1 == n {
+                    Vector3::zeros()
+                } else {
+                    (rigid[i + 1] - 2.0 * rigid[i] + rigid[i - 1]) / (ts * ts)
+                }
+            })
+            .collect();
+        let mut z = rigid.clone();
+        let mut zdd = rigid_acc.clone();
+        for m in &self.modes {
+            let mut state = Vector2::zeros();
+            for i in 0..n {
+                let w = -m.gain * m.shape.dot(&rigid_acc[i]);
+                let eta_dd = w - 2.0 * m.zeta * m.omega * state.y - m.omega * m.omega * state.x;
+                z[i] += m.shape * state.x;
+                zdd[i] += m.shape * eta_dd;
+                state = m.phi * state + m.gamma * w;
+            }
+        }
+
+        // Sensors.
+        let quantum = 2.0 * PI / cfg.servo.encoder_counts_per_rev as f64;
+        let theta_meas: Vec<Vec<f64>> = theta
+            .iter()
+            .map(|th| th.iter().map(|v| (v / quantum).round() * quantum).collect())
+            .collect();
+        let acc = &cfg.accelerometer;
+        let (mut ax, mut ay, mut az) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+        let g = &cfg.gauges;
+        let (mut gx, mut gy) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        let (mut ycx, mut ycy, mut ycz) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+        for i in 0..n {
+            let a = self.accel_rotation * (zdd[i] + Vector3::z() * acc.gravity) + Vector3::from(acc.bias);
+            ax.push(a.x + acc.noise_std * gauss());
+            ay.push(a.y + acc.noise_std * gauss());
+            az.push(a.z + acc.noise_std * gauss());
+            let half = g.range_m / 2.0;
+            let reading = |v: f64, c: f64, noise: f64| if (v - c).abs() <= half { v + noise } else { f64::NAN };
+            gx.push(reading(z[i].x, g.center[0], g.noise_std_m * gauss()));
+            gy.push(reading(z[i].y, g.center[1], g.noise_std_m * gauss()));
+            let qm = Vector3::new(theta_meas[0][i], theta_meas[1][i], theta_meas[2][i]) * eta;
+            let yc = self.nominal.forward3(&qm).map_err(|e| PlantError::Aborted {
+                sample: i,
+                reason: format!("kinematic estimate: {e}"),
+            })?;
+            ycx.push(yc.x);
+            ycy.push(yc.y);
+            ycz.push(yc.z);
+        }
+
+        let mut measured: Vec<Channel> = MOTOR_CHANNELS
+            .iter()
+            .zip(theta_meas)
+            .map(|(nm, v)| Channel::new(*nm, "rad", v))
+            .collect();
+        for (nm, v) in [("acc_x", ax), ("acc_y", ay), ("acc_z", az)] {
+            measured.push(Channel::new(nm, "m/s^2", v));
+        }
+        for (nm, v) in [
+            ("gauge_x", gx),
+            ("gauge_y", gy),
+            ("yc_x", ycx),
+            ("yc_y", ycy),
+            ("yc_z", ycz),
+        ] {
+            measured.push(Channel::new(nm, "m", v));
+        }
+        let mut truth: Vec<Channel> = ["x", "y", "z"]
+            .iter()
+            .enumerate()
+            .map(|(k, nm)| Channel::new(*nm, "m", z.iter().map(|p| p[k]).collect()))
+            .collect();
+        for (c, th) in theta.iter().enumerate() {
+            truth.push(Channel::new(
+                format!("q{}", c + 1),
+                "m",
+                th.iter().map(|v| v * eta).collect(),
+            ));
+        }
+        for (k, nm) in ["dx", "dy", "dz"].iter().enumerate() {
+            truth.push(Channel::new(
+                *nm,
+                "m",
+                z.iter().zip(&rigid).map(|(p, r)| p[k] - r[k]).collect(),
+            ));
+        }
+        Ok(TrialData {
+            measured: Signals::new(ts, measured)?,
+            truth: Some(Signals::new(ts, truth)?),
+        })
+    }
+}
