@@ -10,7 +10,8 @@ use ilc::core::report::{Report, RunLabels, SignalCsvWriter, write_iterations_csv
 use ilc::core::*;
 use ilc::dsp::{TransferOperator, frequency_grid};
 use ilc::learn::{Criterion, QLearning};
-use std::path::PathBuf;
+
+mod common;
 
 fn main() {
     if let Err(e) = run() {
@@ -20,7 +21,7 @@ fn main() {
 }
 
 fn run() -> Result<(), Box<dyn std::error::Error>> {
-    let (out, seed) = parse_args()?;
+    let (out, seed) = common::parse_args("out/case1")?;
     let mut robot = GantryTauSim::default_robot(seed);
     let fs = 1.0 / robot.config().sample_time_s;
     let r = path::default_path();
@@ -76,19 +77,4 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     );
     println!("stop: {:?}; report: {}", result.stop, file.display());
     Ok(())
-}
-
-fn parse_args() -> Result<(PathBuf, u64), String> {
-    let mut out = PathBuf::from("out/case1");
-    let mut seed = 1;
-    let mut args = std::env::args().skip(1);
-    while let Some(a) = args.next() {
-        let mut value = || args.next().ok_or(format!("{a} needs a value"));
-        match a.as_str() {
-            "--out" => out = PathBuf::from(value()?),
-            "--seed" => seed = value()?.parse().map_err(|e| format!("--seed: {e}"))?,
-            other => return Err(format!("unknown argument `{other}` (use --out DIR --seed N)")),
-        }
-    }
-    Ok((out, seed))
 }

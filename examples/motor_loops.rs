@@ -8,10 +8,11 @@ use ilc::core::report::{Report, RunLabels, SignalCsvWriter, write_iterations_csv
 use ilc::core::*;
 use ilc::dsp::{TransferOperator, frequency_grid};
 use ilc::learn::{Criterion, QLearning};
-use std::path::PathBuf;
 
 const TS: f64 = 0.004;
 const N: usize = 1500;
+
+mod common;
 
 fn main() {
     if let Err(e) = run() {
@@ -21,7 +22,7 @@ fn main() {
 }
 
 fn run() -> Result<(), Box<dyn std::error::Error>> {
-    let (out, seed) = parse_args()?;
+    let (out, seed) = common::parse_args("out/motor_loops")?;
     let names = ["theta_m1", "theta_m2", "theta_m3"];
     // Motor references of a go-and-return move (rad): cart travel / gear ratio.
     let rm = Signals::new(
@@ -80,19 +81,4 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     write_iterations_csv(&out, &result.records)?;
     println!("\nstop: {:?}; report: {}", result.stop, path.display());
     Ok(())
-}
-
-fn parse_args() -> Result<(PathBuf, u64), String> {
-    let mut out = PathBuf::from("out/motor_loops");
-    let mut seed = 1;
-    let mut args = std::env::args().skip(1);
-    while let Some(a) = args.next() {
-        let mut value = || args.next().ok_or(format!("{a} needs a value"));
-        match a.as_str() {
-            "--out" => out = PathBuf::from(value()?),
-            "--seed" => seed = value()?.parse().map_err(|e| format!("--seed: {e}"))?,
-            other => return Err(format!("unknown argument `{other}` (use --out DIR --seed N)")),
-        }
-    }
-    Ok((out, seed))
 }
