@@ -39,6 +39,41 @@ pub struct GantryTauConfig {
     pub gauges: Gauges,
     /// Safety limits.
     pub limits: Limits,
+    /// Link and frame geometry for the collision check before every trial.
+    pub collision: Collision,
+}
+
+/// Geometry for collision checking: links as capsules, the frame as boxes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Collision {
+    /// Radius of every link capsule, m.
+    pub link_radius_m: f64,
+    /// Smallest allowed surface distance between links of different clusters, m.
+    pub min_link_distance_m: f64,
+    /// Smallest allowed surface distance between a link and a frame box it is not mounted on, m.
+    pub min_frame_clearance_m: f64,
+    /// Per cluster, where its first link meets the tool plate, relative to the TCP, m.
+    pub plate_attachments: Vec<[f64; 3]>,
+    /// Per cluster, the offset of each further link from the first, m.
+    pub link_offsets: Vec<Vec<[f64; 3]>>,
+    /// Frame boxes.
+    pub frame: Vec<FrameBox>,
+}
+
+/// One axis-aligned box of the robot's frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrameBox {
+    /// Name used in refusals, e.g. `track 2`.
+    pub name: String,
+    /// Centre, m.
+    pub center: [f64; 3],
+    /// Half extents along X, Y, Z, m.
+    pub half_extents: [f64; 3],
+    /// The cluster (1–3) whose cart runs on this box, exempt from the clearance check; 0 for none.
+    #[serde(default)]
+    pub mounted_cluster: usize,
 }
 
 /// Kinematic geometry: three equivalent-link clusters.
@@ -244,6 +279,31 @@ impl GantryTauConfig {
                 return Err((
                     format!("limits.cart_stroke[{i}]"),
                     format!("min {lo} must be below max {hi}"),
+                ));
+            }
+        }
+        let col = &self.collision;
+        pos("collision.link_radius_m", col.link_radius_m)?;
+        nonneg("collision.min_link_distance_m", col.min_link_distance_m)?;
+        nonneg("collision.min_frame_clearance_m", col.min_frame_clearance_m)?;
+        three("collision.link_offsets", col.link_offsets.len())?;
+        three("collision.plate_attachments", col.plate_attachments.len())?;
+        for (i, links) in col.link_offsets.iter().enumerate() {
+            if links.is_empty() {
+                return Err((
+                    format!("collision.link_offsets[{i}]"),
+                    "a cluster needs at least one link".into(),
+                ));
+            }
+        }
+        for (i, b) in col.frame.iter().enumerate() {
+            for (k, h) in b.half_extents.iter().enumerate() {
+                pos(&format!("collision.frame[{i}].half_extents[{k}]"), *h)?;
+            }
+            if b.mounted_cluster > 3 {
+                return Err((
+                    format!("collision.frame[{i}].mounted_cluster"),
+                    "must be 0 (none) or 1-3".into(),
                 ));
             }
         }

@@ -6,13 +6,16 @@
 //! - [`GantryTauSim`]: the simulated flexible robot, a [`ilc_core::Plant`].
 //! - [`path`]: the paper's test path, a circle, paths from CSV.
 
+mod check;
 mod config;
 mod kinematics;
 pub mod path;
 mod sim;
 
+pub use check::{CollisionChecker, MotionCheck};
 pub use config::{
-    Accelerometer, ConfigError, DEFAULT_TOML, Deviation, GantryTauConfig, Gauges, Geometry, Limits, Mode, Servo,
+    Accelerometer, Collision, ConfigError, DEFAULT_TOML, Deviation, FrameBox, GantryTauConfig, Gauges, Geometry,
+    Limits, Mode, Servo,
 };
 pub use kinematics::{Cluster, GantryTauKinematics, SingularityMargins};
 pub use sim::{GantryTauSim, MOTOR_CHANNELS};

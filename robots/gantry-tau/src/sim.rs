@@ -1,7 +1,7 @@
 //! The simulated Gantry-Tau: servo loops, true (mis-calibrated) kinematics, structural modes,
 //! and the sensors of the paper.
 
-use crate::{ConfigError, GantryTauConfig, GantryTauKinematics};
+use crate::{CollisionChecker, ConfigError, GantryTauConfig, GantryTauKinematics, MotionCheck};
 use ilc_core::{
     Channel, ChannelSpec, InjectionPoint, Plant, PlantError, PlantInfo, Signals, TrialCommand, TrialData, trial_seed,
 };
@@ -43,6 +43,7 @@ pub struct GantryTauSim {
     loops: Vec<TransferOperator>,
     modes: Vec<DiscreteMode>,
     accel_rotation: Matrix3<f64>,
+    collision: CollisionChecker,
     seed: u64,
 }
 
@@ -96,6 +97,7 @@ impl GantryTauSim {
         let mis = Vector3::from(cfg.accelerometer.misalignment_deg).map(f64::to_radians);
         Ok(Self {
             accel_rotation: Rotation3::from_scaled_axis(mis).into_inner(),
+            collision: CollisionChecker::new(&cfg, &nominal),
             cfg,
             nominal,
             actual,
@@ -146,27 +148,118 @@ impl GantryTauSim {
         Ok(Signals::new(r.sample_time_s(), channels)?)
     }
 
-    fn check_strokes(&self, rm: &Signals) -> Result<(), PlantError> {
-        let eta = self.cfg.gear_ratio_m_per_rad;
-        for (c, ch) in rm.channels().iter().enumerate() {
-            let [lo, hi] = self.cfg.limits.cart_stroke[c];
-            if let Some((i, v)) = ch
-                .values
-                .iter()
-                .enumerate()
-                .find(|(_, v)| !(lo..=hi).contains(&(*v * eta)))
-            {
-                return Err(PlantError::Refused {
-                    sample: i,
-                    reason: format!(
-                        "cart {} commanded to {:.6} m, outside its stroke [{lo}, {hi}] m",
-                        c + 1,
-                        v * eta
-                    ),
-                });
+    /// The commanded motion of a trial: tool path `r + u` (tool injection) and motor references
+    /// `rm + u` (motor injection), both as the controller computes them.
+    fn commanded(&self, cmd: &TrialCommand) -> Result<(Signals, Signals), PlantError> {
+        cmd.reference.check_same_timing(&cmd.input)?;
+        cmd.reference.check_finite()?;
+        cmd.input.check_finite()?;
+        let ts = self.cfg.sample_time_s;
+        if (cmd.reference.sample_time_s() - ts).abs() > 1e-9 * ts {
+            return Err(PlantError::Failed(format!(
+                "the robot samples every {ts} s, the command every {} s",
+                cmd.reference.sample_time_s()
+            )));
+        }
+        let mut tool = cmd.reference.clone();
+        if cmd.injection == InjectionPoint::ToolReference {
+            for c in cmd.input.channels() {
+                let dst = tool.get_mut(&c.name)?;
+                dst.iter_mut().zip(&c.values).for_each(|(d, u)| *d += u);
             }
         }
-        Ok(())
+        let mut rm = self.motor_reference(&tool)?;
+        if cmd.injection == InjectionPoint::MotorReference {
+            for c in cmd.input.channels() {
+                let dst = rm.get_mut(&c.name)?;
+                dst.iter_mut().zip(&c.values).for_each(|(d, u)| *d += u);
+            }
+        }
+        Ok((tool, rm))
+    }
+
+    /// The safety check a trial runs before anything moves: every commanded sample is reachable,
+    /// within the cart strokes, and keeps the links apart and clear of the frame (parry
+    /// capsules and boxes). Refusals name the sample and what was violated.
+    pub fn check_command(&self, cmd: &TrialCommand) -> Result<MotionCheck, PlantError> {
+        let (tool, rm) = self.commanded(cmd)?;
+        self.check_motion(&tool, &rm, cmd.injection)
+    }
+
+    fn check_motion(&self, tool: &Signals, rm: &Signals, injection: InjectionPoint) -> Result<MotionCheck, PlantError> {
+        let eta = self.cfg.gear_ratio_m_per_rad;
+        let n = rm.len();
+        let mut carts = Vec::with_capacity(n);
+        for i in 0..n {
+            let q = Vector3::from_fn(|c, _| rm.channels()[c].values[i] * eta);
+            for (c, [lo, hi]) in self.cfg.limits.cart_stroke.iter().enumerate() {
+                if !(*lo..=*hi).contains(&q[c]) {
+                    return Err(PlantError::Refused {
+                        sample: i,
+                        reason: format!(
+                            "cart {} commanded to {:.6} m, outside its stroke [{lo}, {hi}] m",
+                            c + 1,
+                            q[c]
+                        ),
+                    });
+                }
+            }
+            carts.push(q);
+        }
+        let points: Vec<Vector3<f64>> = match injection {
+            InjectionPoint::ToolReference => {
+                let (x, y, z) = (tool.get("x")?, tool.get("y")?, tool.get("z")?);
+                (0..n).map(|i| Vector3::new(x[i], y[i], z[i])).collect()
+            }
+            // With input at the motors, the commanded tool point is where the carts put it.
+            InjectionPoint::MotorReference => carts
+                .iter()
+                .enumerate()
+                .map(|(i, q)| {
+                    self.nominal.forward3(q).map_err(|e| PlantError::Refused {
+                        sample: i,
+                        reason: e.to_string(),
+                    })
+                })
+                .collect::<Result<_, _>>()?,
+        };
+        self.collision
+            .check(&points, &carts)
+            .map_err(|(sample, reason)| PlantError::Refused { sample, reason })
+    }
+
+    /// Checks a tool path before any trial: reachable, within strokes, collision-free, and, when
+    /// `gauges` is set (case 3), inside the length gauges' range on every sample.
+    pub fn validate_path(&self, path: &Signals, gauges: bool) -> Result<MotionCheck, PlantError> {
+        let cmd = TrialCommand {
+            iteration: 0,
+            reference: path.clone(),
+            input: path.zeros_like(),
+            injection: InjectionPoint::ToolReference,
+        };
+        let check = self.check_command(&cmd)?;
+        if gauges {
+            let g = &self.cfg.gauges;
+            for (axis, name) in ["x", "y"].iter().enumerate() {
+                let c = g.center[axis];
+                if let Some((i, v)) = path
+                    .get(name)?
+                    .iter()
+                    .enumerate()
+                    .find(|(_, v)| (*v - c).abs() > g.range_m / 2.0)
+                {
+                    return Err(PlantError::Refused {
+                        sample: i,
+                        reason: format!(
+                            "{name} = {v:.6} m is outside the length gauge range {:.6} ± {:.4} m",
+                            c,
+                            g.range_m / 2.0
+                        ),
+                    });
+                }
+            }
+        }
+        Ok(check)
     }
 }
 
@@ -186,35 +279,11 @@ impl Plant for GantryTauSim {
     }
 
     fn run_trial(&mut self, cmd: &TrialCommand) -> Result<TrialData, PlantError> {
+        let (tool, rm) = self.commanded(cmd)?;
+        self.check_motion(&tool, &rm, cmd.injection)?;
         let cfg = &self.cfg;
         let ts = cfg.sample_time_s;
         let n = cmd.reference.len();
-        cmd.reference.check_same_timing(&cmd.input)?;
-        cmd.reference.check_finite()?;
-        cmd.input.check_finite()?;
-        if (cmd.reference.sample_time_s() - ts).abs() > 1e-9 * ts {
-            return Err(PlantError::Failed(format!(
-                "the robot samples every {ts} s, the command every {} s",
-                cmd.reference.sample_time_s()
-            )));
-        }
-
-        // Commanded tool path, then motor references.
-        let mut tool = cmd.reference.clone();
-        if cmd.injection == InjectionPoint::ToolReference {
-            for c in cmd.input.channels() {
-                let dst = tool.get_mut(&c.name)?;
-                dst.iter_mut().zip(&c.values).for_each(|(d, u)| *d += u);
-            }
-        }
-        let mut rm = self.motor_reference(&tool)?;
-        if cmd.injection == InjectionPoint::MotorReference {
-            for c in cmd.input.channels() {
-                let dst = rm.get_mut(&c.name)?;
-                dst.iter_mut().zip(&c.values).for_each(|(d, u)| *d += u);
-            }
-        }
-        self.check_strokes(&rm)?;
 
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(self.seed, cmd.iteration));
         let mut gauss = move || -> f64 { StandardNormal.sample(&mut rng) };
