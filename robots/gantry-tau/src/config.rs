@@ -37,6 +37,8 @@ pub struct GantryTauConfig {
     pub accelerometer: Accelerometer,
     /// Length gauges measuring the tool in X and Y (evaluation, paper case 3).
     pub gauges: Gauges,
+    /// Hammer tests.
+    pub hammer: Hammer,
     /// Safety limits.
     pub limits: Limits,
     /// Link and frame geometry for the collision check before every trial.
@@ -158,6 +160,17 @@ pub struct Gauges {
 pub struct Limits {
     /// Stroke of each cart `[min, max]`, m.
     pub cart_stroke: Vec<[f64; 2]>,
+    /// A tool point both the nominal and the true geometry must reach (a link too short to
+    /// reach it is a config error), m.
+    pub home: [f64; 3],
+}
+
+/// Parameters of simulated hammer (force-impulse) tests.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Hammer {
+    /// Modal mass the impulse acts on, kg.
+    pub modal_mass_kg: f64,
 }
 
 impl GantryTauConfig {
@@ -307,10 +320,25 @@ impl GantryTauConfig {
                 ));
             }
         }
-        self.nominal_kinematics()
+        pos("hammer.modal_mass_kg", self.hammer.modal_mass_kg)?;
+        let nominal = self
+            .nominal_kinematics()
             .map_err(|e| ("nominal.clusters".to_owned(), e.to_string()))?;
-        self.true_kinematics()
+        let actual = self
+            .true_kinematics()
             .map_err(|e| ("true_deviation".to_owned(), e.to_string()))?;
+        let home = nalgebra::Vector3::from(self.limits.home);
+        for (field, k) in [("nominal.clusters", &nominal), ("true_deviation", &actual)] {
+            if let Err(e) = k.inverse3(&home) {
+                let field = match &e {
+                    ilc_core::KinematicsError::Unreachable { chain, .. } if field == "nominal.clusters" => {
+                        format!("nominal.clusters[{}].length", chain - 1)
+                    }
+                    _ => field.to_owned(),
+                };
+                return Err((field, format!("cannot reach limits.home: {e}")));
+            }
+        }
         Ok(())
     }
 

@@ -148,6 +148,56 @@ impl GantryTauSim {
         Ok(Signals::new(r.sample_time_s(), channels)?)
     }
 
+    /// A simulated hammer test (paper Table 2): the robot at rest, a force impulse of
+    /// `impulse_ns` N·s along `direction` on the tool plate at sample 10, and the accelerometer
+    /// recorded for `samples` samples (m/s², channels `acc_x, acc_y, acc_z`, with the sensor's
+    /// noise, bias, misalignment and gravity). The impulse starts every mode with velocity
+    /// `φ_kᵀ J / m` (m = `hammer.modal_mass_kg`); noise comes from `(seed, iteration)`.
+    pub fn hammer_test(
+        &self,
+        direction: [f64; 3],
+        impulse_ns: f64,
+        samples: usize,
+        iteration: usize,
+    ) -> Result<Signals, PlantError> {
+        let dir = Vector3::from(direction);
+        if !(dir.norm().is_finite() && dir.norm() > 0.0 && impulse_ns.is_finite()) {
+            return Err(PlantError::Failed(
+                "hammer direction must be non-zero and the impulse finite".into(),
+            ));
+        }
+        let j = dir.normalize() * impulse_ns;
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(self.seed, iteration));
+        let mut gauss = move || -> f64 { StandardNormal.sample(&mut rng) };
+        let hit = 10.min(samples);
+        let mut zdd = vec![Vector3::zeros(); samples];
+        for m in &self.modes {
+            let mut state = Vector2::new(0.0, m.shape.dot(&j) / self.cfg.hammer.modal_mass_kg);
+            for a in zdd.iter_mut().skip(hit) {
+                let eta_dd = -2.0 * m.zeta * m.omega * state.y - m.omega * m.omega * state.x;
+                *a += m.shape * eta_dd;
+                state = m.phi * state;
+            }
+        }
+        let acc = &self.cfg.accelerometer;
+        let mut out: [Vec<f64>; 3] = std::array::from_fn(|_| Vec::with_capacity(samples));
+        for a in &zdd {
+            let m = self.accel_rotation * (a + Vector3::z() * acc.gravity) + Vector3::from(acc.bias);
+            for (k, ch) in out.iter_mut().enumerate() {
+                ch.push(m[k] + acc.noise_std * gauss());
+            }
+        }
+        let [ax, ay, az] = out;
+        Ok(Signals::new(
+            self.cfg.sample_time_s,
+            vec![
+                Channel::new("acc_x", "m/s^2", ax),
+                Channel::new("acc_y", "m/s^2", ay),
+                Channel::new("acc_z", "m/s^2", az),
+            ],
+        )?)
+    }
+
     /// The commanded motion of a trial: tool path `r + u` (tool injection) and motor references
     /// `rm + u` (motor injection), both as the controller computes them.
     fn commanded(&self, cmd: &TrialCommand) -> Result<(Signals, Signals), PlantError> {

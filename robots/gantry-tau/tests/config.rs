@@ -58,3 +58,12 @@ fn coplanar_tracks_are_refused() {
     let err = load(&text).unwrap_err();
     assert!(err.contains("nominal.clusters") && err.contains("coplanar"), "{err}");
 }
+
+#[test]
+fn a_link_too_short_to_reach_the_work_area_is_named() {
+    let err = load(&DEFAULT_TOML.replace("length = 1.87", "length = 1.20")).unwrap_err();
+    assert!(
+        err.contains("nominal.clusters[0].length") && err.contains("too short"),
+        "{err}"
+    );
+}

@@ -206,3 +206,48 @@ fn kinematic_estimate_error_matches_the_paper() {
     let track = max_abs_diff(r.get("y").unwrap(), t.get("y").unwrap());
     assert!(track > 2e-3, "nominal tracking error {track} m");
 }
+
+/// Local maxima of |DFT|² of `x` (mean removed) on a 0.01 Hz grid in 3–20 Hz, largest first.
+fn spectral_peaks(x: &[f64], ts: f64) -> Vec<(f64, f64)> {
+    let mean = x.iter().sum::<f64>() / x.len() as f64;
+    let grid: Vec<f64> = (0..1700).map(|j| 3.0 + 0.01 * j as f64).collect();
+    let power: Vec<f64> = grid
+        .iter()
+        .map(|f| {
+            let w = 2.0 * std::f64::consts::PI * f * ts;
+            let (re, im) = x.iter().enumerate().fold((0.0, 0.0), |(a, b), (i, v)| {
+                (
+                    a + (v - mean) * (w * i as f64).cos(),
+                    b - (v - mean) * (w * i as f64).sin(),
+                )
+            });
+            re * re + im * im
+        })
+        .collect();
+    let mut peaks: Vec<(f64, f64)> = (1..grid.len() - 1)
+        .filter(|&i| power[i] > power[i - 1] && power[i] > power[i + 1])
+        .map(|i| (power[i], grid[i]))
+        .collect();
+    peaks.sort_by(|a, b| b.0.total_cmp(&a.0));
+    peaks
+}
+
+#[test]
+fn hammer_tests_show_the_modal_frequencies_of_table_2() {
+    let sim = GantryTauSim::default_robot(3);
+    let near = |f: f64, want: f64| (f - want).abs() / want < 0.02;
+    // X direction: the 7.4 and 10.5 Hz modes dominate the X acceleration.
+    let a = sim.hammer_test([1.0, 0.0, 0.0], 10.0, 1000, 0).unwrap();
+    let peaks = spectral_peaks(a.get("acc_x").unwrap(), 0.004);
+    let top: Vec<f64> = peaks.iter().take(2).map(|p| p.1).collect();
+    assert!(
+        top.iter().any(|f| near(*f, 7.4)) && top.iter().any(|f| near(*f, 10.5)),
+        "X peaks {top:?}"
+    );
+    // Y direction: the 11.6 Hz mode dominates.
+    let a = sim.hammer_test([0.0, 1.0, 0.0], 10.0, 1000, 1).unwrap();
+    let peaks = spectral_peaks(a.get("acc_y").unwrap(), 0.004);
+    assert!(near(peaks[0].1, 11.6), "Y peak {:?}", peaks[0]);
+    // A zero direction is an error, not NaN.
+    assert!(sim.hammer_test([0.0, 0.0, 0.0], 10.0, 100, 0).is_err());
+}
