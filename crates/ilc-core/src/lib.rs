@@ -42,6 +42,7 @@ mod lti_plant;
 mod plant;
 pub mod report;
 mod signals;
+pub mod svg;
 mod trial;
 
 pub use engine::*;

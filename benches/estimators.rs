@@ -1,0 +1,70 @@
+//! Estimator cost on one 1500-sample trial: the RTS smoother on the pykalman reference model
+//! (3 states, 2 measurements), and the complementary filter over 2 axes. Compare with filterpy
+//! and pykalman (`../shared/bench/peers.py`). Run: `cargo bench --bench estimators`.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use ilc::core::{Channel, Estimator, InjectionPoint, Signals, TrialCommand};
+use ilc::estimate::kalman::{LinearModel, filter, smooth};
+use ilc::estimate::{AxisChannels, ComplementaryFilter};
+use nalgebra::{SMatrix, SVector};
+use std::hint::black_box;
+
+fn bench(c: &mut Criterion) {
+    let dt: f64 = 0.004;
+    let q: f64 = 50.0;
+    #[rustfmt::skip]
+    let model = LinearModel::<3, 2> {
+        f: SMatrix::<f64, 3, 3>::new(1.0, dt, dt * dt / 2.0, 0.0, 1.0, dt, 0.0, 0.0, 1.0),
+        h: SMatrix::<f64, 2, 3>::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0),
+        q: SMatrix::<f64, 3, 3>::new(
+            q * dt.powi(5) / 20.0, q * dt.powi(4) / 8.0, q * dt.powi(3) / 6.0,
+            q * dt.powi(4) / 8.0, q * dt.powi(3) / 3.0, q * dt * dt / 2.0,
+            q * dt.powi(3) / 6.0, q * dt * dt / 2.0, q * dt,
+        ),
+        r: SVector::from([4e-8, 0.0049]),
+        x0: SVector::<f64, 3>::zeros(),
+        p0: SMatrix::from_diagonal(&SVector::from([1e-6, 1e-4, 1e-2])),
+    };
+    let n = 1500;
+    let ys: Vec<SVector<f64, 2>> = (0..n)
+        .map(|i| {
+            let t = i as f64 * dt;
+            SVector::from([
+                0.005 * (3.0 * t).sin(),
+                -0.045 * (3.0 * t).sin() + 0.07 * ((i * 7919 % 1000) as f64 / 500.0 - 1.0),
+            ])
+        })
+        .collect();
+    c.bench_function("rts_3state_2meas_1500", |b| {
+        b.iter(|| {
+            let f = filter(&model, black_box(&ys)).unwrap();
+            smooth(&model, &f).unwrap()
+        })
+    });
+
+    let ch = |name: &str, v: Vec<f64>| Channel::new(name, if name.starts_with("acc") { "m/s^2" } else { "m" }, v);
+    let t: Vec<f64> = (0..n).map(|i| i as f64 * dt).collect();
+    let measured = Signals::new(
+        dt,
+        vec![
+            ch("yc_x", t.iter().map(|t| 0.005 * (3.0 * t).sin()).collect()),
+            ch("yc_y", t.iter().map(|t| 0.005 * (2.0 * t).cos()).collect()),
+            ch("acc_x", t.iter().map(|t| -0.045 * (3.0 * t).sin()).collect()),
+            ch("acc_y", t.iter().map(|t| -0.02 * (2.0 * t).cos()).collect()),
+        ],
+    )
+    .unwrap();
+    let cmd = TrialCommand {
+        iteration: 0,
+        reference: measured.select(&["yc_x", "yc_y"]).unwrap(),
+        input: measured.select(&["yc_x", "yc_y"]).unwrap().zeros_like(),
+        injection: InjectionPoint::ToolReference,
+    };
+    let mut cf = ComplementaryFilter::new(AxisChannels::xy(), 2, 4.5, 250.0).unwrap();
+    c.bench_function("complementary_2axes_1500", |b| {
+        b.iter(|| cf.estimate(&cmd, black_box(&measured)).unwrap())
+    });
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
