@@ -33,8 +33,8 @@ impl AxisChannels {
 
 /// Copies a measured channel, filling NaN gaps by linear interpolation between the nearest
 /// valid samples (held constant before the first and after the last). Errors if every sample
-/// is NaN. Returns the filled samples and how many were filled.
-pub fn filled(measured: &Signals, name: &str) -> Result<(Vec<f64>, usize), EstimateError> {
+/// is NaN.
+pub fn filled(measured: &Signals, name: &str) -> Result<Vec<f64>, EstimateError> {
     let src = measured.get(name)?;
     let valid: Vec<usize> = (0..src.len()).filter(|&i| src[i].is_finite()).collect();
     let (Some(&first), Some(&last)) = (valid.first(), valid.last()) else {
@@ -45,21 +45,17 @@ pub fn filled(measured: &Signals, name: &str) -> Result<(Vec<f64>, usize), Estim
         }));
     };
     let mut out = src.to_vec();
-    let mut count = 0;
     for w in valid.windows(2) {
         let (a, b) = (w[0], w[1]);
         for (i, slot) in out.iter_mut().enumerate().take(b).skip(a + 1) {
             *slot = src[a] + (src[b] - src[a]) * (i - a) as f64 / (b - a) as f64;
-            count += 1;
         }
     }
     for slot in out.iter_mut().take(first) {
         *slot = src[first];
-        count += 1;
     }
     for slot in out.iter_mut().skip(last + 1) {
         *slot = src[last];
-        count += 1;
     }
-    Ok((out, count))
+    Ok(out)
 }

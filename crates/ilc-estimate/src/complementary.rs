@@ -127,8 +127,8 @@ impl Estimator for ComplementaryFilter {
         }
         let mut channels = Vec::with_capacity(self.axes.len());
         for ax in &self.axes {
-            let (yc, _) = filled(measured, &ax.position)?;
-            let (a, _) = filled(measured, &ax.acceleration)?;
+            let yc = filled(measured, &ax.position)?;
+            let a = filled(measured, &ax.acceleration)?;
             let ya = double_integral(&a, ts);
             let mut d: Vec<f64> = ya.iter().zip(&yc).map(|(p, c)| p - c).collect();
             detrend_quadratic(&mut d);

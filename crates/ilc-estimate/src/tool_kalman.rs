@@ -1,7 +1,7 @@
 //! A ready tool-position estimator: per axis, a Kalman filter or RTS smoother fusing the
 //! kinematic estimate `yc` with the accelerometer.
 
-use crate::axes::{AxisChannels, filled};
+use crate::axes::AxisChannels;
 use crate::kalman::{LinearModel, filter, smooth};
 use ilc_core::{Channel, EstimateError, Estimator, Signals, TrialCommand};
 use nalgebra::{SMatrix, SVector};
@@ -70,6 +70,9 @@ impl Default for ToolKalmanParams {
 pub struct ToolKalman {
     axes: Vec<KalmanAxis>,
     params: ToolKalmanParams,
+    /// Per axis, the discretised and validated model for the last sample time seen: the matrix
+    /// exponentials depend on `Ts` only, so they are computed once, not every trial.
+    models: Vec<Option<(f64, LinearModel<6, 2>)>>,
 }
 
 impl ToolKalman {
@@ -87,7 +90,8 @@ impl ToolKalman {
                 )));
             }
         }
-        Ok(Self { axes, params })
+        let models = vec![None; axes.len()];
+        Ok(Self { axes, params, models })
     }
 
     /// The rigid axes with the Gantry-Tau's channels and no modes.
@@ -167,14 +171,28 @@ impl Estimator for ToolKalman {
     fn estimate(&mut self, _cmd: &TrialCommand, measured: &Signals) -> Result<Signals, EstimateError> {
         let ts = measured.sample_time_s();
         let mut channels = Vec::with_capacity(self.axes.len());
-        for axis in &self.axes {
+        for (i, axis) in self.axes.iter().enumerate() {
             let ax = &axis.channels;
             let yc = measured.get(&ax.position)?;
             let a = measured.get(&ax.acceleration)?;
-            // The prior needs one valid position; the filter itself skips NaN samples.
-            let (yc_filled, _) = filled(measured, &ax.position)?;
-            let model = self.axis_model(ts, yc_filled[0], axis.mode);
-            model.validate().map_err(|e| EstimateError::Failed(e.to_string()))?;
+            // The prior starts at the first valid position; the filter itself skips NaN samples.
+            let p0 = *yc.iter().find(|v| v.is_finite()).ok_or_else(|| {
+                EstimateError::Signal(ilc_core::SignalError::NonFinite {
+                    channel: ax.position.clone(),
+                    sample: 0,
+                    value: yc[0],
+                })
+            })?;
+            let mut model = match &self.models[i] {
+                Some((cached_ts, m)) if *cached_ts == ts => m.clone(),
+                _ => {
+                    let m = self.axis_model(ts, 0.0, axis.mode);
+                    m.validate().map_err(|e| EstimateError::Failed(e.to_string()))?;
+                    self.models[i] = Some((ts, m.clone()));
+                    m
+                }
+            };
+            model.x0[0] = p0;
             let ys: Vec<SVector<f64, 2>> = yc.iter().zip(a).map(|(p, a)| SVector::from([*p, *a])).collect();
             let out = |x: &SVector<f64, 6>| x[0] + x[3];
             let f = filter(&model, &ys).map_err(|e| EstimateError::Failed(format!("axis {}: {e}", ax.output)))?;

@@ -196,15 +196,21 @@ impl GantryTauConfig {
             field: e.span().map_or("(syntax)".into(), |s| field_at(text, s.start)),
             reason: e.message().to_owned(),
         })?;
-        cfg.validate().map_err(|(field, reason)| ConfigError {
-            file: file.to_owned(),
-            field,
-            reason,
-        })?;
+        cfg.validate(file)?;
         Ok(cfg)
     }
 
-    fn validate(&self) -> Result<(), (String, String)> {
+    /// Checks every value (ranges, counts, reachability of `limits.home`); `file` names the
+    /// source in the error.
+    pub fn validate(&self, file: &Path) -> Result<(), ConfigError> {
+        self.check().map_err(|(field, reason)| ConfigError {
+            file: file.to_owned(),
+            field,
+            reason,
+        })
+    }
+
+    fn check(&self) -> Result<(), (String, String)> {
         let pos = |field: &str, v: f64| {
             if v.is_finite() && v > 0.0 {
                 Ok(())

@@ -50,12 +50,7 @@ pub struct GantryTauSim {
 impl GantryTauSim {
     /// A simulator for `cfg`; all randomness derives from `seed` and the iteration.
     pub fn new(cfg: GantryTauConfig, seed: u64) -> Result<Self, ConfigError> {
-        let text = toml::to_string(&cfg).map_err(|e| ConfigError {
-            file: "<in memory>".into(),
-            field: "(all)".into(),
-            reason: e.to_string(),
-        })?;
-        let cfg = GantryTauConfig::from_toml_str(&text, std::path::Path::new("<in memory>"))?;
+        cfg.validate(std::path::Path::new("<in memory>"))?;
         let nominal = cfg.nominal_kinematics().expect("validated");
         let actual = cfg.true_kinematics().expect("validated");
         let d = cfg.servo.delay_samples as i64;
