@@ -3,9 +3,12 @@
 //! This facade re-exports the framework crates so a user depends on one package:
 //! [`core`] (signals, the four traits, the iteration engine, reports), [`dsp`] (transfer
 //! operators, Butterworth, zero-phase filtering, lifted matrices) and [`learn`] (learning laws
-//! and convergence analysis) and [`estimate`] (complementary filter, Kalman filter and RTS smoother). Robots are plugins under `robots/`; see the README.
+//! and convergence analysis), [`estimate`] (complementary filter, Kalman filter and RTS
+//! smoother, EKF) and [`ident`] (PRBS, ARX / output-error fits). Robots are plugins under
+//! `robots/`; see the README.
 
 pub use ilc_core as core;
 pub use ilc_dsp as dsp;
 pub use ilc_estimate as estimate;
+pub use ilc_ident as ident;
 pub use ilc_learn as learn;

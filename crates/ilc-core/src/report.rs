@@ -28,7 +28,7 @@ impl ReportError {
 
 /// The eq. 8 criterion as reported: `max_ω |Q(1 − L(Fu + Fy Tuy))|` and whether it is below
 /// the threshold.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Stability {
     /// Largest magnitude over the frequency grid.
     pub max_magnitude: f64,

@@ -72,4 +72,10 @@ pub enum DspError {
         /// Entries given.
         got: usize,
     },
+    /// The model has no stable inverse.
+    #[error("the model cannot be inverted: {reason}")]
+    NotInvertible {
+        /// Why.
+        reason: String,
+    },
 }

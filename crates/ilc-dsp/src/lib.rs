@@ -19,6 +19,7 @@
 
 mod butter;
 mod error;
+mod inverse;
 mod lfilter;
 mod lifted;
 mod operator;
@@ -26,8 +27,9 @@ mod zero_phase;
 
 pub use butter::{BandType, butter};
 pub use error::DspError;
+pub use inverse::StableInverse;
 pub use lfilter::{Recursion, lfilter, lfilter_with_state, lfilter_zi};
-pub use lifted::{lifted_from_map, lifted_matrix};
+pub use lifted::{lifted_from_map, lifted_matrix, lifted_operator, spectral_norm};
 pub use nalgebra::Complex;
-pub use operator::{TransferOperator, frequency_grid};
+pub use operator::{LinearOperator, TransferOperator, frequency_grid};
 pub use zero_phase::{Padding, ZeroPhase, filtfilt};

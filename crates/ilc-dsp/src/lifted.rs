@@ -42,3 +42,47 @@ pub fn lifted_from_map<E>(n: usize, mut map: impl FnMut(&[f64], &mut [f64]) -> R
     }
     Ok(m)
 }
+
+/// The N×N lifted matrix of any [`LinearOperator`] (column by column, N applications).
+pub fn lifted_operator(op: &dyn crate::LinearOperator, n: usize) -> Mat<f64> {
+    let mut scratch = Vec::new();
+    lifted_from_map::<std::convert::Infallible>(n, |x, y| {
+        op.apply_into(x, y, &mut scratch);
+        Ok(())
+    })
+    .unwrap_or_else(|e| match e {})
+}
+
+/// Largest singular value `‖M‖₂` of a matrix by power iteration on `MᵀM`, stopping when the
+/// estimate changes by less than `rel_tol` (relative) or after `max_iter` steps.
+///
+/// Returns `(estimate, converged)`. The estimate never exceeds the true norm (it is a Rayleigh
+/// quotient), so a value near 1 must be confirmed with a tighter tolerance, not trusted.
+pub fn spectral_norm(m: faer::MatRef<'_, f64>, rel_tol: f64, max_iter: usize) -> (f64, bool) {
+    let n = m.ncols();
+    if n == 0 || m.nrows() == 0 {
+        return (0.0, true);
+    }
+    // A deterministic start with weight on every direction.
+    let mut v = Mat::<f64>::from_fn(n, 1, |i, _| 1.0 + (i as f64 * 0.618_033_988_75).fract());
+    let norm = |x: &Mat<f64>| x.norm_l2();
+    let s = norm(&v);
+    v /= faer::Scale(s);
+    let mut sigma = 0.0;
+    for _ in 0..max_iter {
+        let mv = m * &v;
+        let new_sigma = norm(&mv);
+        let mut w = m.transpose() * &mv;
+        let wn = norm(&w);
+        if wn == 0.0 {
+            return (0.0, true);
+        }
+        w /= faer::Scale(wn);
+        v = w;
+        if (new_sigma - sigma).abs() <= rel_tol * new_sigma {
+            return (new_sigma, true);
+        }
+        sigma = new_sigma;
+    }
+    (sigma, false)
+}

@@ -154,6 +154,27 @@ impl TransferOperator {
     }
 }
 
+/// A linear operator over one finite trial with a frequency response: what a learning law
+/// applies (L, a model inverse) and what the convergence analysis evaluates.
+pub trait LinearOperator: std::fmt::Debug + Send + Sync {
+    /// `y = H x` over one trial (zero outside it); `scratch` is a reusable work buffer.
+    ///
+    /// # Panics
+    /// If `x` and `y` differ in length (a caller bug).
+    fn apply_into(&self, x: &[f64], y: &mut [f64], scratch: &mut Vec<f64>);
+    /// `H(e^{iωTs})` at `freq_hz` for sample rate `fs_hz`.
+    fn response_at(&self, freq_hz: f64, fs_hz: f64) -> Complex<f64>;
+}
+
+impl LinearOperator for TransferOperator {
+    fn apply_into(&self, x: &[f64], y: &mut [f64], scratch: &mut Vec<f64>) {
+        TransferOperator::apply_into(self, x, y, scratch)
+    }
+    fn response_at(&self, freq_hz: f64, fs_hz: f64) -> Complex<f64> {
+        TransferOperator::response_at(self, freq_hz, fs_hz)
+    }
+}
+
 /// `n` equally spaced frequencies from 0 to the Nyquist frequency `fs_hz / 2`, inclusive (Hz),
 /// like `numpy.linspace(0, fs/2, n)`.
 pub fn frequency_grid(n: usize, fs_hz: f64) -> Vec<f64> {

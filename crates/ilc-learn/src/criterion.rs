@@ -1,7 +1,8 @@
 //! The frequency-domain convergence criterion of eq. 8.
 
 use ilc_core::report::Stability;
-use ilc_dsp::{Complex, TransferOperator, ZeroPhase};
+use ilc_dsp::{Complex, LinearOperator, ZeroPhase};
+use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 /// `|Q(e^{iω}) (1 − L(e^{iω}) T(e^{iω}))|` over a frequency grid, with `T = Fu + Fy Tuy` the map
@@ -44,8 +45,8 @@ impl Criterion {
     /// For a SISO design: zero-phase Q (or none), operator L, model T, sample rate `fs_hz`.
     pub fn siso(
         q: Option<&ZeroPhase>,
-        l: &TransferOperator,
-        t: &TransferOperator,
+        l: &dyn LinearOperator,
+        t: &dyn LinearOperator,
         freq_hz: &[f64],
         fs_hz: f64,
     ) -> Self {
@@ -56,9 +57,43 @@ impl Criterion {
         Self::from_responses(
             freq_hz,
             &qr,
-            &l.frequency_response(freq_hz, fs_hz),
-            &t.frequency_response(freq_hz, fs_hz),
+            &freq_hz.iter().map(|&f| l.response_at(f, fs_hz)).collect::<Vec<_>>(),
+            &freq_hz.iter().map(|&f| t.response_at(f, fs_hz)).collect::<Vec<_>>(),
         )
+    }
+
+    /// MIMO eq. 8: at each frequency the largest singular value of `Q (I − L T)` for `c × c`
+    /// complex responses `l[i]`, `t[i]` (T from the c inputs to the c estimated outputs) and a
+    /// scalar Q applied to every channel. For diagonal L and T this is the worst channel.
+    ///
+    /// # Panics
+    /// If the slices differ in length or the matrices are not square of one size (a caller bug).
+    #[track_caller]
+    pub fn mimo(freq_hz: &[f64], q: &[Complex<f64>], l: &[DMatrix<Complex<f64>>], t: &[DMatrix<Complex<f64>>]) -> Self {
+        let n = freq_hz.len();
+        assert!(
+            q.len() == n && l.len() == n && t.len() == n,
+            "responses must share the grid"
+        );
+        let without_q: Vec<f64> = l
+            .iter()
+            .zip(t)
+            .map(|(l, t)| {
+                assert!(
+                    l.is_square() && l.shape() == t.shape(),
+                    "L and T must be square, of one size"
+                );
+                let m = DMatrix::identity(l.nrows(), l.ncols()) - l * t;
+                m.singular_values().max()
+            })
+            .collect();
+        let q_mag: Vec<f64> = q.iter().map(|q| q.norm()).collect();
+        Self {
+            freq_hz: freq_hz.to_vec(),
+            magnitude: without_q.iter().zip(&q_mag).map(|(a, b)| a * b).collect(),
+            magnitude_without_q: without_q,
+            q_magnitude: q_mag,
+        }
     }
 
     /// Largest magnitude and the frequency (Hz) where it occurs.

@@ -1,8 +1,10 @@
 //! Learning laws for ILC and the analysis that says whether they converge.
 //!
-//! - [`QLearning`]: the paper's `u_{k+1} = Q(u_k + L ε_k)` (eq. 3) with any operator L and a
-//!   zero-phase Q.
-//! - [`Criterion`]: `max_ω |Q(1 − L T)|` (eq. 8) on a frequency grid.
+//! - [`QLearning`]: the paper's `u_{k+1} = Q(u_k + L ε_k)` (eq. 3) with any linear operator L
+//!   (`γ q^δ`, a non-causal transfer operator, or a stable model inverse) and a zero-phase Q.
+//! - [`NormOptimal`]: lifted norm-optimal ILC, factorised once with faer.
+//! - [`Criterion`]: `max_ω |Q(1 − L T)|` (eq. 8) on a frequency grid, SISO or MIMO.
+//! - [`lifted`]: the finite-trial monotone-convergence check `‖Q(I − L T)‖₂ < 1`.
 //!
 //! ```
 //! use ilc_learn::{Criterion, QLearning};
@@ -16,7 +18,10 @@
 //! ```
 
 mod criterion;
+pub mod lifted;
+mod norm_optimal;
 mod q_l;
 
 pub use criterion::Criterion;
+pub use norm_optimal::{NormOptimal, NormOptimalWeights};
 pub use q_l::QLearning;

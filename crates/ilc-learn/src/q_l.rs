@@ -1,16 +1,19 @@
-//! The paper's learning law `u_{k+1} = Q(u_k + L ε_k)` (eq. 3).
+//! The paper's learning law `u_{k+1} = Q(u_k + L ε_k)` (eq. 3), with L any linear operator.
 
 use ilc_core::{LearnError, LearningFilter, Signals};
-use ilc_dsp::{BandType, Padding, TransferOperator, ZeroPhase};
+use ilc_dsp::{BandType, LinearOperator, Padding, StableInverse, TransferOperator, ZeroPhase};
+use std::sync::Arc;
 
-/// `u_{k+1} = Q (u_k + L ε_k)` applied channel by channel (eq. 3), `L` any transfer operator —
-/// typically `γ q^δ` (eq. 21) — and `Q` a zero-phase filter, or none (`Q = 1`).
+/// `u_{k+1} = Q (u_k + L ε_k)` applied channel by channel (eq. 3), `L` any linear operator —
+/// `γ q^δ` (eq. 21), a non-causal transfer operator, or a model inverse — and `Q` a zero-phase
+/// filter, or none (`Q = 1`).
 ///
 /// Converges (asymptotically, for long trials) when `|Q(1 − L T)| < 1` on the unit circle
-/// (eq. 8), T the map from `u` to the estimate; see [`crate::criterion`].
+/// (eq. 8), T the map from `u` to the estimate; see [`crate::Criterion`] and, for the finite
+/// trial, [`crate::lifted::q_learning_norm`].
 #[derive(Debug, Clone)]
 pub struct QLearning {
-    l: TransferOperator,
+    l: Arc<dyn LinearOperator>,
     q: Option<ZeroPhase>,
     label: String,
     scratch: Vec<f64>,
@@ -19,9 +22,9 @@ pub struct QLearning {
 impl QLearning {
     /// Learning law with operator `l` and robustness filter `q` (`None`: no filtering).
     /// `label` describes both for reports.
-    pub fn new(l: TransferOperator, q: Option<ZeroPhase>, label: impl Into<String>) -> Self {
+    pub fn new(l: impl LinearOperator + 'static, q: Option<ZeroPhase>, label: impl Into<String>) -> Self {
         Self {
-            l,
+            l: Arc::new(l),
             q,
             label: label.into(),
             scratch: Vec::new(),
@@ -30,33 +33,81 @@ impl QLearning {
 
     /// P-type law `L = γ q^δ` with `Q` an `order`th-order Butterworth low-pass at `cutoff_hz`
     /// applied forward–backward with MATLAB's padding, as in the paper (eq. 21: γ = 0.9, δ = 5,
-    /// 2nd order, 10 Hz). `cutoff_hz = None` leaves Q out.
+    /// 2nd order, 10 Hz). `q = None` leaves Q out.
     pub fn p_type(gamma: f64, delta: i64, q: Option<(usize, f64)>, fs_hz: f64) -> Result<Self, LearnError> {
         let l = TransferOperator::gain_shift(gamma, delta)?;
-        let (qf, qlabel) = match q {
-            Some((order, cutoff_hz)) => (
-                Some(ZeroPhase::butterworth(
-                    order,
-                    cutoff_hz,
-                    BandType::Low,
-                    fs_hz,
-                    Padding::Matlab,
-                )?),
-                format!("Q = butter({order}, {cutoff_hz} Hz) zero-phase"),
-            ),
-            None => (None, "Q = 1".to_owned()),
-        };
+        let (qf, qlabel) = q_filter(q, fs_hz)?;
         Ok(Self::new(l, qf, format!("u+ = Q(u + {gamma} q^{delta} e), {qlabel}")))
     }
 
+    /// Model-inverse law `L = γ T̂⁻¹` (stable two-sided inversion of the design model `model`,
+    /// see [`StableInverse`]) with the same optional Q. With a perfect model `1 − L T = 1 − γ`
+    /// at every frequency, so the error falls by the factor `|Q(1 − γ)|` each iteration; Q keeps
+    /// model errors at high frequency from breaking eq. 8.
+    pub fn model_inverse(
+        model: &TransferOperator,
+        gamma: f64,
+        q: Option<(usize, f64)>,
+        fs_hz: f64,
+    ) -> Result<Self, LearnError> {
+        if !(gamma.is_finite() && gamma > 0.0 && gamma <= 2.0) {
+            return Err(LearnError::Failed(format!(
+                "model-inverse gain γ = {gamma} must lie in (0, 2]"
+            )));
+        }
+        let inv = Scaled {
+            gain: gamma,
+            op: StableInverse::new(model)?,
+        };
+        let (qf, qlabel) = q_filter(q, fs_hz)?;
+        Ok(Self::new(
+            inv,
+            qf,
+            format!("u+ = Q(u + {gamma} G^-1 e) (stable inverse), {qlabel}"),
+        ))
+    }
+
     /// The learning operator L.
-    pub fn l(&self) -> &TransferOperator {
-        &self.l
+    pub fn l(&self) -> &dyn LinearOperator {
+        self.l.as_ref()
     }
 
     /// The robustness filter Q, if any.
     pub fn q(&self) -> Option<&ZeroPhase> {
         self.q.as_ref()
+    }
+}
+
+fn q_filter(q: Option<(usize, f64)>, fs_hz: f64) -> Result<(Option<ZeroPhase>, String), LearnError> {
+    Ok(match q {
+        Some((order, cutoff_hz)) => (
+            Some(ZeroPhase::butterworth(
+                order,
+                cutoff_hz,
+                BandType::Low,
+                fs_hz,
+                Padding::Matlab,
+            )?),
+            format!("Q = butter({order}, {cutoff_hz} Hz) zero-phase"),
+        ),
+        None => (None, "Q = 1".to_owned()),
+    })
+}
+
+/// `gain · op`.
+#[derive(Debug, Clone)]
+struct Scaled<T> {
+    gain: f64,
+    op: T,
+}
+
+impl<T: LinearOperator> LinearOperator for Scaled<T> {
+    fn apply_into(&self, x: &[f64], y: &mut [f64], scratch: &mut Vec<f64>) {
+        self.op.apply_into(x, y, scratch);
+        y.iter_mut().for_each(|v| *v *= self.gain);
+    }
+    fn response_at(&self, freq_hz: f64, fs_hz: f64) -> ilc_dsp::Complex<f64> {
+        self.op.response_at(freq_hz, fs_hz) * self.gain
     }
 }
 

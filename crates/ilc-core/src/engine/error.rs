@@ -83,6 +83,18 @@ pub enum EngineError {
         /// What went wrong.
         reason: String,
     },
+    /// The learning design fails its convergence criterion (eq. 8) and the run was not forced.
+    #[error(
+        "the learning design violates its convergence criterion: max |Q(1 - L T)| = {max_magnitude:.4} at {argmax_hz:.2} Hz >= {threshold} (force the run to try anyway)"
+    )]
+    UnstableDesign {
+        /// The criterion's maximum.
+        max_magnitude: f64,
+        /// The threshold it had to stay below.
+        threshold: f64,
+        /// Where the maximum is, Hz.
+        argmax_hz: f64,
+    },
     /// An observer (progress, CSV writer…) failed.
     #[error("observer: {0}")]
     Observer(String),

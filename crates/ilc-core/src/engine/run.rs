@@ -2,6 +2,7 @@
 
 use super::checkpoint::{CHECKPOINT_FORMAT, Checkpoint, Fnv};
 use super::{EngineError, IterationView, Observer, RunStart};
+use crate::report::Stability;
 use crate::{
     EngineConfig, Estimator, InputLimits, IterationRecord, LearningFilter, LimitAction, PerChannel, Plant, PlantError,
     Problem, RunResult, Signals, StopReason, TrialCommand, TrialData,
@@ -21,6 +22,7 @@ pub struct Engine {
     initial_input: Option<Signals>,
     checkpoint: Option<PathBuf>,
     resume: bool,
+    stability: Option<Stability>,
 }
 
 impl Engine {
@@ -44,6 +46,7 @@ impl Engine {
             initial_input: None,
             checkpoint: None,
             resume: false,
+            stability: None,
         })
     }
 
@@ -56,6 +59,25 @@ impl Engine {
         input.check_finite().map_err(EngineError::Problem)?;
         self.initial_input = Some(input);
         Ok(self)
+    }
+
+    /// Records the design's convergence criterion (eq. 8) and refuses to run a design that fails
+    /// it, unless `force` (for deliberate experiments with an unstable law).
+    pub fn with_design_check(mut self, stability: Stability, force: bool) -> Result<Self, EngineError> {
+        if !stability.satisfied && !force {
+            return Err(EngineError::UnstableDesign {
+                max_magnitude: stability.max_magnitude,
+                threshold: stability.threshold,
+                argmax_hz: stability.argmax_hz,
+            });
+        }
+        self.stability = Some(stability);
+        Ok(self)
+    }
+
+    /// The design check recorded by [`Engine::with_design_check`].
+    pub fn stability(&self) -> Option<Stability> {
+        self.stability
     }
 
     /// Saves the run state to `path` after every iteration.

@@ -1,0 +1,148 @@
+//! Stable inversion of a transfer operator, for model-inverse ILC.
+//!
+//! A model `H = q^s B(q⁻¹)/A(q⁻¹)` whose numerator has zeros outside the unit circle has no
+//! stable causal inverse, but it has a stable *two-sided* one: the zeros inside the unit circle
+//! become causal poles, those outside become poles of a filter run backwards in time. Between
+//! ILC trials the whole error signal is known, so the non-causal part costs nothing.
+
+use crate::{DspError, LinearOperator, Recursion, TransferOperator};
+use nalgebra::{Complex, DMatrix};
+
+/// Zeros closer to the unit circle than this cannot be inverted stably.
+const UNIT_CIRCLE_MARGIN: f64 = 1e-6;
+
+/// The stable (two-sided) inverse `H⁻¹` of a transfer operator, applied over a finite trial.
+///
+/// `H⁻¹ = q^{−s+m} · A(q⁻¹) / (c · B_in(q⁻¹)) · 1/P(q)`: `B_in` holds the zeros inside the unit
+/// circle (a causal recursion), `P(q) = ∏(1 − q/z_i)` the `m` zeros `z_i` outside it (a recursion
+/// run from the last sample to the first), `c` the remaining constant. Its frequency response is
+/// exactly `1 / H(e^{iω})`. Over a finite trial both recursions start from rest at their own end
+/// of the trial, so the inverse is exact in the interior and approximate within a few time
+/// constants of the edges.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StableInverse {
+    model: TransferOperator,
+    causal: Recursion,
+    anticausal: Option<Recursion>,
+    shift: i64,
+}
+
+impl StableInverse {
+    /// The stable inverse of `model`; refuses a zero numerator or zeros on the unit circle.
+    pub fn new(model: &TransferOperator) -> Result<Self, DspError> {
+        let b = model.b();
+        let lead = b.iter().position(|v| *v != 0.0).ok_or(DspError::NotInvertible {
+            reason: "the numerator is zero".into(),
+        })?;
+        let last = b
+            .iter()
+            .rposition(|v| *v != 0.0)
+            .expect("a non-zero coefficient exists");
+        // Leading zero coefficients are pure delay: q^-lead.
+        let core = &b[lead..=last];
+        let roots = polynomial_roots(core);
+        let mut inside = vec![Complex::new(1.0, 0.0)];
+        let mut outside_rev = vec![Complex::new(1.0, 0.0)];
+        let mut m = 0i64;
+        for z in &roots {
+            let r = z.norm();
+            if (r - 1.0).abs() < UNIT_CIRCLE_MARGIN {
+                return Err(DspError::NotInvertible {
+                    reason: format!("the model has a zero on the unit circle at {:.6}{:+.6}i", z.re, z.im),
+                });
+            }
+            if r < 1.0 {
+                inside = poly_mul(&inside, &[Complex::new(1.0, 0.0), -z]);
+            } else {
+                // 1 − z q⁻¹ = −z q⁻¹ (1 − q/z).
+                outside_rev = poly_mul(&outside_rev, &[Complex::new(1.0, 0.0), -1.0 / z]);
+                m += 1;
+            }
+        }
+        // ∏(−z) over the outside zeros is real: they come in conjugate pairs.
+        let outside_product: Complex<f64> = roots
+            .iter()
+            .filter(|z| z.norm() > 1.0)
+            .fold(Complex::new(1.0, 0.0), |acc, z| acc * -z);
+        let constant = core[0] * outside_product.re;
+        let denominator: Vec<f64> = inside.iter().map(|c| c.re * constant).collect();
+        let causal = Recursion::new(model.a(), &denominator)?;
+        let anticausal = if m > 0 {
+            let p: Vec<f64> = outside_rev.iter().map(|c| c.re).collect();
+            Some(Recursion::new(&[1.0], &p)?)
+        } else {
+            None
+        };
+        Ok(Self {
+            model: model.clone(),
+            causal,
+            anticausal,
+            shift: -model.shift() + lead as i64 + m,
+        })
+    }
+
+    /// The model this inverts.
+    pub fn model(&self) -> &TransferOperator {
+        &self.model
+    }
+
+    /// Number of model zeros outside the unit circle (inverted backwards in time).
+    pub fn non_minimum_phase_zeros(&self) -> usize {
+        self.anticausal.as_ref().map_or(0, |r| r.a().len() - 1)
+    }
+}
+
+impl LinearOperator for StableInverse {
+    fn apply_into(&self, x: &[f64], y: &mut [f64], scratch: &mut Vec<f64>) {
+        assert_eq!(x.len(), y.len(), "apply_into: input and output lengths differ");
+        let n = x.len();
+        scratch.clear();
+        scratch.extend_from_slice(x);
+        let mut c = self.causal.clone();
+        c.reset();
+        c.run_forward(scratch);
+        if let Some(a) = &self.anticausal {
+            let mut a = a.clone();
+            a.reset();
+            a.run_backward(scratch);
+        }
+        for (t, out) in y.iter_mut().enumerate() {
+            let src = t as i64 + self.shift;
+            *out = if (0..n as i64).contains(&src) {
+                scratch[src as usize]
+            } else {
+                0.0
+            };
+        }
+    }
+
+    fn response_at(&self, freq_hz: f64, fs_hz: f64) -> Complex<f64> {
+        1.0 / self.model.response_at(freq_hz, fs_hz)
+    }
+}
+
+/// Roots of `c₀ + c₁ x⁻¹ + … + c_n x⁻ⁿ` in x, i.e. of `c₀ xⁿ + … + c_n` (companion matrix).
+fn polynomial_roots(c: &[f64]) -> Vec<Complex<f64>> {
+    let n = c.len() - 1;
+    if n == 0 {
+        return Vec::new();
+    }
+    let mut comp = DMatrix::zeros(n, n);
+    for j in 0..n {
+        comp[(0, j)] = -c[j + 1] / c[0];
+    }
+    for i in 1..n {
+        comp[(i, i - 1)] = 1.0;
+    }
+    comp.complex_eigenvalues().iter().copied().collect()
+}
+
+fn poly_mul(p: &[Complex<f64>], q: &[Complex<f64>]) -> Vec<Complex<f64>> {
+    let mut out = vec![Complex::new(0.0, 0.0); p.len() + q.len() - 1];
+    for (i, a) in p.iter().enumerate() {
+        for (j, b) in q.iter().enumerate() {
+            out[i + j] += a * b;
+        }
+    }
+    out
+}

@@ -1,0 +1,179 @@
+//! Least-squares model fits: ARX, output error (Steiglitz–McBride), delay scan, fit measure.
+
+use faer::Mat;
+use faer::linalg::solvers::SolveLstsq;
+use ilc_dsp::{DspError, TransferOperator};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Why a fit cannot be made.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum IdentError {
+    /// A parameter is out of range.
+    #[error("identification parameter: {0}")]
+    Parameter(String),
+    /// The data cannot support the fit.
+    #[error("identification data: {0}")]
+    Data(String),
+    /// The fitted model is not a valid operator (e.g. non-finite coefficients).
+    #[error(transparent)]
+    Dsp(#[from] DspError),
+}
+
+/// Model orders: `na` poles, `nb` numerator coefficients, `nk` samples of input delay.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Structure {
+    /// Denominator order (number of `a` coefficients after `a₀ = 1`).
+    pub na: usize,
+    /// Numerator length (≥ 1).
+    pub nb: usize,
+    /// Input delay, samples.
+    pub nk: usize,
+}
+
+/// A fitted model `y = q^-nk B(q⁻¹)/A(q⁻¹) u` and how well it explains the data.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Fit {
+    /// `[1, a₁, …, a_na]`.
+    pub a: Vec<f64>,
+    /// `[b₀, …, b_{nb−1}]` (the coefficient of `q^-nk` first).
+    pub b: Vec<f64>,
+    /// Input delay, samples.
+    pub nk: usize,
+    /// Mean square of the one-step (equation-error) residual.
+    pub loss: f64,
+    /// Simulation fit `100 (1 − ‖y − ŷ‖/‖y − ȳ‖)` % with ŷ the model's response to `u` from rest.
+    pub fit_percent: f64,
+}
+
+impl Fit {
+    /// The model as a transfer operator `q^-nk B/A`.
+    pub fn operator(&self) -> Result<TransferOperator, IdentError> {
+        Ok(TransferOperator::new(&self.b, &self.a, -(self.nk as i64))?)
+    }
+
+    /// Poles of a first-order fit (`−a₁`); `None` for other orders.
+    pub fn first_order_pole(&self) -> Option<f64> {
+        (self.a.len() == 2).then(|| -self.a[1])
+    }
+}
+
+fn check(u: &[f64], y: &[f64], s: Structure) -> Result<usize, IdentError> {
+    if u.len() != y.len() {
+        return Err(IdentError::Data(format!(
+            "input has {} samples, output {}",
+            u.len(),
+            y.len()
+        )));
+    }
+    if let Some(i) = u.iter().chain(y).position(|v| !v.is_finite()) {
+        let (which, at) = if i < u.len() {
+            ("input", i)
+        } else {
+            ("output", i - u.len())
+        };
+        return Err(IdentError::Data(format!("{which} sample {at} is not finite")));
+    }
+    if s.nb == 0 {
+        return Err(IdentError::Parameter("nb must be at least 1".into()));
+    }
+    let start = s.na.max(s.nk + s.nb - 1);
+    let params = s.na + s.nb;
+    if u.len() < start + 2 * params {
+        return Err(IdentError::Data(format!(
+            "{} samples are too few for {params} parameters with delay {}",
+            u.len(),
+            s.nk
+        )));
+    }
+    Ok(start)
+}
+
+/// ARX fit `A(q⁻¹) y = q^-nk B(q⁻¹) u + e` by linear least squares (QR).
+pub fn arx(u: &[f64], y: &[f64], s: Structure) -> Result<Fit, IdentError> {
+    let start = check(u, y, s)?;
+    let rows = u.len() - start;
+    let phi = Mat::<f64>::from_fn(rows, s.na + s.nb, |r, c| {
+        let t = start + r;
+        if c < s.na {
+            -y[t - 1 - c]
+        } else {
+            u[t - s.nk - (c - s.na)]
+        }
+    });
+    let rhs = Mat::<f64>::from_fn(rows, 1, |r, _| y[start + r]);
+    let theta = phi.qr().solve_lstsq(&rhs);
+    if (0..theta.nrows()).any(|i| !theta[(i, 0)].is_finite()) {
+        return Err(IdentError::Data(
+            "the regression is singular: the input does not excite the model".into(),
+        ));
+    }
+    let residual = &phi * &theta - &rhs;
+    let loss = residual.squared_norm_l2() / rows as f64;
+    let mut a = vec![1.0];
+    a.extend((0..s.na).map(|i| theta[(i, 0)]));
+    let b: Vec<f64> = (0..s.nb).map(|i| theta[(s.na + i, 0)]).collect();
+    finish(a, b, s.nk, loss, u, y)
+}
+
+fn finish(a: Vec<f64>, b: Vec<f64>, nk: usize, loss: f64, u: &[f64], y: &[f64]) -> Result<Fit, IdentError> {
+    let mut fit = Fit {
+        a,
+        b,
+        nk,
+        loss,
+        fit_percent: 0.0,
+    };
+    let yhat = fit.operator()?.apply(u);
+    fit.fit_percent = nrmse_fit(y, &yhat);
+    Ok(fit)
+}
+
+/// Output-error fit `y = q^-nk B/F u + e` by Steiglitz–McBride: repeated ARX fits on data
+/// prefiltered by the previous `1/F`, from the ARX estimate, until the coefficients change by
+/// less than 1e-10 (at most `max_iter` passes). Unlike ARX it is unbiased for white output noise.
+pub fn output_error(u: &[f64], y: &[f64], s: Structure, max_iter: usize) -> Result<Fit, IdentError> {
+    let mut fit = arx(u, y, s)?;
+    for _ in 0..max_iter {
+        if fit.a.iter().skip(1).any(|v| !v.is_finite()) {
+            break;
+        }
+        let pre = TransferOperator::new(&[1.0], &fit.a, 0)?;
+        let (uf, yf) = (pre.apply(u), pre.apply(y));
+        let next = arx(&uf, &yf, s)?;
+        let change = next
+            .a
+            .iter()
+            .chain(&next.b)
+            .zip(fit.a.iter().chain(&fit.b))
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        fit = finish(next.a, next.b, s.nk, next.loss, u, y)?;
+        if change < 1e-10 {
+            break;
+        }
+    }
+    Ok(fit)
+}
+
+/// The delay in `0..=max_delay` whose ARX fit with orders `na`, `nb` has the smallest loss.
+pub fn estimate_delay(u: &[f64], y: &[f64], na: usize, nb: usize, max_delay: usize) -> Result<usize, IdentError> {
+    let mut best = (f64::INFINITY, 0);
+    for nk in 0..=max_delay {
+        let f = arx(u, y, Structure { na, nb, nk })?;
+        if f.loss < best.0 {
+            best = (f.loss, nk);
+        }
+    }
+    Ok(best.1)
+}
+
+/// MATLAB's normalised fit `100 (1 − ‖y − ŷ‖ / ‖y − ȳ‖)` %: 100 is perfect, 0 no better than
+/// the mean, negative worse.
+pub fn nrmse_fit(y: &[f64], yhat: &[f64]) -> f64 {
+    let mean = y.iter().sum::<f64>() / y.len().max(1) as f64;
+    let err: f64 = y.iter().zip(yhat).map(|(a, b)| (a - b).powi(2)).sum();
+    let var: f64 = y.iter().map(|a| (a - mean).powi(2)).sum();
+    100.0 * (1.0 - (err / var).sqrt())
+}

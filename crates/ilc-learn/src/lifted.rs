@@ -1,0 +1,73 @@
+//! Finite-trial (lifted) convergence analysis: the counterpart of eq. 8 for one N-sample trial.
+//!
+//! For `u_{k+1} = Q(u_k + L ε_k)` and `ε_k = ε* − T u_k`, the input error obeys
+//! `u_{k+1} − u_∞ = Q(I − L T)(u_k − u_∞)`: if the spectral norm `‖Q(I − L T)‖₂ < 1` the input
+//! converges monotonically in the 2-norm from any start. Eq. 8 is the long-trial limit of this
+//! test; near the trial edges (padding, the zero-filled advance of L) the two can differ, which
+//! is why both are worth checking.
+//!
+//! A zero-phase Q with edge padding (MATLAB's or SciPy's odd reflection) is not a contraction
+//! over a finite trial: for the paper's 2nd-order 10 Hz Q on 400 samples `‖Q‖₂ ≈ 1.65`, so the
+//! paper's case-1 law has `‖Q(I − L T)‖₂ ≈ 1.6` although eq. 8 gives 0.92. It still converges —
+//! the spectral radius is ≈ 0.96 — but not monotonically in the 2-norm from every start: an
+//! input concentrated at the trial edges can grow for some iterations. [`q_learning_radius`]
+//! gives that asymptotic test.
+
+use crate::QLearning;
+use faer::Mat;
+use ilc_core::LearnError;
+use ilc_dsp::{LinearOperator, lifted_from_map, spectral_norm};
+
+/// The lifted matrix `Q(I − L T)` of a Q/L law on the model `t` over `n` samples.
+pub fn q_learning_matrix(law: &QLearning, t: &dyn LinearOperator, n: usize) -> Result<Mat<f64>, LearnError> {
+    let mut q = law.q().cloned();
+    let l = law.l();
+    let (mut tx, mut ltx, mut scratch) = (vec![0.0; n], vec![0.0; n], Vec::new());
+    lifted_from_map(n, |x, y| {
+        t.apply_into(x, &mut tx, &mut scratch);
+        l.apply_into(&tx, &mut ltx, &mut scratch);
+        for ((yi, xi), li) in y.iter_mut().zip(x).zip(&ltx) {
+            *yi = xi - li;
+        }
+        if let Some(q) = &mut q {
+            q.filter_in_place(y)?;
+        }
+        Ok::<(), LearnError>(())
+    })
+}
+
+/// Result of the lifted monotone-convergence check.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LiftedCheck {
+    /// Estimate of `‖Q(I − L T)‖₂` (power iteration: a lower bound that converged to `rel_tol`).
+    pub spectral_norm: f64,
+    /// Whether the power iteration converged.
+    pub converged: bool,
+}
+
+impl LiftedCheck {
+    /// Monotone convergence in the 2-norm: the norm is below 1 and the estimate converged.
+    pub fn monotone(&self) -> bool {
+        self.converged && self.spectral_norm < 1.0
+    }
+}
+
+/// Spectral radius `ρ(Q(I − L T))` over `n` samples (all eigenvalues, O(n³): slow above a few
+/// hundred samples): below 1, the iteration converges from any start, possibly not monotonically.
+pub fn q_learning_radius(law: &QLearning, t: &dyn LinearOperator, n: usize) -> Result<f64, LearnError> {
+    let m = q_learning_matrix(law, t, n)?;
+    let eig = m
+        .eigenvalues()
+        .map_err(|e| LearnError::Failed(format!("eigenvalues of the lifted iteration matrix: {e:?}")))?;
+    Ok(eig.iter().map(|c| c.norm()).fold(0.0, f64::max))
+}
+
+/// `‖Q(I − L T)‖₂` over `n` samples.
+pub fn q_learning_norm(law: &QLearning, t: &dyn LinearOperator, n: usize) -> Result<LiftedCheck, LearnError> {
+    let m = q_learning_matrix(law, t, n)?;
+    let (spectral_norm, converged) = spectral_norm(m.as_ref(), 1e-9, 20_000);
+    Ok(LiftedCheck {
+        spectral_norm,
+        converged,
+    })
+}

@@ -1,0 +1,188 @@
+//! Norm-optimal ILC in the lifted domain.
+
+use faer::linalg::solvers::{Llt, Solve};
+use faer::{Mat, Side};
+use ilc_core::{LearnError, LearningFilter, Signals};
+use ilc_dsp::{TransferOperator, lifted_matrix};
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// Weights of the norm-optimal cost, each a multiple of the identity.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NormOptimalWeights {
+    /// Weight on the predicted error `‖ε_{k+1}‖²` (1/unit² of the error), > 0.
+    pub error: f64,
+    /// Weight on the input size `‖u_{k+1}‖²`, ≥ 0 (> 0 trades accuracy for a smaller input).
+    pub input: f64,
+    /// Weight on the input change `‖u_{k+1} − u_k‖²`, ≥ 0 (larger: slower, more robust learning).
+    pub change: f64,
+}
+
+/// One factorised system: the lifted model over its channels and the Cholesky factor of
+/// `w TᵀT + (s + r) I`.
+#[derive(Debug)]
+struct Factored {
+    t: Mat<f64>,
+    llt: Llt<f64>,
+}
+
+#[derive(Debug, Clone)]
+struct Group {
+    channels: Vec<usize>,
+    system: Arc<Factored>,
+}
+
+/// Norm-optimal ILC: `u_{k+1} = argmin ‖ε_{k+1}‖²_W + ‖u_{k+1}‖²_S + ‖u_{k+1} − u_k‖²_R` with the
+/// predicted error `ε_{k+1} = ε_k − T (u_{k+1} − u_k)` over the lifted model `T`, i.e.
+///
+/// `u_{k+1} = (w TᵀT + s + r)⁻¹ (w Tᵀ(T u_k + ε_k) + r u_k)`.
+///
+/// The matrix is factorised once (Cholesky, faer); each update is two matrix–vector products and
+/// two triangular solves, O(N²) per channel group. Channels are either decoupled (one model per
+/// channel, [`NormOptimal::per_channel`]) or coupled through one MIMO lifted model
+/// ([`NormOptimal::mimo`]). With `s = 0` the error on the model decreases monotonically.
+#[derive(Debug, Clone)]
+pub struct NormOptimal {
+    groups: Vec<Group>,
+    channels: usize,
+    samples: usize,
+    weights: NormOptimalWeights,
+}
+
+impl NormOptimal {
+    /// Decoupled channels: channel i learns through its own SISO model `models[i]` over
+    /// `samples` samples. Identical models share one factorisation.
+    pub fn per_channel(
+        models: &[TransferOperator],
+        samples: usize,
+        weights: NormOptimalWeights,
+    ) -> Result<Self, LearnError> {
+        check_weights(&weights)?;
+        let mut groups: Vec<Group> = Vec::with_capacity(models.len());
+        for (i, m) in models.iter().enumerate() {
+            let shared = models[..i]
+                .iter()
+                .position(|o| o == m)
+                .map(|j| groups[j].system.clone());
+            let system = match shared {
+                Some(s) => s,
+                None => Arc::new(factor(lifted_matrix(m, samples), &weights)?),
+            };
+            groups.push(Group {
+                channels: vec![i],
+                system,
+            });
+        }
+        Ok(Self {
+            groups,
+            channels: models.len(),
+            samples,
+            weights,
+        })
+    }
+
+    /// Coupled channels through one lifted MIMO model `t` of size `(c·N) × (c·N)`, stacked by
+    /// channel: block `(i, j)` maps input channel `j` to error channel `i`.
+    pub fn mimo(t: Mat<f64>, channels: usize, weights: NormOptimalWeights) -> Result<Self, LearnError> {
+        check_weights(&weights)?;
+        if channels == 0 || t.nrows() != t.ncols() || !t.nrows().is_multiple_of(channels) {
+            return Err(LearnError::Failed(format!(
+                "a lifted MIMO model for {channels} channels must be square with a multiple of {channels} rows, got {}×{}",
+                t.nrows(),
+                t.ncols()
+            )));
+        }
+        let samples = t.nrows() / channels;
+        Ok(Self {
+            groups: vec![Group {
+                channels: (0..channels).collect(),
+                system: Arc::new(factor(t, &weights)?),
+            }],
+            channels,
+            samples,
+            weights,
+        })
+    }
+
+    /// Samples per channel the law was built for.
+    pub fn samples(&self) -> usize {
+        self.samples
+    }
+
+    /// The cost weights.
+    pub fn weights(&self) -> NormOptimalWeights {
+        self.weights
+    }
+}
+
+fn check_weights(w: &NormOptimalWeights) -> Result<(), LearnError> {
+    let ok = |v: f64| v.is_finite() && v >= 0.0;
+    if !(ok(w.error) && w.error > 0.0 && ok(w.input) && ok(w.change)) {
+        return Err(LearnError::Failed(format!(
+            "norm-optimal weights must be finite, error > 0, input and change >= 0 (got {w:?})"
+        )));
+    }
+    Ok(())
+}
+
+fn factor(t: Mat<f64>, w: &NormOptimalWeights) -> Result<Factored, LearnError> {
+    let n = t.nrows();
+    let mut m = t.transpose() * &t;
+    m *= faer::Scale(w.error);
+    for i in 0..n {
+        m[(i, i)] += w.input + w.change;
+    }
+    let llt = m.llt(Side::Lower).map_err(|e| {
+        LearnError::Failed(format!(
+            "norm-optimal matrix w TᵀT + s + r is not positive definite ({e:?}): raise input or change weight"
+        ))
+    })?;
+    Ok(Factored { t, llt })
+}
+
+impl LearningFilter for NormOptimal {
+    fn name(&self) -> String {
+        let w = self.weights;
+        format!(
+            "norm-optimal (lifted, N = {}): W = {}, S = {}, R = {}",
+            self.samples, w.error, w.input, w.change
+        )
+    }
+
+    fn update(&mut self, u: &Signals, error: &Signals) -> Result<Signals, LearnError> {
+        u.check_same_layout(error)?;
+        if u.channels().len() != self.channels || u.len() != self.samples {
+            return Err(LearnError::Failed(format!(
+                "norm-optimal law built for {} channels × {} samples, got {} × {}",
+                self.channels,
+                self.samples,
+                u.channels().len(),
+                u.len()
+            )));
+        }
+        let n = self.samples;
+        let w = self.weights;
+        let mut next = u.clone();
+        for g in &self.groups {
+            let rows = g.channels.len() * n;
+            let stack =
+                |s: &Signals| Mat::<f64>::from_fn(rows, 1, |i, _| s.channels()[g.channels[i / n]].values[i % n]);
+            let (uk, ek) = (stack(u), stack(error));
+            let sys = &g.system;
+            let mut y = &sys.t * &uk;
+            y += &ek;
+            let mut rhs = sys.t.transpose() * &y;
+            rhs *= faer::Scale(w.error);
+            rhs += faer::Scale(w.change) * &uk;
+            sys.llt.solve_in_place(rhs.as_mut());
+            for (k, &c) in g.channels.iter().enumerate() {
+                let dst = next.values_mut(c);
+                for (i, v) in dst.iter_mut().enumerate() {
+                    *v = rhs[(k * n + i, 0)];
+                }
+            }
+        }
+        Ok(next)
+    }
+}
