@@ -132,7 +132,7 @@ fn gantry_tau_cart_loops_identify_as_the_papers_gm() {
             excitation: &excitation,
             iteration: 2 * c,
         };
-        let fit = identify(&mut robot, &exp, 1, 1, 10).unwrap();
+        let fit = identify(&mut robot, &exp, None, 1, 1, 10).unwrap();
         let pole = fit.first_order_pole().unwrap();
         assert_eq!(fit.nk, 5, "cart {c}: delay");
         assert!(
@@ -155,7 +155,7 @@ fn gantry_tau_cart_loops_identify_as_the_papers_gm() {
         iteration: 0,
     };
     assert!(
-        identify(&mut robot, &exp, 1, 1, 10)
+        identify(&mut robot, &exp, None, 1, 1, 10)
             .unwrap_err()
             .to_string()
             .contains("start at 0")
@@ -164,5 +164,5 @@ fn gantry_tau_cart_loops_identify_as_the_papers_gm() {
         excitation: &step[..10],
         ..exp.clone()
     };
-    assert!(identify(&mut robot, &short, 1, 1, 10).is_err());
+    assert!(identify(&mut robot, &short, None, 1, 1, 10).is_err());
 }

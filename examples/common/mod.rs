@@ -17,3 +17,33 @@ pub fn parse_args(default_out: &str) -> Result<(PathBuf, u64), String> {
     }
     Ok((out, seed))
 }
+
+/// Runs one Gantry-Tau case into `dir`, prints its design and table, writes its plots.
+#[allow(dead_code)] // not every example runs a case
+pub fn run_gantry_case(
+    spec: &gantry_tau::cases::CaseSpec,
+    dir: &std::path::Path,
+) -> Result<gantry_tau::cases::CaseRun, Box<dyn std::error::Error>> {
+    use gantry_tau::cases::{run_case, table, write_plots};
+    let run = run_case(spec, dir, false)?;
+    let d = &run.design;
+    println!("\n== {} ==", spec.label);
+    println!("estimator: {}\nlearning:  {}", d.estimator, d.learning);
+    for (i, ch) in d.identified.channels.iter().enumerate() {
+        let m = &d.identified.models[i];
+        println!(
+            "  {ch}: identified order {} delay {} (cross-validated fit {:.1} %)",
+            m.a().len() - 1,
+            -m.shift(),
+            d.identified.fit_percent[i]
+        );
+    }
+    println!(
+        "eq. 8 on independent data: max |Q(1 - L T)| = {:.3} at {:.1} Hz (< {}: {})",
+        d.stability.max_magnitude, d.stability.argmax_hz, d.stability.threshold, d.stability.satisfied
+    );
+    print!("{}", table(&run));
+    let plots = write_plots(&run, dir)?;
+    println!("report: {}; plots: {}", dir.join("report.json").display(), plots.len());
+    Ok(run)
+}

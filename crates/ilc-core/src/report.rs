@@ -18,12 +18,25 @@ pub struct ReportError {
 }
 
 impl ReportError {
-    fn at(path: &Path, e: impl std::fmt::Display) -> Self {
+    /// An error about `path`.
+    pub fn at(path: &Path, e: impl std::fmt::Display) -> Self {
         Self {
             path: path.to_owned(),
             reason: e.to_string(),
         }
     }
+}
+
+/// Writes `value` as pretty JSON to `path` atomically (a temporary file renamed into place, so
+/// a crash never leaves half a file), creating the parent folder.
+pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), ReportError> {
+    if let Some(parent) = path.parent() {
+        std::fs::create_dir_all(parent).map_err(|e| ReportError::at(parent, e))?;
+    }
+    let json = serde_json::to_string_pretty(value).map_err(|e| ReportError::at(path, e))?;
+    let tmp = path.with_extension("json.tmp");
+    std::fs::write(&tmp, json).map_err(|e| ReportError::at(&tmp, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| ReportError::at(path, e))
 }
 
 /// The eq. 8 criterion as reported: `max_ω |Q(1 − L(Fu + Fy Tuy))|` and whether it is below
@@ -206,6 +219,36 @@ pub fn write_signals_csv(path: &Path, groups: &[(&str, &Signals)]) -> Result<(),
         w.write_record(&row).map_err(|e| ReportError::at(path, e))?;
     }
     w.flush().map_err(|e| ReportError::at(path, e))
+}
+
+/// Reads the named columns (full header text, e.g. `truth.x [m]`) of a CSV written by
+/// [`write_signals_csv`]; errors name the file, the missing column or the bad line.
+pub fn read_csv_columns(path: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>, ReportError> {
+    let mut r = csv::Reader::from_path(path).map_err(|e| ReportError::at(path, e))?;
+    let header = r.headers().map_err(|e| ReportError::at(path, e))?.clone();
+    let idx: Vec<usize> = names
+        .iter()
+        .map(|n| {
+            header
+                .iter()
+                .position(|h| h == *n)
+                .ok_or_else(|| ReportError::at(path, format!("no column `{n}`")))
+        })
+        .collect::<Result<_, _>>()?;
+    let mut cols = vec![Vec::new(); names.len()];
+    for (line, rec) in r.records().enumerate() {
+        let rec = rec.map_err(|e| ReportError::at(path, e))?;
+        for (c, &i) in idx.iter().enumerate() {
+            let v: f64 = rec
+                .get(i)
+                .unwrap_or("")
+                .trim()
+                .parse()
+                .map_err(|e| ReportError::at(path, format!("line {}: column `{}`: {e}", line + 2, names[c])))?;
+            cols[c].push(v);
+        }
+    }
+    Ok(cols)
 }
 
 /// Observer writing `DIR/signals/iter_K.csv` after each iteration: `r`, `u`, `zhat`, `eps`,

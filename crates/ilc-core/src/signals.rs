@@ -263,6 +263,20 @@ impl Signals {
         Self::new(self.sample_time_s, channels)
     }
 
+    /// Samples `range` of every channel (a window of the trial; `range` within `0..len`,
+    /// non-empty).
+    pub fn slice(&self, range: std::ops::Range<usize>) -> Result<Self, SignalError> {
+        let channels = self
+            .channels
+            .iter()
+            .map(|c| {
+                let values = c.values.get(range.clone()).map(<[f64]>::to_vec).unwrap_or_default();
+                Channel::new(c.name.clone(), c.unit.clone(), values)
+            })
+            .collect();
+        Self::new(self.sample_time_s, channels)
+    }
+
     /// Errors on the first NaN or infinite sample.
     pub fn check_finite(&self) -> Result<(), SignalError> {
         for c in &self.channels {

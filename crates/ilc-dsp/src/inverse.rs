@@ -121,9 +121,10 @@ impl LinearOperator for StableInverse {
     }
 }
 
-/// Roots of `c₀ + c₁ x⁻¹ + … + c_n x⁻ⁿ` in x, i.e. of `c₀ xⁿ + … + c_n` (companion matrix).
-fn polynomial_roots(c: &[f64]) -> Vec<Complex<f64>> {
-    let n = c.len() - 1;
+/// Roots in z of `c₀ + c₁ z⁻¹ + … + c_n z⁻ⁿ` (the zeros or poles of a transfer operator),
+/// i.e. of `c₀ zⁿ + … + c_n`, from the eigenvalues of the companion matrix. `c₀ ≠ 0`.
+pub fn polynomial_roots(c: &[f64]) -> Vec<Complex<f64>> {
+    let n = c.len().saturating_sub(1);
     if n == 0 {
         return Vec::new();
     }
@@ -135,6 +136,18 @@ fn polynomial_roots(c: &[f64]) -> Vec<Complex<f64>> {
         comp[(i, i - 1)] = 1.0;
     }
     comp.complex_eigenvalues().iter().copied().collect()
+}
+
+/// The coefficients `[1, c₁, …]` in z⁻¹ of `∏ (1 − r_i z⁻¹)` for roots closed under conjugation.
+pub fn polynomial_from_roots(roots: &[Complex<f64>]) -> Vec<f64> {
+    roots
+        .iter()
+        .fold(vec![Complex::new(1.0, 0.0)], |p, r| {
+            poly_mul(&p, &[Complex::new(1.0, 0.0), -r])
+        })
+        .iter()
+        .map(|c| c.re)
+        .collect()
 }
 
 fn poly_mul(p: &[Complex<f64>], q: &[Complex<f64>]) -> Vec<Complex<f64>> {

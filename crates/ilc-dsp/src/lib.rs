@@ -27,7 +27,7 @@ mod zero_phase;
 
 pub use butter::{BandType, butter};
 pub use error::DspError;
-pub use inverse::StableInverse;
+pub use inverse::{StableInverse, polynomial_from_roots, polynomial_roots};
 pub use lfilter::{Recursion, lfilter, lfilter_with_state, lfilter_zi};
 pub use lifted::{lifted_from_map, lifted_matrix, lifted_operator, spectral_norm};
 pub use nalgebra::Complex;

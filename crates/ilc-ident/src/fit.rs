@@ -2,7 +2,7 @@
 
 use faer::Mat;
 use faer::linalg::solvers::SolveLstsq;
-use ilc_dsp::{DspError, TransferOperator};
+use ilc_dsp::{DspError, TransferOperator, polynomial_from_roots, polynomial_roots};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -136,10 +136,9 @@ fn finish(a: Vec<f64>, b: Vec<f64>, nk: usize, loss: f64, u: &[f64], y: &[f64]) 
 pub fn output_error(u: &[f64], y: &[f64], s: Structure, max_iter: usize) -> Result<Fit, IdentError> {
     let mut fit = arx(u, y, s)?;
     for _ in 0..max_iter {
-        if fit.a.iter().skip(1).any(|v| !v.is_finite()) {
-            break;
-        }
-        let pre = TransferOperator::new(&[1.0], &fit.a, 0)?;
+        // The prefilter 1/F must be stable: reflect poles outside the unit circle inside (same
+        // magnitude response up to a gain; the next pass re-fits the numerator).
+        let pre = TransferOperator::new(&[1.0], &stabilised(&fit.a), 0)?;
         let (uf, yf) = (pre.apply(u), pre.apply(y));
         let next = arx(&uf, &yf, s)?;
         let change = next
@@ -149,12 +148,28 @@ pub fn output_error(u: &[f64], y: &[f64], s: Structure, max_iter: usize) -> Resu
             .zip(fit.a.iter().chain(&fit.b))
             .map(|(x, y)| (x - y).abs())
             .fold(0.0, f64::max);
+        if next.a.iter().chain(&next.b).any(|v| !v.is_finite()) {
+            break;
+        }
         fit = finish(next.a, next.b, s.nk, next.loss, u, y)?;
         if change < 1e-10 {
             break;
         }
     }
     Ok(fit)
+}
+
+/// `a` with every root outside the unit circle replaced by its reciprocal conjugate.
+fn stabilised(a: &[f64]) -> Vec<f64> {
+    let roots = polynomial_roots(a);
+    if roots.iter().all(|r| r.norm() < 1.0) {
+        return a.to_vec();
+    }
+    let inside: Vec<_> = roots
+        .iter()
+        .map(|r| if r.norm() < 1.0 { *r } else { 1.0 / r.conj() })
+        .collect();
+    polynomial_from_roots(&inside)
 }
 
 /// The delay in `0..=max_delay` whose ARX fit with orders `na`, `nb` has the smallest loss.

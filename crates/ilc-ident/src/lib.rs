@@ -6,6 +6,8 @@
 //! - [`output_error`]: `y = q^-nk B/F u + e` by Steiglitz–McBride iterations from the ARX fit.
 //! - [`estimate_delay`]: the input delay that minimises the ARX residual.
 //! - [`identify`]: run a baseline and a PRBS trial on any `Plant` and fit the loop between them.
+//! - [`welch_response`]: the non-parametric frequency response (Welch H1) with coherence, to
+//!   check a design against data rather than against a model.
 //! - [`nrmse_fit`]: MATLAB's fit measure `100 (1 − ‖y − ŷ‖ / ‖y − ȳ‖)` %.
 //!
 //! ```
@@ -22,7 +24,9 @@
 mod experiment;
 mod fit;
 mod prbs;
+mod spectral;
 
-pub use experiment::{Experiment, identify};
+pub use experiment::{Experiment, identify, record, select_model};
 pub use fit::{Fit, IdentError, Structure, arx, estimate_delay, nrmse_fit, output_error};
 pub use prbs::prbs;
+pub use spectral::{FrequencyResponse, welch_response};

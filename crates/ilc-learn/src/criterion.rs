@@ -96,6 +96,29 @@ impl Criterion {
         }
     }
 
+    /// Eq. 8 for norm-optimal ILC in its long-trial (frequency-domain) form: with `Tᵀ ↔ T̂*`
+    /// the update is `Q(u + L ε)` with `Q = (w|T̂|² + r)/(w|T̂|² + s + r)` and
+    /// `L = w T̂*/(w|T̂|² + r)`, evaluated against the responses `t` of the system it runs on
+    /// (`t = design` for the nominal check, an independent identification for robustness).
+    ///
+    /// # Panics
+    /// If the slices differ in length (a caller bug).
+    #[track_caller]
+    pub fn norm_optimal(
+        freq_hz: &[f64],
+        weights: crate::NormOptimalWeights,
+        design: &[Complex<f64>],
+        t: &[Complex<f64>],
+    ) -> Self {
+        let (w, s, r) = (weights.error, weights.input, weights.change);
+        let q: Vec<Complex<f64>> = design
+            .iter()
+            .map(|d| Complex::new((w * d.norm_sqr() + r) / (w * d.norm_sqr() + s + r), 0.0))
+            .collect();
+        let l: Vec<Complex<f64>> = design.iter().map(|d| d.conj() * w / (w * d.norm_sqr() + r)).collect();
+        Self::from_responses(freq_hz, &q, &l, t)
+    }
+
     /// Largest magnitude and the frequency (Hz) where it occurs.
     pub fn max(&self) -> (f64, f64) {
         self.magnitude.iter().zip(&self.freq_hz).fold(

@@ -13,7 +13,8 @@ use std::sync::Arc;
 /// trial, [`crate::lifted::q_learning_norm`].
 #[derive(Debug, Clone)]
 pub struct QLearning {
-    l: Arc<dyn LinearOperator>,
+    /// One operator for every channel, or one per channel.
+    l: Vec<Arc<dyn LinearOperator>>,
     q: Option<ZeroPhase>,
     label: String,
     scratch: Vec<f64>,
@@ -24,7 +25,17 @@ impl QLearning {
     /// `label` describes both for reports.
     pub fn new(l: impl LinearOperator + 'static, q: Option<ZeroPhase>, label: impl Into<String>) -> Self {
         Self {
-            l: Arc::new(l),
+            l: vec![Arc::new(l)],
+            q,
+            label: label.into(),
+            scratch: Vec::new(),
+        }
+    }
+
+    /// One operator per channel (channel i learns through `ls[i]`), the same Q for all.
+    pub fn per_channel(ls: Vec<Arc<dyn LinearOperator>>, q: Option<ZeroPhase>, label: impl Into<String>) -> Self {
+        Self {
+            l: ls,
             q,
             label: label.into(),
             scratch: Vec::new(),
@@ -67,9 +78,34 @@ impl QLearning {
         ))
     }
 
-    /// The learning operator L.
+    /// [`QLearning::model_inverse`] with one design model per channel.
+    pub fn model_inverse_per_channel(
+        models: &[TransferOperator],
+        gamma: f64,
+        q: Option<(usize, f64)>,
+        fs_hz: f64,
+    ) -> Result<Self, LearnError> {
+        let mut ls: Vec<Arc<dyn LinearOperator>> = Vec::with_capacity(models.len());
+        for m in models {
+            let one = Self::model_inverse(m, gamma, None, fs_hz)?;
+            ls.extend(one.l);
+        }
+        let (qf, qlabel) = q_filter(q, fs_hz)?;
+        Ok(Self::per_channel(
+            ls,
+            qf,
+            format!("u+ = Q(u + {gamma} G_i^-1 e) (stable inverse per channel), {qlabel}"),
+        ))
+    }
+
+    /// The learning operator L (of channel 0 when they differ).
     pub fn l(&self) -> &dyn LinearOperator {
-        self.l.as_ref()
+        self.l[0].as_ref()
+    }
+
+    /// The learning operator of channel `i`.
+    pub fn l_for(&self, i: usize) -> &dyn LinearOperator {
+        self.l[if self.l.len() == 1 { 0 } else { i }].as_ref()
     }
 
     /// The robustness filter Q, if any.
@@ -118,10 +154,18 @@ impl LearningFilter for QLearning {
 
     fn update(&mut self, u: &Signals, error: &Signals) -> Result<Signals, LearnError> {
         u.check_same_layout(error)?;
+        if self.l.len() > 1 && self.l.len() != u.channels().len() {
+            return Err(LearnError::Failed(format!(
+                "law has operators for {} channels, the input has {}",
+                self.l.len(),
+                u.channels().len()
+            )));
+        }
         let mut next = u.clone();
         let mut le = vec![0.0; u.len()];
         for (i, e) in error.channels().iter().enumerate() {
-            self.l.apply_into(&e.values, &mut le, &mut self.scratch);
+            let l = &self.l[if self.l.len() == 1 { 0 } else { i }];
+            l.apply_into(&e.values, &mut le, &mut self.scratch);
             let v = next.values_mut(i);
             for (vi, d) in v.iter_mut().zip(&le) {
                 *vi += d;

@@ -5,7 +5,10 @@
 //! - [`GantryTauConfig`]: every parameter, from `gantry_tau.toml`.
 //! - [`GantryTauSim`]: the simulated flexible robot, a [`ilc_core::Plant`].
 //! - [`path`]: the paper's test path, a circle, paths from CSV.
+//! - [`cases`]: the paper's three experiments and their variants, one code path for examples
+//!   and the command line.
 
+pub mod cases;
 mod check;
 mod config;
 mod kinematics;

@@ -333,17 +333,20 @@ impl Plant for GantryTauSim {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(self.seed, cmd.iteration));
         let mut gauss = move || -> f64 { StandardNormal.sample(&mut rng) };
 
-        // Servo loops from rest at the first reference, plus a slow non-repeatable disturbance:
+        // Servo loops from rest where the robot stands: the first sample of the reference path
+        // without the ILC input (an input at sample 0 acts through the loop, it cannot move the
+        // robot before the trial starts). Plus a slow non-repeatable disturbance:
         // white noise through two first-order low-passes (a smooth drift whose acceleration is
         // negligible next to the accelerometer noise), scaled to the configured σ and started
         // in steady state by a warm-up.
         let p = (-2.0 * PI * cfg.servo.disturbance_cutoff_hz * ts).exp();
         let gain = cfg.servo.disturbance_std_rad / ((1.0 - p).powi(2) * (1.0 + p * p) / (1.0 - p * p).powi(3)).sqrt();
         let warm_up = (5.0 / (1.0 - p)).ceil() as usize;
+        let start = self.motor_reference(&cmd.reference.slice(0..1)?)?;
         let mut theta = Vec::with_capacity(3);
         for (c, op) in self.loops.iter().enumerate() {
             let r = &rm.channels()[c].values;
-            let r0 = r[0];
+            let r0 = start.channels()[c].values[0];
             let rel: Vec<f64> = r.iter().map(|v| v - r0).collect();
             let mut th = op.apply(&rel);
             let (mut d1, mut d2) = (0.0, 0.0);

@@ -1,0 +1,730 @@
+//! The paper's three experiments (section 5) on the simulated Gantry-Tau, and the variants that
+//! go beyond it, as one code path shared by the examples and the command line.
+//!
+//! Each case: build the problem (path, injection point, target), the estimator, identify the
+//! design model on the plant with PRBS trials, design the learning law and check eq. 8 on an
+//! *independent* identification (cross-validated, so a law cannot pass on its own model only),
+//! then run the iterations through the one engine.
+
+use crate::{GantryTauSim, MOTOR_CHANNELS, path};
+use ilc_core::report::{Report, RunLabels, Stability};
+use ilc_core::*;
+use ilc_dsp::{Complex, TransferOperator, frequency_grid};
+use ilc_estimate::{
+    AxisChannels, AxisMode, ComplementaryFilter, KalmanAxis, ToolKalman, ToolKalmanParams, tune_cutoff,
+};
+use ilc_ident::{Experiment, FrequencyResponse, IdentError, record, select_model, welch_response};
+use ilc_learn::{Criterion, NormOptimal, NormOptimalWeights, QLearning};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use thiserror::Error;
+
+/// Which of the paper's experiments (Table 3 columns).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Case {
+    /// ILC on the motor angle references, `ε = rm − θm` (three SISO loops).
+    Case1,
+    /// ILC on the tool reference, `ε = r − ẑ` with ẑ estimated (accelerometer + motors).
+    Case2,
+    /// ILC on the tool reference, `ε = r − z` with z measured (length gauges).
+    Case3,
+}
+
+/// The estimator that produces the controlled variable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EstimatorChoice {
+    /// The measured motor angles themselves (case 1).
+    MotorAngles,
+    /// The paper's complementary filter (eq. 10), cutoff tuned on a separate trial.
+    Complementary,
+    /// Kalman filter + RTS smoother with each axis's dominant structural mode.
+    Rts,
+    /// The length gauges (case 3).
+    Gauges,
+}
+
+/// The learning law.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", tag = "kind", deny_unknown_fields)]
+pub enum LawChoice {
+    /// The paper's `Q(u + γ q^δ ε)` (eq. 21); δ = the identified delay when `delta` is `None`.
+    PType {
+        /// γ.
+        gamma: f64,
+        /// δ, samples.
+        delta: Option<i64>,
+        /// Q cutoff, Hz; `None`: the highest candidate that passes eq. 8.
+        q_cutoff_hz: Option<f64>,
+    },
+    /// `Q(u + γ Ĝ⁻¹ ε)` with the stable inverse of the identified model per channel.
+    ModelInverse {
+        /// γ.
+        gamma: f64,
+        /// Q cutoff, Hz; `None`: the highest candidate that passes eq. 8.
+        q_cutoff_hz: Option<f64>,
+    },
+    /// Lifted norm-optimal ILC on the identified model per channel.
+    NormOptimal {
+        /// Cost weights (error weight 1 means metres² or rad²).
+        weights: NormOptimalWeights,
+    },
+}
+
+/// Everything that defines one run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CaseSpec {
+    /// Which experiment.
+    pub case: Case,
+    /// Estimator of the controlled variable.
+    pub estimator: EstimatorChoice,
+    /// Learning law.
+    pub law: LawChoice,
+    /// Seed of the robot's noise (trial k uses `trial_seed(seed, k)`).
+    pub seed: u64,
+    /// Iterations after trial 0 (the paper: 10).
+    pub iterations: usize,
+    /// eq. 8 must stay below this on the validation model (paper eq. 22: 0.95).
+    pub threshold: f64,
+    /// Run even when the design fails eq. 8.
+    pub force: bool,
+    /// A name for reports (`case1`, `case2-rts`, …).
+    pub label: String,
+}
+
+/// Q cutoff candidates (Hz) scanned from high to low: the paper learns up to ≈ 30 Hz.
+pub const Q_CUTOFFS_HZ: [f64; 10] = [30.0, 25.0, 20.0, 15.0, 12.0, 10.0, 8.0, 6.0, 4.0, 2.0];
+
+impl CaseSpec {
+    /// The shipped design of a case: case 1 with the model-inverse law on the identified cart
+    /// loops (Q 10 Hz as the paper), cases 2 and 3 with the model-inverse law on the identified
+    /// map from the tool reference to the estimate / the gauges, Q the highest that passes.
+    pub fn shipped(case: Case, seed: u64) -> Self {
+        let (estimator, law) = match case {
+            Case::Case1 => (
+                EstimatorChoice::MotorAngles,
+                LawChoice::ModelInverse {
+                    gamma: 0.9,
+                    q_cutoff_hz: Some(10.0),
+                },
+            ),
+            Case::Case2 => (
+                EstimatorChoice::Complementary,
+                LawChoice::ModelInverse {
+                    gamma: 0.9,
+                    q_cutoff_hz: None,
+                },
+            ),
+            Case::Case3 => (
+                EstimatorChoice::Gauges,
+                LawChoice::ModelInverse {
+                    gamma: 0.9,
+                    q_cutoff_hz: None,
+                },
+            ),
+        };
+        Self {
+            case,
+            estimator,
+            law,
+            seed,
+            iterations: 10,
+            threshold: 0.95,
+            force: false,
+            label: format!("{case:?}").to_lowercase(),
+        }
+    }
+
+    /// The paper's exact law (eq. 21: γ = 0.9, δ = 5, Q = 2nd-order Butterworth 10 Hz).
+    pub fn paper_p_type(case: Case, seed: u64) -> Self {
+        Self {
+            law: LawChoice::PType {
+                gamma: 0.9,
+                delta: Some(5),
+                q_cutoff_hz: Some(10.0),
+            },
+            label: format!("{}-paper-p-type", format!("{case:?}").to_lowercase()),
+            ..Self::shipped(case, seed)
+        }
+    }
+}
+
+/// Why a case cannot run.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum CaseError {
+    /// A plant refused a trial or the path.
+    #[error("{0}")]
+    Plant(#[from] PlantError),
+    /// The engine stopped with an error (including an unstable design).
+    #[error("{0}")]
+    Engine(#[from] EngineError),
+    /// Identification failed.
+    #[error("identification: {0}")]
+    Ident(#[from] IdentError),
+    /// The law could not be built.
+    #[error("learning law: {0}")]
+    Learn(#[from] LearnError),
+    /// The estimator could not be built or tuned.
+    #[error("estimator: {0}")]
+    Estimate(#[from] EstimateError),
+    /// Signals did not fit together.
+    #[error("{0}")]
+    Signal(#[from] SignalError),
+    /// The combination is not meaningful.
+    #[error("{0}")]
+    Spec(String),
+    /// No Q cutoff candidate passes eq. 8.
+    #[error("no Q cutoff in {candidates:?} Hz keeps eq. 8 below {threshold} (best {best:.3}); lower γ or force")]
+    NoStableQ {
+        /// The candidates tried.
+        candidates: Vec<f64>,
+        /// The threshold.
+        threshold: f64,
+        /// Smallest maximum found.
+        best: f64,
+    },
+    /// Writing outputs failed.
+    #[error("{0}")]
+    Report(#[from] ilc_core::report::ReportError),
+}
+
+/// The identified models of one case, per learning channel.
+#[derive(Debug, Clone, Serialize)]
+pub struct Identified {
+    /// Learning channel names.
+    pub channels: Vec<String>,
+    /// Design model per channel (fitted on the first PRBS trial pair).
+    pub models: Vec<TransferOperator>,
+    /// Validation model per channel (independent trial pair, other PRBS seed).
+    pub validation: Vec<TransferOperator>,
+    /// Cross-validated simulation fit of each design model, %.
+    pub fit_percent: Vec<f64>,
+    /// Non-parametric response (Welch H1) of the validation trials, on [`design_grid`].
+    pub measured: Vec<FrequencyResponse>,
+}
+
+/// Coherence above which the measured response replaces the model in the eq. 8 check.
+pub const MIN_COHERENCE: f64 = 0.5;
+
+/// The frequency grid of the designs (Hz): 1000 points from 0 to Nyquist.
+pub fn design_grid() -> Vec<f64> {
+    frequency_grid(1000, FS)
+}
+
+/// The design that ran: the law's name, its eq. 8 curve per channel, the check summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct Design {
+    /// The law as reported.
+    pub learning: String,
+    /// The estimator as reported.
+    pub estimator: String,
+    /// eq. 8 on the validation model, per channel.
+    pub criteria: Vec<(String, Criterion)>,
+    /// The worst channel's summary.
+    pub stability: Stability,
+    /// The Q cutoff used, Hz (None: no Q).
+    pub q_cutoff_hz: Option<f64>,
+    /// The identification behind the design.
+    pub identified: Identified,
+}
+
+/// A finished case.
+#[derive(Debug, Clone)]
+pub struct CaseRun {
+    /// The spec that ran.
+    pub spec: CaseSpec,
+    /// The design.
+    pub design: Design,
+    /// The problem (reference, target).
+    pub problem: Problem,
+    /// Engine records.
+    pub result: RunResult,
+    /// The report (also written to `out/report.json`).
+    pub report: Report,
+}
+
+const FS: f64 = 250.0;
+
+fn learning_channels(case: Case) -> Vec<String> {
+    match case {
+        Case::Case1 => MOTOR_CHANNELS.iter().map(|s| s.to_string()).collect(),
+        Case::Case2 | Case::Case3 => vec!["x".into(), "y".into()],
+    }
+}
+
+/// The dominant mode per axis from the hammer tests (paper Table 2): X 10.5 Hz, Y 11.6 Hz, with
+/// the mode's participation along the axis as coupling.
+pub fn rts_axes() -> Vec<KalmanAxis> {
+    let modes = [(10.5, 0.04, 0.12), (11.6, 0.045, 1.47)];
+    AxisChannels::xy()
+        .into_iter()
+        .zip(modes)
+        .map(|(c, (f, z, k))| KalmanAxis {
+            channels: c,
+            mode: Some(AxisMode {
+                frequency_hz: f,
+                damping: z,
+                coupling: k,
+            }),
+        })
+        .collect()
+}
+
+/// Builds the estimator; the complementary filter's cutoff is tuned (as the paper did) on a
+/// trial of a separate tuning robot (seed + 1000) so the run itself never sees the truth.
+pub fn build_estimator(
+    choice: EstimatorChoice,
+    seed: u64,
+    reference: &Signals,
+) -> Result<Box<dyn Estimator>, CaseError> {
+    Ok(match choice {
+        EstimatorChoice::MotorAngles => Box::new(MeasuredChannels::same_names(MOTOR_CHANNELS)),
+        EstimatorChoice::Gauges => Box::new(MeasuredChannels::new([("x", "gauge_x"), ("y", "gauge_y")])),
+        EstimatorChoice::Rts => Box::new(ToolKalman::new(rts_axes(), ToolKalmanParams::default())?),
+        EstimatorChoice::Complementary => {
+            let mut tuner = GantryTauSim::default_robot(seed.wrapping_add(1000));
+            let cmd = TrialCommand {
+                iteration: 0,
+                input: reference.select(&["x", "y"])?.zeros_like(),
+                reference: reference.clone(),
+                injection: InjectionPoint::ToolReference,
+            };
+            let data = tuner.run_trial(&cmd)?;
+            let truth = data
+                .truth
+                .as_ref()
+                .ok_or_else(|| CaseError::Spec("tuning needs a simulated truth".into()))?;
+            let candidates: Vec<f64> = (1..=60).map(|i| 0.5 * i as f64).collect();
+            let axes = AxisChannels::xy();
+            let (cutoff, _) = tune_cutoff(&axes, 2, &candidates, &cmd, &data.measured, truth)?;
+            Box::new(ComplementaryFilter::new(axes, 2, cutoff, FS)?)
+        }
+    })
+}
+
+/// Identifies the map from each learning channel's input to its controlled variable (through
+/// the estimator) with PRBS trials at the home point: one pair for the design model, one
+/// independent pair (other PRBS seed, other noise) for validation.
+pub fn identify_case(
+    robot: &mut GantryTauSim,
+    case: Case,
+    estimator: &mut dyn Estimator,
+) -> Result<Identified, CaseError> {
+    let home = robot.config().limits.home;
+    let n = 2000;
+    let rest = |v: f64| vec![v; n];
+    let reference = Signals::new(
+        robot.config().sample_time_s,
+        vec![
+            Channel::new("x", "m", rest(home[0])),
+            Channel::new("y", "m", rest(home[1])),
+            Channel::new("z", "m", rest(home[2])),
+        ],
+    )?;
+    let (injection, layout, amplitude, orders): (_, _, _, &[(usize, usize)]) = match case {
+        // ±0.4 rad of motor = ±2 mm of cart; the cart loops are first order.
+        Case::Case1 => (
+            InjectionPoint::MotorReference,
+            robot.motor_reference(&reference)?,
+            0.4,
+            &[(1, 1), (2, 2)],
+        ),
+        // ±2 mm of tool reference; the structure adds resonances, so higher orders compete.
+        Case::Case2 | Case::Case3 => (
+            InjectionPoint::ToolReference,
+            reference.select(&["x", "y"])?.zeros_like(),
+            0.002,
+            &[(1, 1), (2, 2), (3, 3), (4, 4), (5, 5), (6, 6)],
+        ),
+    };
+    let channels = learning_channels(case);
+    let excitation = |seed: u64| -> Result<Vec<f64>, CaseError> {
+        let mut e = vec![0.0; 50];
+        e.extend(ilc_ident::prbs(10, 2, amplitude, seed)?);
+        e.truncate(n);
+        Ok(e)
+    };
+    let (fit_exc, val_exc) = (excitation(3)?, excitation(77)?);
+    let mut out = Identified {
+        channels: channels.clone(),
+        models: Vec::new(),
+        validation: Vec::new(),
+        fit_percent: Vec::new(),
+        measured: Vec::new(),
+    };
+    for (c, name) in channels.iter().enumerate() {
+        let fit_exp = Experiment {
+            reference: &reference,
+            input_layout: &layout,
+            injection,
+            input: name,
+            output: name,
+            excitation: &fit_exc,
+            // Identification trials use iteration numbers far from the run's 0..=iterations.
+            iteration: 10_000 + 4 * c,
+        };
+        let val_exp = Experiment {
+            excitation: &val_exc,
+            iteration: 10_002 + 4 * c,
+            ..fit_exp.clone()
+        };
+        let y_fit = record(robot, &fit_exp, Some(&mut *estimator))?;
+        let y_val = record(robot, &val_exp, Some(&mut *estimator))?;
+        let (model, score) = select_model((&fit_exc, &y_fit), (&val_exc, &y_val), orders, 12)?;
+        let (validation, _) = select_model((&val_exc, &y_val), (&fit_exc, &y_fit), orders, 12)?;
+        out.models.push(model.operator()?);
+        out.validation.push(validation.operator()?);
+        out.fit_percent.push(score);
+        out.measured
+            .push(welch_response(&val_exc, &y_val, 512, &design_grid(), FS)?);
+    }
+    Ok(out)
+}
+
+fn worst(criteria: &[(String, Criterion)], threshold: f64) -> Stability {
+    criteria
+        .iter()
+        .map(|(_, c)| c.stability(threshold))
+        .fold(None, |acc: Option<Stability>, s| match acc {
+            Some(a) if a.max_magnitude >= s.max_magnitude => Some(a),
+            _ => Some(s),
+        })
+        .expect("at least one channel")
+}
+
+/// A designed law, its eq. 8 curve per channel, and the Q cutoff it uses (Hz).
+pub type DesignedLaw = (Box<dyn LearningFilter>, Vec<(String, Criterion)>, Option<f64>);
+
+/// Designs the learning law on the identified models and evaluates eq. 8 on the validation
+/// models. With `q_cutoff_hz = None` the highest cutoff in [`Q_CUTOFFS_HZ`] that passes is used.
+pub fn design_law(
+    law: LawChoice,
+    identified: &Identified,
+    samples: usize,
+    threshold: f64,
+) -> Result<DesignedLaw, CaseError> {
+    let grid = design_grid();
+    let names = &identified.channels;
+    // The system the law will meet: the measured response where the data are coherent, the
+    // independently identified model elsewhere.
+    let truth: Vec<Vec<Complex<f64>>> = (0..names.len())
+        .map(|i| {
+            let m = &identified.measured[i];
+            grid.iter()
+                .enumerate()
+                .map(|(j, &f)| {
+                    if m.coherence[j] >= MIN_COHERENCE {
+                        m.response[j]
+                    } else {
+                        identified.validation[i].response_at(f, FS)
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    let evaluate = |law: &QLearning| -> Vec<(String, Criterion)> {
+        names
+            .iter()
+            .enumerate()
+            .map(|(i, n)| {
+                let q: Vec<Complex<f64>> = grid
+                    .iter()
+                    .map(|&f| law.q().map_or(Complex::new(1.0, 0.0), |q| q.response_at(f, FS)))
+                    .collect();
+                let l: Vec<Complex<f64>> = grid.iter().map(|&f| law.l_for(i).response_at(f, FS)).collect();
+                (n.clone(), Criterion::from_responses(&grid, &q, &l, &truth[i]))
+            })
+            .collect()
+    };
+    let build = |cutoff: Option<f64>| -> Result<QLearning, CaseError> {
+        Ok(match law {
+            LawChoice::PType { gamma, delta, .. } => {
+                let d = delta.unwrap_or(-identified.models[0].shift());
+                QLearning::p_type(gamma, d, cutoff.map(|c| (2, c)), FS)?
+            }
+            LawChoice::ModelInverse { gamma, .. } => {
+                QLearning::model_inverse_per_channel(&identified.models, gamma, cutoff.map(|c| (2, c)), FS)?
+            }
+            LawChoice::NormOptimal { .. } => unreachable!("handled below"),
+        })
+    };
+    match law {
+        LawChoice::NormOptimal { weights } => {
+            let criteria = names
+                .iter()
+                .enumerate()
+                .map(|(i, n)| {
+                    let d: Vec<Complex<f64>> = grid.iter().map(|&f| identified.models[i].response_at(f, FS)).collect();
+                    (n.clone(), Criterion::norm_optimal(&grid, weights, &d, &truth[i]))
+                })
+                .collect();
+            let law = NormOptimal::per_channel(&identified.models, samples, weights)?;
+            Ok((Box::new(law), criteria, None))
+        }
+        LawChoice::PType { q_cutoff_hz, .. } | LawChoice::ModelInverse { q_cutoff_hz, .. } => {
+            if let Some(c) = q_cutoff_hz {
+                let l = build(Some(c))?;
+                let criteria = evaluate(&l);
+                return Ok((Box::new(l), criteria, Some(c)));
+            }
+            let mut best = f64::INFINITY;
+            for c in Q_CUTOFFS_HZ {
+                let l = build(Some(c))?;
+                let criteria = evaluate(&l);
+                let s = worst(&criteria, threshold);
+                if s.satisfied {
+                    return Ok((Box::new(l), criteria, Some(c)));
+                }
+                best = best.min(s.max_magnitude);
+            }
+            Err(CaseError::NoStableQ {
+                candidates: Q_CUTOFFS_HZ.to_vec(),
+                threshold,
+                best,
+            })
+        }
+    }
+}
+
+/// Runs one case on the default Gantry-Tau and path, writing `report.json`, `iterations.csv`,
+/// `signals/iter_K.csv`, `design.json` and a checkpoint into `out` (resumed when `resume`).
+pub fn run_case(spec: &CaseSpec, out: &Path, resume: bool) -> Result<CaseRun, CaseError> {
+    let valid = matches!(
+        (spec.case, spec.estimator),
+        (Case::Case1, EstimatorChoice::MotorAngles)
+            | (Case::Case2, EstimatorChoice::Complementary | EstimatorChoice::Rts)
+            | (Case::Case3, EstimatorChoice::Gauges)
+    );
+    if !valid {
+        return Err(CaseError::Spec(format!(
+            "{:?} does not use the {:?} estimator",
+            spec.case, spec.estimator
+        )));
+    }
+    let mut robot = GantryTauSim::default_robot(spec.seed);
+    let r = path::default_path();
+    robot.validate_path(&r, spec.case == Case::Case3)?;
+    let rm = robot.motor_reference(&r)?;
+    let xy = r.select(&["x", "y"])?;
+    let problem = match spec.case {
+        Case::Case1 => Problem {
+            reference: r.clone(),
+            injection: InjectionPoint::MotorReference,
+            target: rm.clone(),
+            tool_reference: Some(xy),
+            motor_reference: Some(rm),
+        },
+        Case::Case2 | Case::Case3 => Problem {
+            reference: r.clone(),
+            injection: InjectionPoint::ToolReference,
+            target: xy.clone(),
+            tool_reference: Some(xy),
+            motor_reference: Some(rm),
+        },
+    };
+    let mut estimator = build_estimator(spec.estimator, spec.seed, &r)?;
+    let identified = identify_case(&mut robot, spec.case, estimator.as_mut())?;
+    let (mut law, criteria, q_cutoff_hz) = design_law(spec.law, &identified, r.len(), spec.threshold)?;
+    let stability = worst(&criteria, spec.threshold);
+    let design = Design {
+        learning: law.name(),
+        estimator: estimator.name(),
+        criteria,
+        stability,
+        q_cutoff_hz,
+        identified,
+    };
+
+    std::fs::create_dir_all(out).map_err(|e| ilc_core::report::ReportError::at(out, e))?;
+    let config = EngineConfig {
+        iterations: spec.iterations,
+        ..EngineConfig::default()
+    };
+    let engine = Engine::new(problem.clone(), config)?
+        .with_design_check(stability, spec.force)?
+        .with_checkpoint(out.join("checkpoint.json"))
+        .resuming(resume);
+    let result = engine.run(
+        &mut robot,
+        estimator.as_mut(),
+        law.as_mut(),
+        &mut ilc_core::report::SignalCsvWriter::new(out),
+    )?;
+    let labels = RunLabels {
+        robot: "gantry-tau".into(),
+        case: spec.label.clone(),
+        estimator: design.estimator.clone(),
+        learning: design.learning.clone(),
+        seed: spec.seed,
+    };
+    let report = Report::new(labels, &problem, &result, Some(stability));
+    report.write(out)?;
+    ilc_core::report::write_iterations_csv(out, &result.records)?;
+    ilc_core::report::write_json(&out.join("design.json"), &design)?;
+    Ok(CaseRun {
+        spec: spec.clone(),
+        design,
+        problem,
+        result,
+        report,
+    })
+}
+
+/// Writes the paper's figures for a finished run into `out` (SVG): `error_reduction.svg`
+/// (eqs. 17/18 vs iteration, Figs. 9/14), `xy_path.svg` (reference and measured tool path at
+/// iteration 0 and the last, Figs. 6/10/13, read back from `signals/`), `criterion.svg`
+/// (`|1 − L T|` against `|Q⁻¹|` per channel, Fig. 12). Returns the files written.
+pub fn write_plots(run: &CaseRun, out: &Path) -> Result<Vec<std::path::PathBuf>, CaseError> {
+    use ilc_core::report::{ReportError, read_csv_columns};
+    use ilc_core::svg::{Series, line_plot};
+    let save = |name: &str, svg: String| -> Result<std::path::PathBuf, CaseError> {
+        let p = out.join(name);
+        std::fs::write(&p, svg).map_err(|e| ReportError::at(&p, e))?;
+        Ok(p)
+    };
+    let mut files = Vec::new();
+    let recs = &run.result.records;
+    let k: Vec<f64> = recs.iter().map(|r| r.k as f64).collect();
+    let mut curves: Vec<(String, Vec<f64>)> = ["x", "y"]
+        .iter()
+        .map(|a| {
+            (
+                format!("tool {} (eq. 18)", a.to_uppercase()),
+                recs.iter()
+                    .map(|r| r.tool_error_percent.get(*a).copied().unwrap_or(f64::NAN))
+                    .collect(),
+            )
+        })
+        .collect();
+    for c in 0..recs.first().map_or(0, |r| r.motor_error_percent.len()) {
+        curves.push((
+            format!("cart {} (eq. 17)", c + 1),
+            recs.iter().map(|r| r.motor_error_percent[c]).collect(),
+        ));
+    }
+    let series: Vec<Series<'_>> = curves.iter().map(|(l, y)| Series { label: l, x: &k, y }).collect();
+    files.push(save(
+        "error_reduction.svg",
+        line_plot(
+            &format!("{}: error in % of iteration 0", run.spec.label),
+            "iteration k",
+            "error 2-norm (% of k = 0)",
+            &series,
+        ),
+    )?);
+
+    let last = recs.last().map_or(0, |r| r.k);
+    let cols = ["r.x [m]", "r.y [m]", "truth.x [m]", "truth.y [m]"];
+    let first = read_csv_columns(&out.join("signals/iter_0.csv"), &cols)?;
+    let end = read_csv_columns(&out.join(format!("signals/iter_{last}.csv")), &cols)?;
+    let mm = |v: &[f64]| v.iter().map(|x| x * 1e3).collect::<Vec<f64>>();
+    let (rx, ry, x0, y0, xn, yn) = (
+        mm(&first[0]),
+        mm(&first[1]),
+        mm(&first[2]),
+        mm(&first[3]),
+        mm(&end[2]),
+        mm(&end[3]),
+    );
+    let last_label = format!("tool, iteration {last}");
+    files.push(save(
+        "xy_path.svg",
+        line_plot(
+            &format!("{}: tool path (truth)", run.spec.label),
+            "X (mm)",
+            "Y (mm)",
+            &[
+                Series {
+                    label: "reference r",
+                    x: &rx,
+                    y: &ry,
+                },
+                Series {
+                    label: "tool, iteration 0",
+                    x: &x0,
+                    y: &y0,
+                },
+                Series {
+                    label: &last_label,
+                    x: &xn,
+                    y: &yn,
+                },
+            ],
+        ),
+    )?);
+
+    let mut lines: Vec<(String, Vec<f64>, Vec<f64>)> = Vec::new();
+    for (name, c) in &run.design.criteria {
+        lines.push((
+            format!("|1 - L T| {name}"),
+            c.freq_hz.clone(),
+            c.magnitude_without_q.clone(),
+        ));
+    }
+    if let Some((_, c)) = run.design.criteria.first() {
+        // |Q⁻¹| grows without bound; clip so the crossing stays readable.
+        let inv: Vec<f64> = c.q_magnitude.iter().map(|q| (1.0 / q).min(5.0)).collect();
+        lines.push(("|1/Q| (clipped at 5)".into(), c.freq_hz.clone(), inv));
+    }
+    let series: Vec<Series<'_>> = lines.iter().map(|(l, x, y)| Series { label: l, x, y }).collect();
+    files.push(save(
+        "criterion.svg",
+        line_plot(
+            &format!(
+                "{}: eq. 8 holds where |1 - L T| < |1/Q| (max |Q(1 - L T)| = {:.3})",
+                run.spec.label, run.design.stability.max_magnitude
+            ),
+            "frequency (Hz)",
+            "magnitude (-)",
+            &series,
+        ),
+    )?);
+    Ok(files)
+}
+
+/// The per-iteration table the examples print (eqs. 17 and 18, like the paper's figures).
+pub fn table(run: &CaseRun) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let motors = run.result.records.first().map_or(0, |r| r.motor_error_percent.len());
+    let _ = write!(s, "  k");
+    for c in 0..motors {
+        let _ = write!(s, "   cart {} %", c + 1);
+    }
+    let _ = writeln!(s, "   tool X %   tool Y %   est. err X, Y (µm rms)");
+    for r in &run.result.records {
+        let _ = write!(s, "{:>3}", r.k);
+        for m in &r.motor_error_percent {
+            let _ = write!(s, " {m:>10.2}");
+        }
+        let g = |m: &PerChannel, a: &str| m.get(a).copied().unwrap_or(f64::NAN);
+        // Case 1 estimates motor angles: no tool estimate to compare with the truth.
+        let um = |v: f64| {
+            if v.is_finite() {
+                format!("{:>6.1}", v * 1e6)
+            } else {
+                format!("{:>6}", "-")
+            }
+        };
+        let _ = writeln!(
+            s,
+            " {:>10.2} {:>10.2}   {}, {}",
+            g(&r.tool_error_percent, "x"),
+            g(&r.tool_error_percent, "y"),
+            um(g(&r.estimate_error_rms, "x")),
+            um(g(&r.estimate_error_rms, "y"))
+        );
+    }
+    let t3 = &run.report.table3;
+    let _ = writeln!(
+        s,
+        "Table 3 (mean of eq. 18 over iterations 5-10): X {:.1} %, Y {:.1} %; stop: {:?}",
+        t3.get("x").copied().unwrap_or(f64::NAN),
+        t3.get("y").copied().unwrap_or(f64::NAN),
+        run.result.stop
+    );
+    s
+}

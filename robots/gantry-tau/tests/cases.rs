@@ -1,0 +1,142 @@
+//! The paper's three cases through the one engine: case 1 reaches the paper's motor error,
+//! Table 3 has the paper's shape (the estimate helps in Y, the measurement in X), the variants
+//! beyond the paper are at least as good, and a design failing eq. 8 is refused unless forced.
+
+use gantry_tau::cases::*;
+use ilc_core::{EngineError, StopReason};
+use ilc_learn::NormOptimalWeights;
+
+fn run(spec: &CaseSpec) -> CaseRun {
+    let dir = tempfile::tempdir().unwrap();
+    let r = run_case(spec, dir.path(), false).unwrap();
+    assert!(dir.path().join("report.json").exists() && dir.path().join("design.json").exists());
+    assert_eq!(write_plots(&r, dir.path()).unwrap().len(), 3);
+    r
+}
+
+fn t3(r: &CaseRun, axis: &str) -> f64 {
+    r.report.table3[axis]
+}
+
+#[test]
+fn case1_motor_error_is_below_5_percent_by_iteration_5_for_every_cart() {
+    let r = run(&CaseSpec::shipped(Case::Case1, 1));
+    assert_eq!(r.result.stop, StopReason::Completed);
+    for (c, m) in r.result.records[5].motor_error_percent.iter().enumerate() {
+        assert!(*m <= 5.0, "cart {}: {m} %", c + 1);
+    }
+    // The identified cart loops are the paper's Gm: delay 5 samples, pole ≈ 0.97.
+    for m in &r.design.identified.models {
+        assert_eq!(m.shift(), -5);
+        assert!((-m.a()[1] - 0.97).abs() < 0.01, "{:?}", m.a());
+    }
+}
+
+#[test]
+fn the_papers_p_type_law_converges_slowly_as_its_criterion_predicts() {
+    let r = run(&CaseSpec::paper_p_type(Case::Case1, 1));
+    assert!(r.design.stability.satisfied && r.design.stability.max_magnitude > 0.9);
+    let m = &r.result.records;
+    // Monotone and slow: every cart falls every iteration, by less than |Q(1 − L T)| ≈ 0.94.
+    for k in 1..m.len() {
+        for c in 0..3 {
+            let ratio = m[k].motor_error_percent[c] / m[k - 1].motor_error_percent[c];
+            assert!(ratio < 0.95 && ratio > 0.5, "k {k} cart {c}: {ratio}");
+        }
+    }
+}
+
+#[test]
+fn table3_has_the_papers_shape() {
+    let c1 = run(&CaseSpec::shipped(Case::Case1, 1));
+    let c2 = run(&CaseSpec::shipped(Case::Case2, 1));
+    let c3 = run(&CaseSpec::shipped(Case::Case3, 1));
+    for (name, r) in [("case1", &c1), ("case2", &c2), ("case3", &c3)] {
+        assert_eq!(r.result.stop, StopReason::Completed, "{name}");
+        for a in ["x", "y"] {
+            assert!(t3(r, a) < 100.0, "{name} {a}: {}", t3(r, a));
+        }
+    }
+    // The accelerometer helps where the robot is flexible (Y), clearly.
+    assert!(
+        t3(&c2, "y") < 0.7 * t3(&c1, "y"),
+        "case2 Y {} vs case1 Y {}",
+        t3(&c2, "y"),
+        t3(&c1, "y")
+    );
+    // Measuring the tool beats the motors in X.
+    assert!(t3(&c3, "x") <= t3(&c1, "x"));
+    // Cases 2 and 3 learn above the resonances (the paper: up to ≈ 30 Hz).
+    assert!(c2.design.q_cutoff_hz.unwrap() >= 20.0);
+}
+
+#[test]
+fn rts_and_norm_optimal_variants_are_at_least_as_good_as_plain_case2() {
+    let plain = run(&CaseSpec::shipped(Case::Case2, 1));
+    let rts = run(&CaseSpec {
+        estimator: EstimatorChoice::Rts,
+        label: "case2-rts".into(),
+        ..CaseSpec::shipped(Case::Case2, 1)
+    });
+    let no = run(&CaseSpec {
+        law: LawChoice::NormOptimal {
+            weights: NormOptimalWeights {
+                error: 1.0,
+                input: 1e-4,
+                change: 1e-3,
+            },
+        },
+        label: "case2-norm-optimal".into(),
+        ..CaseSpec::shipped(Case::Case2, 1)
+    });
+    let total = |r: &CaseRun| t3(r, "x") + t3(r, "y");
+    for (name, r) in [("rts", &rts), ("norm-optimal", &no)] {
+        assert!(total(r) <= total(&plain), "{name}: {} vs {}", total(r), total(&plain));
+        // Per axis: never more than 5 % (relative) worse than plain case 2.
+        for a in ["x", "y"] {
+            assert!(
+                t3(r, a) <= 1.05 * t3(&plain, a),
+                "{name} {a}: {} vs {}",
+                t3(r, a),
+                t3(&plain, a)
+            );
+        }
+    }
+    assert!(
+        t3(&rts, "y") < 0.5 * t3(&plain, "y"),
+        "the structural mode model pays off in Y"
+    );
+}
+
+#[test]
+fn a_design_that_fails_eq8_is_refused_unless_forced() {
+    // P-type with Q at 30 Hz meets the resonances with no model behind it: eq. 8 fails.
+    let bad = CaseSpec {
+        law: LawChoice::PType {
+            gamma: 0.9,
+            delta: None,
+            q_cutoff_hz: Some(30.0),
+        },
+        iterations: 2,
+        label: "case2-unstable".into(),
+        ..CaseSpec::shipped(Case::Case2, 1)
+    };
+    let dir = tempfile::tempdir().unwrap();
+    match run_case(&bad, dir.path(), false) {
+        Err(CaseError::Engine(EngineError::UnstableDesign { max_magnitude, .. })) => assert!(max_magnitude >= 0.95),
+        other => panic!("expected a refusal, got {:?}", other.map(|r| r.design.stability)),
+    }
+    assert!(!dir.path().join("report.json").exists(), "nothing ran");
+    let forced = run_case(&CaseSpec { force: true, ..bad }, dir.path(), false).unwrap();
+    assert!(!forced.design.stability.satisfied);
+}
+
+#[test]
+fn a_case_with_the_wrong_estimator_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = CaseSpec {
+        estimator: EstimatorChoice::Gauges,
+        ..CaseSpec::shipped(Case::Case1, 1)
+    };
+    assert!(matches!(run_case(&spec, dir.path(), false), Err(CaseError::Spec(_))));
+}
