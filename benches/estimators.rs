@@ -1,6 +1,8 @@
 //! Estimator cost on one 1500-sample trial: the RTS smoother on the pykalman reference model
-//! (3 states, 2 measurements), and the complementary filter over 2 axes. Compare with filterpy
-//! and pykalman (`../shared/bench/peers.py`). Run: `cargo bench --bench estimators`.
+//! (3 states, 2 measurements), the complementary filter over 2 axes, and on a simulated
+//! Gantry-Tau default-path trial the tool RTS smoother (2 axes × 6 states) and the extended
+//! Kalman filter / smoother through the kinematics (18 states). Compare with filterpy and
+//! pykalman (`../shared/bench/peers.py`). Run: `cargo bench --bench estimators`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use ilc::core::{Channel, Estimator, InjectionPoint, Signals, TrialCommand};
@@ -66,5 +68,34 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench);
+fn bench_gantry(c: &mut Criterion) {
+    use gantry_tau::{GantryTauSim, cases, path};
+    use ilc::core::Plant;
+    let robot = GantryTauSim::default_robot(1);
+    let r = path::default_path();
+    let cmd = TrialCommand {
+        iteration: 0,
+        input: r.select(&["x", "y"]).unwrap().zeros_like(),
+        reference: r,
+        injection: InjectionPoint::ToolReference,
+    };
+    let data = robot.clone().run_trial(&cmd).unwrap();
+    let mut g = c.benchmark_group("gantry_tau_trial");
+    g.sample_size(20);
+    let mut rts = ilc::estimate::ToolKalman::new(cases::rts_axes(), Default::default()).unwrap();
+    g.bench_function("tool_rts_2x6", |b| {
+        b.iter(|| rts.estimate(&cmd, black_box(&data.measured)).unwrap())
+    });
+    let mut ekf = cases::ekf(&robot, false).unwrap();
+    g.bench_function("ekf_18", |b| {
+        b.iter(|| ekf.estimate(&cmd, black_box(&data.measured)).unwrap())
+    });
+    let mut eks = cases::ekf(&robot, true).unwrap();
+    g.bench_function("eks_18", |b| {
+        b.iter(|| eks.estimate(&cmd, black_box(&data.measured)).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench, bench_gantry);
 criterion_main!(benches);

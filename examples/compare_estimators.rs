@@ -1,6 +1,7 @@
 //! Compares tool-position estimators on the simulated Gantry-Tau's default path (paper Fig. 8):
 //! the kinematic estimate `yc` alone, the complementary filter (eq. 10, cutoff tuned on a
-//! separate tuning trial as the paper did), the Kalman filter and the RTS smoother. RMS and max
+//! separate tuning trial as the paper did), the Kalman filter and the RTS smoother on `yc`, and
+//! the extended Kalman filter / smoother on the motor angles through the nominal kinematics. RMS and max
 //! estimation error per axis against the ground truth over several seeds, and runtime per trial.
 //!
 //! `cargo run --release --example compare_estimators -- --out out/estimators --seed 1`
@@ -95,8 +96,10 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             },
         )?),
         Box::new(ToolKalman::new(kalman_axes(&axes), ToolKalmanParams::default())?),
+        Box::new(gantry_tau::cases::ekf(&GantryTauSim::default_robot(seed), false)?),
+        Box::new(gantry_tau::cases::ekf(&GantryTauSim::default_robot(seed), true)?),
     ];
-    let labels = ["kinematics", "complementary", "kalman", "rts"];
+    let labels = ["kinematics", "complementary", "kalman", "rts", "ekf", "eks"];
     let mut rows = Vec::new();
     let mut first_errors: Vec<(String, Signals)> = Vec::new();
     let trials: Vec<_> = seeds.iter().map(|s| trial(*s)).collect::<Result<_, _>>()?;

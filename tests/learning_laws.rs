@@ -133,6 +133,14 @@ fn norm_optimal_update_matches_a_direct_dense_solve() {
 }
 
 #[test]
+fn toeplitz_gram_equals_the_matrix_product() {
+    let t = lifted_matrix(&gm(), 97);
+    let direct = t.transpose() * &t;
+    let fast = ilc::learn::toeplitz_gram(&t);
+    assert!((&direct - &fast).norm_max() < 1e-13 * direct.norm_max());
+}
+
+#[test]
 fn norm_optimal_mimo_with_a_block_diagonal_model_equals_per_channel() {
     let n = 120;
     let ops = [gm(), TransferOperator::new(&[0.05], &[1.0, -0.95], -3).unwrap()];

@@ -39,7 +39,7 @@ pub fn identify(
 ) -> Result<Fit, IdentError> {
     let y = record(plant, exp, estimator)?;
     let nk = estimate_delay(exp.excitation, &y, na, nb, max_delay)?;
-    output_error(exp.excitation, &y, Structure { na, nb, nk }, 50)
+    output_error(exp.excitation, &y, Structure { na, nb, nk }, OE_PASSES)
 }
 
 /// The response of one experiment: excited-trial output minus baseline output (see [`identify`]).
@@ -90,6 +90,10 @@ pub fn record(
     Ok(excited.iter().zip(&base).map(|(a, b)| a - b).collect())
 }
 
+/// Steiglitz–McBride passes of the experiment fits: enough for the low-noise loops of a robot,
+/// where the coefficients settle in a handful of passes.
+const OE_PASSES: usize = 15;
+
 /// Model-order selection by cross-validation: for each `(na, nb)` in `orders`, the delay and an
 /// output-error fit on `(u_fit, y_fit)`, scored by the simulation fit (%) on the independent
 /// data `(u_val, y_val)`; unstable fits are skipped. Returns the best fit and its validation
@@ -103,7 +107,7 @@ pub fn select_model(
     let mut best: Option<(Fit, f64)> = None;
     for &(na, nb) in orders {
         let nk = estimate_delay(fit_data.0, fit_data.1, na, nb, max_delay)?;
-        let fit = match output_error(fit_data.0, fit_data.1, Structure { na, nb, nk }, 50) {
+        let fit = match output_error(fit_data.0, fit_data.1, Structure { na, nb, nk }, OE_PASSES) {
             Ok(f) => f,
             Err(IdentError::Data(_)) => continue,
             Err(e) => return Err(e),

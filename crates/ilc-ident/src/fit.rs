@@ -131,8 +131,8 @@ fn finish(a: Vec<f64>, b: Vec<f64>, nk: usize, loss: f64, u: &[f64], y: &[f64]) 
 }
 
 /// Output-error fit `y = q^-nk B/F u + e` by Steiglitz–McBride: repeated ARX fits on data
-/// prefiltered by the previous `1/F`, from the ARX estimate, until the coefficients change by
-/// less than 1e-10 (at most `max_iter` passes). Unlike ARX it is unbiased for white output noise.
+/// prefiltered by the previous `1/F`, from the ARX estimate, until no coefficient changes by more
+/// than 1e-9 of the largest (at most `max_iter` passes). Unlike ARX it is unbiased for white output noise.
 pub fn output_error(u: &[f64], y: &[f64], s: Structure, max_iter: usize) -> Result<Fit, IdentError> {
     let mut fit = arx(u, y, s)?;
     for _ in 0..max_iter {
@@ -151,8 +151,9 @@ pub fn output_error(u: &[f64], y: &[f64], s: Structure, max_iter: usize) -> Resu
         if next.a.iter().chain(&next.b).any(|v| !v.is_finite()) {
             break;
         }
+        let scale = next.a.iter().chain(&next.b).fold(0.0f64, |m, v| m.max(v.abs()));
         fit = finish(next.a, next.b, s.nk, next.loss, u, y)?;
-        if change < 1e-10 {
+        if change <= 1e-9 * scale {
             break;
         }
     }

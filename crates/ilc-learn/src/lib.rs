@@ -23,5 +23,5 @@ mod norm_optimal;
 mod q_l;
 
 pub use criterion::Criterion;
-pub use norm_optimal::{NormOptimal, NormOptimalWeights};
+pub use norm_optimal::{NormOptimal, NormOptimalWeights, toeplitz_gram};
 pub use q_l::QLearning;

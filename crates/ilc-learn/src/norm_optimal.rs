@@ -67,7 +67,13 @@ impl NormOptimal {
                 .map(|j| groups[j].system.clone());
             let system = match shared {
                 Some(s) => s,
-                None => Arc::new(factor(lifted_matrix(m, samples), &weights)?),
+                None => {
+                    let t = lifted_matrix(m, samples);
+                    // A causal or delayed model lifts to a lower-triangular Toeplitz matrix,
+                    // whose Gram matrix takes O(N²) instead of a matrix product's O(N³).
+                    let gram = (m.shift() <= 0).then(|| toeplitz_gram(&t));
+                    Arc::new(factor(t, gram, &weights)?)
+                }
             };
             groups.push(Group {
                 channels: vec![i],
@@ -97,7 +103,7 @@ impl NormOptimal {
         Ok(Self {
             groups: vec![Group {
                 channels: (0..channels).collect(),
-                system: Arc::new(factor(t, &weights)?),
+                system: Arc::new(factor(t, None, &weights)?),
             }],
             channels,
             samples,
@@ -126,9 +132,31 @@ fn check_weights(w: &NormOptimalWeights) -> Result<(), LearnError> {
     Ok(())
 }
 
-fn factor(t: Mat<f64>, w: &NormOptimalWeights) -> Result<Factored, LearnError> {
+/// `TᵀT` of a lower-triangular Toeplitz `T` (`T[i, j] = c[i − j]`, c its first column), by
+/// `G[i+1, j+1] = G[i, j] − c[N−1−i] c[N−1−j]` from the first row.
+pub fn toeplitz_gram(t: &Mat<f64>) -> Mat<f64> {
     let n = t.nrows();
-    let mut m = t.transpose() * &t;
+    let c: Vec<f64> = (0..n).map(|i| t[(i, 0)]).collect();
+    let mut g = Mat::<f64>::zeros(n, n);
+    for j in 0..n {
+        g[(0, j)] = (j..n).map(|k| c[k] * c[k - j]).sum();
+    }
+    for i in 0..n.saturating_sub(1) {
+        for j in i..n - 1 {
+            g[(i + 1, j + 1)] = g[(i, j)] - c[n - 1 - i] * c[n - 1 - j];
+        }
+    }
+    for i in 0..n {
+        for j in 0..i {
+            g[(i, j)] = g[(j, i)];
+        }
+    }
+    g
+}
+
+fn factor(t: Mat<f64>, gram: Option<Mat<f64>>, w: &NormOptimalWeights) -> Result<Factored, LearnError> {
+    let n = t.nrows();
+    let mut m = gram.unwrap_or_else(|| t.transpose() * &t);
     m *= faer::Scale(w.error);
     for i in 0..n {
         m[(i, i)] += w.input + w.change;

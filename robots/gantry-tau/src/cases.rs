@@ -11,9 +11,12 @@ use ilc_core::report::{Report, RunLabels, Stability};
 use ilc_core::*;
 use ilc_dsp::{Complex, TransferOperator, frequency_grid};
 use ilc_estimate::{
-    AxisChannels, AxisMode, ComplementaryFilter, KalmanAxis, ToolKalman, ToolKalmanParams, tune_cutoff,
+    AxisChannels, AxisMode, ComplementaryFilter, EkfChannels, EkfParams, KalmanAxis, KinematicEkf, ToolKalman,
+    ToolKalmanParams, tune_cutoff,
 };
-use ilc_ident::{Experiment, FrequencyResponse, IdentError, record, select_model, welch_response};
+use ilc_ident::{
+    Experiment, FrequencyResponse, IdentError, Structure, output_error, record, select_model, welch_response,
+};
 use ilc_learn::{Criterion, NormOptimal, NormOptimalWeights, QLearning};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -41,6 +44,9 @@ pub enum EstimatorChoice {
     Complementary,
     /// Kalman filter + RTS smoother with each axis's dominant structural mode.
     Rts,
+    /// Extended Kalman smoother: motor angles through the nominal kinematics, accelerometer,
+    /// structural modes as [`EstimatorChoice::Rts`].
+    Eks,
     /// The length gauges (case 3).
     Gauges,
 }
@@ -273,6 +279,26 @@ pub fn rts_axes() -> Vec<KalmanAxis> {
         .collect()
 }
 
+/// The extended Kalman filter (`smooth = false`) or smoother over the controller's nominal
+/// kinematics: motor angles × gear ratio are the cart positions, X/Y accelerometer channels,
+/// the dominant modes of [`rts_axes`] on X and Y.
+pub fn ekf(robot: &GantryTauSim, smooth: bool) -> Result<KinematicEkf<crate::GantryTauKinematics>, CaseError> {
+    let eta = robot.config().gear_ratio_m_per_rad;
+    let channels = EkfChannels {
+        joints: MOTOR_CHANNELS.iter().map(|c| (c.to_string(), eta)).collect(),
+        accel: [Some("acc_x".into()), Some("acc_y".into()), None],
+        outputs: ["x".into(), "y".into(), "z".into()],
+    };
+    let modes = rts_axes();
+    Ok(KinematicEkf::new(
+        robot.nominal_kinematics().clone(),
+        channels,
+        [modes[0].mode, modes[1].mode, None],
+        EkfParams::default(),
+        smooth,
+    )?)
+}
+
 /// Builds the estimator; the complementary filter's cutoff is tuned (as the paper did) on a
 /// trial of a separate tuning robot (seed + 1000) so the run itself never sees the truth.
 pub fn build_estimator(
@@ -284,6 +310,7 @@ pub fn build_estimator(
         EstimatorChoice::MotorAngles => Box::new(MeasuredChannels::same_names(MOTOR_CHANNELS)),
         EstimatorChoice::Gauges => Box::new(MeasuredChannels::new([("x", "gauge_x"), ("y", "gauge_y")])),
         EstimatorChoice::Rts => Box::new(ToolKalman::new(rts_axes(), ToolKalmanParams::default())?),
+        EstimatorChoice::Eks => Box::new(ekf(&GantryTauSim::default_robot(seed), true)?),
         EstimatorChoice::Complementary => {
             let mut tuner = GantryTauSim::default_robot(seed.wrapping_add(1000));
             let cmd = TrialCommand {
@@ -374,7 +401,13 @@ pub fn identify_case(
         let y_fit = record(robot, &fit_exp, Some(&mut *estimator))?;
         let y_val = record(robot, &val_exp, Some(&mut *estimator))?;
         let (model, score) = select_model((&fit_exc, &y_fit), (&val_exc, &y_val), orders, 12)?;
-        let (validation, _) = select_model((&val_exc, &y_val), (&fit_exc, &y_fit), orders, 12)?;
+        // The validation model: the chosen structure fitted on the independent data alone.
+        let structure = Structure {
+            na: model.a.len() - 1,
+            nb: model.b.len(),
+            nk: model.nk,
+        };
+        let validation = output_error(&val_exc, &y_val, structure, 15)?;
         out.models.push(model.operator()?);
         out.validation.push(validation.operator()?);
         out.fit_percent.push(score);
@@ -495,7 +528,10 @@ pub fn run_case(spec: &CaseSpec, out: &Path, resume: bool) -> Result<CaseRun, Ca
     let valid = matches!(
         (spec.case, spec.estimator),
         (Case::Case1, EstimatorChoice::MotorAngles)
-            | (Case::Case2, EstimatorChoice::Complementary | EstimatorChoice::Rts)
+            | (
+                Case::Case2,
+                EstimatorChoice::Complementary | EstimatorChoice::Rts | EstimatorChoice::Eks
+            )
             | (Case::Case3, EstimatorChoice::Gauges)
     );
     if !valid {

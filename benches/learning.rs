@@ -1,0 +1,68 @@
+//! Norm-optimal ILC over N = 1500 and 3000 samples: the one-time cost (lifted model, `TᵀT`,
+//! Cholesky) and the Cholesky alone (compare with LAPACK's `cho_factor` timed by
+//! `../shared/bench/peers.py`), one O(N²) update, and the whole paper case 2 on the simulated
+//! Gantry-Tau (PRBS identification, design, 11 trials with estimation and learning).
+//! Run: `cargo bench --bench learning`.
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use faer::{Mat, Side};
+use gantry_tau::cases::{Case, CaseSpec, run_case};
+use ilc::core::{Channel, LearningFilter, Signals};
+use ilc::dsp::{TransferOperator, lifted_matrix};
+use ilc::learn::{NormOptimal, NormOptimalWeights};
+use std::hint::black_box;
+
+const W: NormOptimalWeights = NormOptimalWeights {
+    error: 1.0,
+    input: 1e-4,
+    change: 1e-3,
+};
+
+fn gm() -> TransferOperator {
+    TransferOperator::new(&[0.03], &[1.0, -0.97], -5).unwrap()
+}
+
+fn bench_norm_optimal(c: &mut Criterion) {
+    let mut g = c.benchmark_group("norm_optimal");
+    g.sample_size(10);
+    for n in [1500usize, 3000] {
+        let t = lifted_matrix(&gm(), n);
+        let mut m = t.transpose() * &t;
+        for i in 0..n {
+            m[(i, i)] += W.input + W.change;
+        }
+        g.bench_with_input(BenchmarkId::new("cholesky_only", n), &m, |b, m: &Mat<f64>| {
+            b.iter(|| black_box(m.llt(Side::Lower).unwrap()))
+        });
+        g.bench_with_input(BenchmarkId::new("build_and_factor", n), &n, |b, &n| {
+            b.iter(|| black_box(NormOptimal::per_channel(&[gm()], n, W).unwrap()))
+        });
+        let mut law = NormOptimal::per_channel(&[gm()], n, W).unwrap();
+        let sig = |f: fn(f64) -> f64| {
+            Signals::new(
+                0.004,
+                vec![Channel::new("x", "m", (0..n).map(|i| f(i as f64 * 0.004)).collect())],
+            )
+            .unwrap()
+        };
+        let (u, e) = (sig(|t| (2.0 * t).sin()), sig(|t| (5.0 * t).cos()));
+        g.bench_with_input(BenchmarkId::new("update", n), &n, |b, _| {
+            b.iter(|| black_box(law.update(&u, &e).unwrap()))
+        });
+    }
+    g.finish();
+}
+
+fn bench_case2(c: &mut Criterion) {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = CaseSpec::shipped(Case::Case2, 1);
+    let mut g = c.benchmark_group("gantry_tau_case2");
+    g.sample_size(10);
+    g.bench_function("full_run", |b| {
+        b.iter(|| black_box(run_case(&spec, dir.path(), false).unwrap()))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench_norm_optimal, bench_case2);
+criterion_main!(benches);
