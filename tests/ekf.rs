@@ -81,8 +81,8 @@ fn arm_trial(arm: &PlanarArm, seed: u64) -> (Signals, Vec<Vector3<f64>>) {
     };
     let truth: Vec<Vector3<f64>> = (0..n).map(|i| p(i as f64 * TS)).collect();
     let mut cols: Vec<Vec<f64>> = vec![Vec::with_capacity(n); arm.joint_count() + 2];
-    for i in 0..n {
-        let q = arm.inverse(&truth[i]).unwrap();
+    for (i, point) in truth.iter().enumerate() {
+        let q = arm.inverse(point).unwrap();
         for (j, c) in cols.iter_mut().take(arm.joint_count()).enumerate() {
             c.push(q[j] + joint_noise.sample(&mut rng));
         }
