@@ -4,9 +4,10 @@
 //! The design model is the map from the tool reference to the *estimate* (`T = Fu + Fy Tuy`,
 //! eq. 8), identified per axis from PRBS trials; L = 0.9 T̂⁻¹ (stable inverse) and Q the highest
 //! cutoff up to 30 Hz for which eq. 8 stays below 0.95 on independent data (measured frequency
-//! response where coherent). Three runs on the same seed:
+//! response where coherent). Four runs on the same seed:
 //! - `DIR/` (shipped): the paper's complementary filter (eq. 10, cutoff tuned on a separate trial);
 //! - `DIR/rts/`: Kalman filter + RTS smoother with each axis's dominant structural mode;
+//! - `DIR/eks/`: extended Kalman smoother on the motor angles through the nominal kinematics;
 //! - `DIR/norm-optimal/`: complementary filter, lifted norm-optimal ILC on the identified models.
 //!
 //! `cargo run --release --example gantry_tau_case2 -- --out out/case2 --seed 1`
@@ -35,6 +36,12 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         ..plain.clone()
     };
     common::run_gantry_case(&rts, &out.join("rts"))?;
+    let eks = CaseSpec {
+        estimator: EstimatorChoice::Eks,
+        label: "case2-eks".into(),
+        ..plain.clone()
+    };
+    common::run_gantry_case(&eks, &out.join("eks"))?;
     let norm_optimal = CaseSpec {
         law: LawChoice::NormOptimal {
             weights: NormOptimalWeights {
