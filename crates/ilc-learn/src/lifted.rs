@@ -20,8 +20,18 @@ use ilc_dsp::{LinearOperator, lifted_from_map, spectral_norm};
 
 /// The lifted matrix `Q(I − L T)` of a Q/L law on the model `t` over `n` samples.
 pub fn q_learning_matrix(law: &QLearning, t: &dyn LinearOperator, n: usize) -> Result<Mat<f64>, LearnError> {
+    q_learning_matrix_for(law, 0, t, n)
+}
+
+/// [`q_learning_matrix`] with the operator of channel `channel` (laws with one L per channel).
+pub fn q_learning_matrix_for(
+    law: &QLearning,
+    channel: usize,
+    t: &dyn LinearOperator,
+    n: usize,
+) -> Result<Mat<f64>, LearnError> {
     let mut q = law.q().cloned();
-    let l = law.l();
+    let l = law.l_for(channel);
     let (mut tx, mut ltx, mut scratch) = (vec![0.0; n], vec![0.0; n], Vec::new());
     lifted_from_map(n, |x, y| {
         t.apply_into(x, &mut tx, &mut scratch);
@@ -64,7 +74,17 @@ pub fn q_learning_radius(law: &QLearning, t: &dyn LinearOperator, n: usize) -> R
 
 /// `‖Q(I − L T)‖₂` over `n` samples.
 pub fn q_learning_norm(law: &QLearning, t: &dyn LinearOperator, n: usize) -> Result<LiftedCheck, LearnError> {
-    let m = q_learning_matrix(law, t, n)?;
+    q_learning_norm_for(law, 0, t, n)
+}
+
+/// [`q_learning_norm`] for channel `channel` of a law with one L per channel.
+pub fn q_learning_norm_for(
+    law: &QLearning,
+    channel: usize,
+    t: &dyn LinearOperator,
+    n: usize,
+) -> Result<LiftedCheck, LearnError> {
+    let m = q_learning_matrix_for(law, channel, t, n)?;
     let (spectral_norm, converged) = spectral_norm(m.as_ref(), 1e-9, 20_000);
     Ok(LiftedCheck {
         spectral_norm,

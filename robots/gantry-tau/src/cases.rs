@@ -198,7 +198,7 @@ pub enum CaseError {
 }
 
 /// The identified models of one case, per learning channel.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Identified {
     /// Learning channel names.
     pub channels: Vec<String>,
@@ -221,7 +221,7 @@ pub fn design_grid() -> Vec<f64> {
 }
 
 /// The design that ran: the law's name, its eq. 8 curve per channel, the check summary.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Design {
     /// The law as reported.
     pub learning: String,
@@ -299,20 +299,43 @@ pub fn ekf(robot: &GantryTauSim, smooth: bool) -> Result<KinematicEkf<crate::Gan
     )?)
 }
 
+/// The robot and the path a case runs on.
+#[derive(Debug, Clone)]
+pub struct Setup {
+    /// The simulated robot's parameters.
+    pub config: crate::GantryTauConfig,
+    /// The tool reference path (`x, y, z`, m).
+    pub path: Signals,
+}
+
+impl Default for Setup {
+    /// The shipped `gantry_tau.toml` and the paper's default path.
+    fn default() -> Self {
+        Self {
+            config: crate::GantryTauConfig::default_config(),
+            path: path::default_path(),
+        }
+    }
+}
+
+impl Setup {
+    /// The simulated robot of this setup with `seed`.
+    pub fn robot(&self, seed: u64) -> Result<GantryTauSim, CaseError> {
+        GantryTauSim::new(self.config.clone(), seed).map_err(|e| CaseError::Spec(e.to_string()))
+    }
+}
+
 /// Builds the estimator; the complementary filter's cutoff is tuned (as the paper did) on a
 /// trial of a separate tuning robot (seed + 1000) so the run itself never sees the truth.
-pub fn build_estimator(
-    choice: EstimatorChoice,
-    seed: u64,
-    reference: &Signals,
-) -> Result<Box<dyn Estimator>, CaseError> {
+pub fn build_estimator(choice: EstimatorChoice, seed: u64, setup: &Setup) -> Result<Box<dyn Estimator>, CaseError> {
+    let reference = &setup.path;
     Ok(match choice {
         EstimatorChoice::MotorAngles => Box::new(MeasuredChannels::same_names(MOTOR_CHANNELS)),
         EstimatorChoice::Gauges => Box::new(MeasuredChannels::new([("x", "gauge_x"), ("y", "gauge_y")])),
         EstimatorChoice::Rts => Box::new(ToolKalman::new(rts_axes(), ToolKalmanParams::default())?),
-        EstimatorChoice::Eks => Box::new(ekf(&GantryTauSim::default_robot(seed), true)?),
+        EstimatorChoice::Eks => Box::new(ekf(&setup.robot(seed)?, true)?),
         EstimatorChoice::Complementary => {
-            let mut tuner = GantryTauSim::default_robot(seed.wrapping_add(1000));
+            let mut tuner = setup.robot(seed.wrapping_add(1000))?;
             let cmd = TrialCommand {
                 iteration: 0,
                 input: reference.select(&["x", "y"])?.zeros_like(),
@@ -525,6 +548,30 @@ pub fn design_law(
 /// Runs one case on the default Gantry-Tau and path, writing `report.json`, `iterations.csv`,
 /// `signals/iter_K.csv`, `design.json` and a checkpoint into `out` (resumed when `resume`).
 pub fn run_case(spec: &CaseSpec, out: &Path, resume: bool) -> Result<CaseRun, CaseError> {
+    run_case_with(spec, &Setup::default(), out, resume, &mut ())
+}
+
+/// Checks a case without running a trial of the learning loop: the spec, the path (reachable,
+/// collision-free, in the gauges' range for case 3), the identification and the design, eq. 8
+/// on independent data. Returns the design (whether or not it passes).
+pub fn check_case(spec: &CaseSpec, setup: &Setup) -> Result<Design, CaseError> {
+    check_spec(spec)?;
+    let mut robot = setup.robot(spec.seed)?;
+    robot.validate_path(&setup.path, spec.case == Case::Case3)?;
+    let mut estimator = build_estimator(spec.estimator, spec.seed, setup)?;
+    let identified = identify_case(&mut robot, spec.case, estimator.as_mut())?;
+    let (law, criteria, q_cutoff_hz) = design_law(spec.law, &identified, setup.path.len(), spec.threshold)?;
+    Ok(Design {
+        learning: law.name(),
+        estimator: estimator.name(),
+        stability: worst(&criteria, spec.threshold),
+        criteria,
+        q_cutoff_hz,
+        identified,
+    })
+}
+
+fn check_spec(spec: &CaseSpec) -> Result<(), CaseError> {
     let valid = matches!(
         (spec.case, spec.estimator),
         (Case::Case1, EstimatorChoice::MotorAngles)
@@ -540,8 +587,20 @@ pub fn run_case(spec: &CaseSpec, out: &Path, resume: bool) -> Result<CaseRun, Ca
             spec.case, spec.estimator
         )));
     }
-    let mut robot = GantryTauSim::default_robot(spec.seed);
-    let r = path::default_path();
+    Ok(())
+}
+
+/// [`run_case`] on any robot configuration and path, with an extra observer (progress).
+pub fn run_case_with(
+    spec: &CaseSpec,
+    setup: &Setup,
+    out: &Path,
+    resume: bool,
+    observer: &mut dyn Observer,
+) -> Result<CaseRun, CaseError> {
+    check_spec(spec)?;
+    let mut robot = setup.robot(spec.seed)?;
+    let r = setup.path.clone();
     robot.validate_path(&r, spec.case == Case::Case3)?;
     let rm = robot.motor_reference(&r)?;
     let xy = r.select(&["x", "y"])?;
@@ -561,7 +620,7 @@ pub fn run_case(spec: &CaseSpec, out: &Path, resume: bool) -> Result<CaseRun, Ca
             motor_reference: Some(rm),
         },
     };
-    let mut estimator = build_estimator(spec.estimator, spec.seed, &r)?;
+    let mut estimator = build_estimator(spec.estimator, spec.seed, setup)?;
     let identified = identify_case(&mut robot, spec.case, estimator.as_mut())?;
     let (mut law, criteria, q_cutoff_hz) = design_law(spec.law, &identified, r.len(), spec.threshold)?;
     let stability = worst(&criteria, spec.threshold);
@@ -574,20 +633,21 @@ pub fn run_case(spec: &CaseSpec, out: &Path, resume: bool) -> Result<CaseRun, Ca
         identified,
     };
 
-    std::fs::create_dir_all(out).map_err(|e| ilc_core::report::ReportError::at(out, e))?;
     let config = EngineConfig {
         iterations: spec.iterations,
         ..EngineConfig::default()
     };
+    // Refuse before anything is written.
     let engine = Engine::new(problem.clone(), config)?
         .with_design_check(stability, spec.force)?
         .with_checkpoint(out.join("checkpoint.json"))
         .resuming(resume);
+    std::fs::create_dir_all(out).map_err(|e| ilc_core::report::ReportError::at(out, e))?;
     let result = engine.run(
         &mut robot,
         estimator.as_mut(),
         law.as_mut(),
-        &mut ilc_core::report::SignalCsvWriter::new(out),
+        &mut (ilc_core::report::SignalCsvWriter::new(out), observer),
     )?;
     let labels = RunLabels {
         robot: "gantry-tau".into(),
@@ -614,6 +674,17 @@ pub fn run_case(spec: &CaseSpec, out: &Path, resume: bool) -> Result<CaseRun, Ca
 /// iteration 0 and the last, Figs. 6/10/13, read back from `signals/`), `criterion.svg`
 /// (`|1 − L T|` against `|Q⁻¹|` per channel, Fig. 12). Returns the files written.
 pub fn write_plots(run: &CaseRun, out: &Path) -> Result<Vec<std::path::PathBuf>, CaseError> {
+    plots_from(&run.spec.label, &run.result.records, &run.design, out)
+}
+
+/// [`write_plots`] from the pieces a finished run leaves in its folder (`report.json`'s
+/// iterations, `design.json`, `signals/`): what `ilc report DIR` re-renders.
+pub fn plots_from(
+    label: &str,
+    recs: &[IterationRecord],
+    design: &Design,
+    out: &Path,
+) -> Result<Vec<std::path::PathBuf>, CaseError> {
     use ilc_core::report::{ReportError, read_csv_columns};
     use ilc_core::svg::{Series, line_plot};
     let save = |name: &str, svg: String| -> Result<std::path::PathBuf, CaseError> {
@@ -622,7 +693,6 @@ pub fn write_plots(run: &CaseRun, out: &Path) -> Result<Vec<std::path::PathBuf>,
         Ok(p)
     };
     let mut files = Vec::new();
-    let recs = &run.result.records;
     let k: Vec<f64> = recs.iter().map(|r| r.k as f64).collect();
     let mut curves: Vec<(String, Vec<f64>)> = ["x", "y"]
         .iter()
@@ -645,7 +715,7 @@ pub fn write_plots(run: &CaseRun, out: &Path) -> Result<Vec<std::path::PathBuf>,
     files.push(save(
         "error_reduction.svg",
         line_plot(
-            &format!("{}: error in % of iteration 0", run.spec.label),
+            &format!("{label}: error in % of iteration 0"),
             "iteration k",
             "error 2-norm (% of k = 0)",
             &series,
@@ -669,7 +739,7 @@ pub fn write_plots(run: &CaseRun, out: &Path) -> Result<Vec<std::path::PathBuf>,
     files.push(save(
         "xy_path.svg",
         line_plot(
-            &format!("{}: tool path (truth)", run.spec.label),
+            &format!("{label}: tool path (truth)"),
             "X (mm)",
             "Y (mm)",
             &[
@@ -693,14 +763,14 @@ pub fn write_plots(run: &CaseRun, out: &Path) -> Result<Vec<std::path::PathBuf>,
     )?);
 
     let mut lines: Vec<(String, Vec<f64>, Vec<f64>)> = Vec::new();
-    for (name, c) in &run.design.criteria {
+    for (name, c) in &design.criteria {
         lines.push((
             format!("|1 - L T| {name}"),
             c.freq_hz.clone(),
             c.magnitude_without_q.clone(),
         ));
     }
-    if let Some((_, c)) = run.design.criteria.first() {
+    if let Some((_, c)) = design.criteria.first() {
         // |Q⁻¹| grows without bound; clip so the crossing stays readable.
         let inv: Vec<f64> = c.q_magnitude.iter().map(|q| (1.0 / q).min(5.0)).collect();
         lines.push(("|1/Q| (clipped at 5)".into(), c.freq_hz.clone(), inv));
@@ -710,8 +780,8 @@ pub fn write_plots(run: &CaseRun, out: &Path) -> Result<Vec<std::path::PathBuf>,
         "criterion.svg",
         line_plot(
             &format!(
-                "{}: eq. 8 holds where |1 - L T| < |1/Q| (max |Q(1 - L T)| = {:.3})",
-                run.spec.label, run.design.stability.max_magnitude
+                "{label}: eq. 8 holds where |1 - L T| < |1/Q| (max |Q(1 - L T)| = {:.3})",
+                design.stability.max_magnitude
             ),
             "frequency (Hz)",
             "magnitude (-)",
@@ -763,4 +833,32 @@ pub fn table(run: &CaseRun) -> String {
         run.result.stop
     );
     s
+}
+
+/// The finite-trial check of a Q/L design on the validation models over the first `samples`
+/// samples: `‖Q(I − L T)‖₂` per channel (see [`ilc_learn::lifted`]; a padded zero-phase Q is
+/// never a contraction, so this reports, it does not refuse). `None` for norm-optimal ILC,
+/// which is monotone on its model by construction.
+pub fn lifted_check(
+    law: LawChoice,
+    design: &Design,
+    samples: usize,
+) -> Result<Option<Vec<(String, ilc_learn::lifted::LiftedCheck)>>, CaseError> {
+    let q = design.q_cutoff_hz.map(|c| (2, c));
+    let id = &design.identified;
+    let ql = match law {
+        LawChoice::NormOptimal { .. } => return Ok(None),
+        LawChoice::PType { gamma, delta, .. } => {
+            QLearning::p_type(gamma, delta.unwrap_or(-id.models[0].shift()), q, FS)?
+        }
+        LawChoice::ModelInverse { gamma, .. } => QLearning::model_inverse_per_channel(&id.models, gamma, q, FS)?,
+    };
+    let mut out = Vec::new();
+    for (i, name) in id.channels.iter().enumerate() {
+        out.push((
+            name.clone(),
+            ilc_learn::lifted::q_learning_norm_for(&ql, i, &id.validation[i], samples)?,
+        ));
+    }
+    Ok(Some(out))
 }

@@ -2,20 +2,9 @@
 
 use crate::kinematics::{Cluster, GantryTauKinematics};
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
-use thiserror::Error;
+use std::path::Path;
 
-/// A config file that cannot be used, with the file and the field.
-#[derive(Debug, Clone, PartialEq, Error)]
-#[error("{}: {field}: {reason}", file.display())]
-pub struct ConfigError {
-    /// The file read (or `<string>`).
-    pub file: PathBuf,
-    /// Dotted path of the offending field, e.g. `nominal.clusters[2].length`.
-    pub field: String,
-    /// Why it is refused.
-    pub reason: String,
-}
+pub use ilc_core::config::ConfigError;
 
 /// Every parameter of the simulated Gantry-Tau. SI units throughout.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -191,11 +180,7 @@ impl GantryTauConfig {
 
     /// Parses and validates TOML text; `file` names it in errors.
     pub fn from_toml_str(text: &str, file: &Path) -> Result<Self, ConfigError> {
-        let cfg: Self = toml::from_str(text).map_err(|e| ConfigError {
-            file: file.to_owned(),
-            field: e.span().map_or("(syntax)".into(), |s| field_at(text, s.start)),
-            reason: e.message().to_owned(),
-        })?;
+        let cfg: Self = ilc_core::config::parse_toml(text, file)?;
         cfg.validate(file)?;
         Ok(cfg)
     }
@@ -372,25 +357,3 @@ impl GantryTauConfig {
 
 /// The shipped configuration.
 pub const DEFAULT_TOML: &str = include_str!("../gantry_tau.toml");
-
-/// The dotted key path of the TOML entry that contains byte `offset` (best effort: the table
-/// header and key before the error), so a type error names the field.
-fn field_at(text: &str, offset: usize) -> String {
-    let before = &text[..offset.min(text.len())];
-    let mut table = String::new();
-    let mut key = String::new();
-    for line in before.lines() {
-        let t = line.trim();
-        if t.starts_with('[') {
-            table = t.trim_matches(|c| c == '[' || c == ']').to_owned();
-            key.clear();
-        } else if let Some((k, _)) = t.split_once('=') {
-            key = k.trim().to_owned();
-        }
-    }
-    match (table.is_empty(), key.is_empty()) {
-        (true, _) => key,
-        (false, true) => table,
-        (false, false) => format!("{table}.{key}"),
-    }
-}

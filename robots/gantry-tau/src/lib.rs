@@ -7,9 +7,11 @@
 //! - [`path`]: the paper's test path, a circle, paths from CSV.
 //! - [`cases`]: the paper's three experiments and their variants, one code path for examples
 //!   and the command line.
+//! - [`compare`]: the estimator comparison of Fig. 8.
 
 pub mod cases;
 mod check;
+pub mod compare;
 mod config;
 mod kinematics;
 pub mod path;

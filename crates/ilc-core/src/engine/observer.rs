@@ -57,6 +57,19 @@ pub trait Observer {
 /// No observation.
 impl Observer for () {}
 
+/// An observer lent by reference (e.g. `&mut dyn Observer` inside a tuple).
+impl<O: Observer + ?Sized> Observer for &mut O {
+    fn on_start(&mut self, s: &RunStart<'_>) -> Result<(), ObserverError> {
+        (**self).on_start(s)
+    }
+    fn on_iteration(&mut self, v: &IterationView<'_>) -> Result<(), ObserverError> {
+        (**self).on_iteration(v)
+    }
+    fn on_finish(&mut self, r: &RunResult) -> Result<(), ObserverError> {
+        (**self).on_finish(r)
+    }
+}
+
 /// Both observers, first then second.
 impl<A: Observer, B: Observer> Observer for (A, B) {
     fn on_start(&mut self, s: &RunStart<'_>) -> Result<(), ObserverError> {

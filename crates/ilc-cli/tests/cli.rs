@@ -1,0 +1,258 @@
+//! The `ilc` binary end to end: every subcommand runs; bad experiment files give one line
+//! naming file, key and reason, a non-zero exit and no panic, and touch nothing; a finished run
+//! is not overwritten without --force; a run killed with SIGKILL resumes to the same report.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn ilc() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_ilc"))
+}
+
+fn experiments() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/gantry-tau/experiments")
+}
+
+fn run(args: &[&str]) -> Output {
+    ilc().args(args).output().unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A failing run: exit code ≠ 0, exactly one line on stderr starting `error:` and naming the
+/// file and the key, no panic or backtrace.
+fn assert_clean_failure(o: &Output, file: &str, key: &str) {
+    let err = stderr(o);
+    assert!(!o.status.success(), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+    assert!(err.starts_with("error: "), "{err}");
+    assert!(err.contains(file) && err.contains(key), "names {file} and {key}: {err}");
+    assert!(!err.contains("panicked") && !err.contains("backtrace"), "{err}");
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+const HEAD: &str = "robot = \"gantry-tau\"\ncase = \"case2\"\nestimator = \"complementary\"\n";
+const LAW: &str = "[law]\nkind = \"model-inverse\"\ngamma = 0.9\n";
+
+#[test]
+fn run_writes_the_report_plots_and_json_progress() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("case2");
+    let file = experiments().join("case2.toml");
+    let o = run(&["run", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 12, "11 iterations and the end");
+    assert_eq!(lines[10]["k"], 10);
+    assert_eq!(lines[11]["event"], "finished");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    for key in [
+        "robot",
+        "case",
+        "estimator",
+        "learning",
+        "sample_time",
+        "samples",
+        "seed",
+        "iterations",
+        "table3",
+        "stability",
+    ] {
+        assert!(report.get(key).is_some(), "report.json lacks {key}");
+    }
+    assert_eq!(report["case"], "case2");
+    assert!(report["table3"]["y"].as_f64().unwrap() < 10.0);
+    for plot in ["error_reduction", "xy_path", "criterion"] {
+        assert!(out.join(format!("{plot}.svg")).exists());
+        let png = std::fs::read(out.join(format!("{plot}.png"))).unwrap();
+        assert_eq!(&png[1..4], b"PNG");
+    }
+    assert!(out.join("signals/iter_10.csv").exists() && out.join("iterations.csv").exists());
+
+    // A finished run is not replaced without --force, and stays as it was.
+    let before = std::fs::read(out.join("report.json")).unwrap();
+    let again = run(&["run", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    assert_clean_failure(&again, out.to_str().unwrap(), "--force");
+    assert_eq!(std::fs::read(out.join("report.json")).unwrap(), before);
+
+    // `report` re-renders the plots from the folder alone.
+    std::fs::remove_file(out.join("xy_path.png")).unwrap();
+    let r = run(&["report", out.to_str().unwrap()]);
+    assert!(r.status.success(), "{}", stderr(&r));
+    assert!(String::from_utf8_lossy(&r.stdout).contains("Table 3"));
+    assert!(out.join("xy_path.png").exists());
+}
+
+#[test]
+fn bad_experiment_files_fail_with_one_line_naming_file_and_key() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let cases = [
+        ("unknown.toml", format!("{HEAD}colour = \"red\"\n{LAW}"), "colour"),
+        (
+            "type.toml",
+            format!("{HEAD}[law]\nkind = \"model-inverse\"\ngamma = \"high\"\n"),
+            "law.gamma",
+        ),
+        (
+            "norobot.toml",
+            format!("case = \"case2\"\nestimator = \"complementary\"\n{LAW}"),
+            "robot",
+        ),
+        (
+            "wrongrobot.toml",
+            format!("robot = \"kuka\"\ncase = \"case2\"\nestimator = \"complementary\"\n{LAW}"),
+            "robot",
+        ),
+        ("negative.toml", format!("{HEAD}iterations = -3\n{LAW}"), "iterations"),
+        (
+            "missing.toml",
+            format!("{HEAD}[law]\nkind = \"model-inverse\"\n"),
+            "law.gamma",
+        ),
+        ("syntax.toml", format!("{HEAD}seed = = 3\n{LAW}"), "syntax"),
+        (
+            "estimator.toml",
+            format!("robot = \"gantry-tau\"\ncase = \"case1\"\nestimator = \"gauges\"\n{LAW}"),
+            "estimator",
+        ),
+    ];
+    for (name, text, key) in cases {
+        let f = write(d, name, &text);
+        let out = d.join(format!("out_{name}"));
+        let o = run(&["run", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+        assert_clean_failure(&o, name, key);
+        assert!(!out.exists(), "{name}: nothing written");
+        let c = run(&["check", f.to_str().unwrap()]);
+        assert!(!c.status.success(), "{name}: check must fail too");
+    }
+    // An unreachable path (5 m off the work area).
+    let csv = write(
+        d,
+        "far.csv",
+        "x,y,z\n5.0,-0.884,0.55\n5.0,-0.884,0.55\n5.0,-0.884,0.55\n",
+    );
+    let f = write(
+        d,
+        "far.toml",
+        &format!("{HEAD}path = \"{}\"\n{LAW}", csv.file_name().unwrap().to_str().unwrap()),
+    );
+    let o = run(&[
+        "run",
+        f.to_str().unwrap(),
+        "--out",
+        d.join("out_far").to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_clean_failure(&o, "far.toml", "path");
+    // An unstable design: refused unless forced; nothing written.
+    let f = write(
+        d,
+        "unstable.toml",
+        &format!("{HEAD}iterations = 1\n[law]\nkind = \"p-type\"\ngamma = 0.9\nq_cutoff_hz = 30.0\n"),
+    );
+    let out = d.join("out_unstable");
+    let o = run(&["run", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    assert_clean_failure(&o, "unstable.toml", "law");
+    assert!(stderr(&o).contains("force"));
+    assert!(!out.join("report.json").exists());
+    assert!(!run(&["check", f.to_str().unwrap()]).status.success());
+    let forced = run(&[
+        "run",
+        f.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--force",
+    ]);
+    assert!(forced.status.success(), "{}", stderr(&forced));
+}
+
+#[test]
+fn check_ident_and_compare_estimators_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let c = run(&["check", experiments().join("case3.toml").to_str().unwrap()]);
+    assert!(c.status.success(), "{}", stderr(&c));
+    let text = String::from_utf8_lossy(&c.stdout);
+    assert!(
+        text.contains("eq. 8") && text.contains("lifted") && text.contains("closest links"),
+        "{text}"
+    );
+    let out = tmp.path().join("ident");
+    let i = run(&["ident", "--case", "case1", "--out", out.to_str().unwrap()]);
+    assert!(i.status.success(), "{}", stderr(&i));
+    assert!(out.join("ident.json").exists());
+    let bad = run(&["ident", "--case", "case9"]);
+    assert!(!bad.status.success() && stderr(&bad).contains("case9"));
+    let out = tmp.path().join("est");
+    let e = run(&["compare-estimators", "--out", out.to_str().unwrap(), "--seeds", "1"]);
+    assert!(e.status.success(), "{}", stderr(&e));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("estimators.json")).unwrap()).unwrap();
+    assert_eq!(summary["estimators"].as_array().unwrap().len(), 6);
+    assert!(out.join("estimation_error_y.png").exists());
+    for sub in ["run", "check", "compare-estimators", "ident", "report"] {
+        let h = run(&[sub, "--help"]);
+        assert!(
+            h.status.success() && String::from_utf8_lossy(&h.stdout).contains("Example"),
+            "{sub}"
+        );
+    }
+}
+
+#[test]
+fn a_run_killed_with_sigkill_resumes_to_the_same_report() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = experiments().join("case1.toml");
+    let whole = tmp.path().join("whole");
+    let o = run(&[
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        whole.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+
+    let cut = tmp.path().join("cut");
+    let mut child = ilc()
+        .args(["run", file.to_str().unwrap(), "--out", cut.to_str().unwrap(), "--quiet"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // Kill as soon as the first iterations are checkpointed.
+    let t0 = Instant::now();
+    while !cut.join("signals/iter_2.csv").exists() && t0.elapsed() < Duration::from_secs(120) {
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let resumed = run(&[
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        cut.to_str().unwrap(),
+        "--quiet",
+        "--resume",
+    ]);
+    assert!(resumed.status.success(), "{}", stderr(&resumed));
+    let read = |d: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(d.join("report.json")).unwrap()).unwrap()
+    };
+    let (a, b) = (read(&whole), read(&cut));
+    assert_eq!(a["iterations"], b["iterations"], "same numbers, bit for bit");
+    assert_eq!(a["table3"], b["table3"]);
+}

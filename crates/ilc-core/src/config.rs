@@ -1,0 +1,103 @@
+//! Config files: one error type that names the file and the field, and TOML parsing that fills
+//! it in, shared by every robot plugin and the command line.
+
+use serde::de::DeserializeOwned;
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// A config file that cannot be used, with the file and the field.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[error("{}: {field}: {reason}", file.display())]
+pub struct ConfigError {
+    /// The file read (or `<string>`).
+    pub file: PathBuf,
+    /// Dotted path of the offending field, e.g. `nominal.clusters[2].length` (`(syntax)` when
+    /// the text is not TOML at all).
+    pub field: String,
+    /// Why it is refused.
+    pub reason: String,
+}
+
+impl ConfigError {
+    /// An error about `field` of `file`.
+    pub fn new(file: &Path, field: impl Into<String>, reason: impl Into<String>) -> Self {
+        Self {
+            file: file.to_owned(),
+            field: field.into(),
+            reason: reason.into(),
+        }
+    }
+}
+
+/// Parses TOML `text` (from `file`, for messages) into `T`; a syntax error, an unknown key or a
+/// wrong type comes back as one [`ConfigError`] naming the key path (e.g. `law.gamma`), its line
+/// and the reason.
+pub fn parse_toml<T: DeserializeOwned>(text: &str, file: &Path) -> Result<T, ConfigError> {
+    let line_of = |offset: usize| text[..offset.min(text.len())].matches('\n').count() + 1;
+    let de = toml::Deserializer::parse(text).map_err(|e| {
+        let line = e
+            .span()
+            .map_or(String::new(), |s| format!(" (line {})", line_of(s.start)));
+        ConfigError::new(
+            file,
+            "(syntax)",
+            format!("{}{line}", e.message().trim().replace('\n', " ")),
+        )
+    })?;
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.inner();
+        let message = inner.message().trim().replace('\n', " ");
+        // A missing key is reported at its table: name the key itself.
+        let missing = message
+            .strip_prefix("missing field `")
+            .and_then(|m| m.split('`').next())
+            .map(str::to_owned);
+        let field = match (path.as_str(), missing) {
+            ("." | "", Some(m)) => m,
+            (p, Some(m)) => format!("{p}.{m}"),
+            ("." | "", None) => inner.span().map_or("(root)".into(), |s| field_at(text, s.start)),
+            (p, None) => p.to_owned(),
+        };
+        let line = inner
+            .span()
+            .map_or(String::new(), |s| format!(" (line {})", line_of(s.start)));
+        ConfigError::new(file, field, format!("{message}{line}"))
+    })
+}
+
+/// Reads and parses a TOML file; an unreadable file is a [`ConfigError`] too.
+pub fn read_toml<T: DeserializeOwned>(file: &Path) -> Result<T, ConfigError> {
+    let text = std::fs::read_to_string(file).map_err(|e| ConfigError::new(file, "(file)", e.to_string()))?;
+    parse_toml(&text, file)
+}
+
+/// The dotted key at byte `offset` of a TOML text: the last table header and key before it.
+pub fn field_at(text: &str, offset: usize) -> String {
+    let before = &text[..offset.min(text.len())];
+    let mut table = String::new();
+    let mut key = String::new();
+    for line in before.lines() {
+        let t = line.trim();
+        if t.starts_with('[') {
+            table = t.trim_matches(|c| c == '[' || c == ']').to_owned();
+            key.clear();
+        } else if let Some((k, _)) = t.split_once('=') {
+            key = k.trim().to_owned();
+        }
+    }
+    // The offending key itself when the span starts on it (an unknown key, a key of the wrong type).
+    let rest = &text[offset.min(text.len())..];
+    let here = rest.lines().next().unwrap_or("");
+    if let Some((k, _)) = here.split_once('=') {
+        let k = k.trim();
+        if !k.is_empty() && !k.starts_with('[') && !k.contains(['"', '{', ',']) {
+            key = k.to_owned();
+        }
+    }
+    match (table.is_empty(), key.is_empty()) {
+        (true, _) => key,
+        (false, true) => table,
+        (false, false) => format!("{table}.{key}"),
+    }
+}
