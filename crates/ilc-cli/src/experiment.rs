@@ -34,6 +34,9 @@ pub struct Experiment {
     /// eq. 8 must stay below this on independent data (the paper: 0.95).
     #[serde(default = "threshold")]
     pub threshold: f64,
+    /// Complementary filter cutoff, Hz (default: tuned on a simulated trial; required by
+    /// `ilc step`, where no truth exists).
+    pub complementary_cutoff_hz: Option<f64>,
     /// Name in reports (default: the file's stem).
     pub label: Option<String>,
     /// Output folder (default: `out/<label>`), relative to the working directory.
@@ -54,6 +57,9 @@ pub struct LawSpec {
     pub q_cutoff_hz: Option<f64>,
     /// Cost weights (norm-optimal).
     pub weights: Option<ilc_learn::NormOptimalWeights>,
+    /// The design model `{ b = [...], a = [...], shift = -5 }` of every learning channel, for
+    /// `ilc step` (which runs no identification trials); `ilc run` identifies its own.
+    pub model: Option<ilc_dsp::TransferOperator>,
 }
 
 /// The learning laws an experiment can name.
@@ -143,6 +149,8 @@ fn threshold() -> f64 {
 /// An experiment ready to run: the spec, the robot and path, and where its file is.
 #[derive(Debug, Clone)]
 pub struct Loaded {
+    /// The design model of `[law] model`, if given.
+    pub model: Option<ilc_dsp::TransferOperator>,
     /// The run's definition.
     pub spec: CaseSpec,
     /// Robot parameters and path.
@@ -193,8 +201,18 @@ pub fn load(file: &Path) -> Result<Loaded, ConfigError> {
         threshold: exp.threshold,
         force: false,
         label,
+        complementary_cutoff_hz: exp.complementary_cutoff_hz,
     };
+    if let Some(c) = exp.complementary_cutoff_hz
+        && !(c.is_finite() && c > 0.0 && c < 0.5 / config.sample_time_s)
+    {
+        return Err(bad(
+            "complementary_cutoff_hz",
+            format!("{c} must lie in (0, Nyquist) Hz"),
+        ));
+    }
     Ok(Loaded {
+        model: exp.law.model.clone(),
         spec,
         setup: Setup { config, path },
         output,

@@ -3,6 +3,7 @@
 mod experiment;
 mod png;
 mod progress;
+mod step;
 
 use clap::{Parser, Subcommand};
 use gantry_tau::cases::{self, Case, Design, EstimatorChoice, Setup};
@@ -94,6 +95,27 @@ enum Command {
         #[arg(long, default_value = "out/ident")]
         out: PathBuf,
     },
+    /// One ILC step between trials run elsewhere: read the lab's log of trial k, compute
+    /// u_{k+1}, run the safety checks and write STATE/command_{k+1}.csv (the file workflow).
+    #[command(
+        after_help = "Examples:\n  ilc step case1_lab.toml --state lab/ --init              # writes lab/command_0.csv\n  ilc step case1_lab.toml --state lab/ --trial log_0.csv   # reads it, writes lab/command_1.csv\n\nThe experiment must give `[law] model` (no identification trials are run) and, for the\ncomplementary filter, `complementary_cutoff_hz`."
+    )]
+    Step {
+        /// The experiment file (TOML).
+        experiment: PathBuf,
+        /// Folder holding the whole state of the run (commands, logs, checkpoint, report).
+        #[arg(long)]
+        state: PathBuf,
+        /// The log of the trial the last command asked for.
+        #[arg(long, required_unless_present = "init", conflicts_with = "init")]
+        trial: Option<PathBuf>,
+        /// Start: write command_0.csv from the reference.
+        #[arg(long)]
+        init: bool,
+        /// Start over in a folder that holds a run, or run a design that fails eq. 8.
+        #[arg(long)]
+        force: bool,
+    },
     /// Re-render the plots (SVG, PNG) and the summary of a finished run.
     #[command(after_help = "Example:\n  ilc report /tmp/case2")]
     Report {
@@ -162,6 +184,13 @@ fn dispatch(command: Command) -> Result<ExitCode, Failure> {
             out,
         } => ident(&case, &estimator, seed, &out),
         Command::Report { dir } => report(&dir),
+        Command::Step {
+            experiment,
+            state,
+            trial,
+            init,
+            force,
+        } => step::step(&experiment, &state, trial.as_deref(), init, force),
     }
 }
 
@@ -184,6 +213,13 @@ fn run(
     mode: progress::Mode,
 ) -> Result<ExitCode, Failure> {
     let mut loaded = experiment::load(file)?;
+    if loaded.model.is_some() {
+        return Err(format!(
+            "{}: law.model: used by `ilc step` only (`ilc run` identifies its own model)",
+            file.display()
+        )
+        .into());
+    }
     if let Some(s) = seed {
         loaded.spec.seed = s;
     }
@@ -324,7 +360,11 @@ fn ident(case: &str, estimator: &str, seed: u64, out: &Path) -> Result<ExitCode,
     };
     let setup = Setup::default();
     let mut robot = setup.robot(seed)?;
-    let mut est = cases::build_estimator(choice, seed, &setup)?;
+    let spec = cases::CaseSpec {
+        estimator: choice,
+        ..cases::CaseSpec::shipped(case, seed)
+    };
+    let mut est = cases::build_estimator(&spec, &setup)?;
     let id = cases::identify_case(&mut robot, case, est.as_mut())?;
     for (i, ch) in id.channels.iter().enumerate() {
         let m = &id.models[i];

@@ -37,6 +37,7 @@
 pub mod config;
 mod engine;
 mod estimator;
+pub mod file_plant;
 mod kinematics;
 mod learning;
 mod lti_plant;

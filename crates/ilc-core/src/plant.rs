@@ -64,6 +64,15 @@ pub enum PlantError {
         /// Why.
         reason: String,
     },
+    /// The trial runs outside this process ([`crate::file_plant::FilePlant`]): its command was
+    /// written to `command` and the plant waits for the lab's log.
+    #[error("trial {iteration} awaits its log: play {} and log the trial", command.display())]
+    AwaitingLog {
+        /// The trial.
+        iteration: usize,
+        /// The command file written.
+        command: std::path::PathBuf,
+    },
     /// Anything else, said in words.
     #[error("{0}")]
     Failed(String),

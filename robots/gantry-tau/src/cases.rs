@@ -98,6 +98,10 @@ pub struct CaseSpec {
     pub force: bool,
     /// A name for reports (`case1`, `case2-rts`, …).
     pub label: String,
+    /// A fixed cutoff (Hz) for the complementary filter instead of tuning it on a simulated trial
+    /// (needed where no truth exists: the file workflow, hardware).
+    #[serde(default)]
+    pub complementary_cutoff_hz: Option<f64>,
 }
 
 /// Q cutoff candidates (Hz) scanned from high to low: the paper learns up to ≈ 30 Hz.
@@ -140,6 +144,7 @@ impl CaseSpec {
             threshold: 0.95,
             force: false,
             label: format!("{case:?}").to_lowercase(),
+            complementary_cutoff_hz: None,
         }
     }
 
@@ -325,15 +330,49 @@ impl Setup {
     }
 }
 
-/// Builds the estimator; the complementary filter's cutoff is tuned (as the paper did) on a
-/// trial of a separate tuning robot (seed + 1000) so the run itself never sees the truth.
-pub fn build_estimator(choice: EstimatorChoice, seed: u64, setup: &Setup) -> Result<Box<dyn Estimator>, CaseError> {
+/// The learning problem of a case on path `r`: injection point, target (motor references for
+/// case 1, the tool X/Y reference for cases 2–3) and the references eqs. 17/18 are measured on.
+pub fn problem(case: Case, r: &Signals, robot: &GantryTauSim) -> Result<Problem, CaseError> {
+    let rm = robot.motor_reference(r)?;
+    let xy = r.select(&["x", "y"])?;
+    Ok(match case {
+        Case::Case1 => Problem {
+            reference: r.clone(),
+            injection: InjectionPoint::MotorReference,
+            target: rm.clone(),
+            tool_reference: Some(xy),
+            motor_reference: Some(rm),
+        },
+        Case::Case2 | Case::Case3 => Problem {
+            reference: r.clone(),
+            injection: InjectionPoint::ToolReference,
+            target: xy.clone(),
+            tool_reference: Some(xy),
+            motor_reference: Some(rm),
+        },
+    })
+}
+
+/// Builds the estimator of `spec`. The complementary filter uses `spec.complementary_cutoff_hz`
+/// when set; otherwise its cutoff is tuned (as the paper did) on a trial of a separate tuning
+/// robot (seed + 1000) so the run itself never sees the truth.
+pub fn build_estimator(spec: &CaseSpec, setup: &Setup) -> Result<Box<dyn Estimator>, CaseError> {
+    let (choice, seed) = (spec.estimator, spec.seed);
     let reference = &setup.path;
     Ok(match choice {
         EstimatorChoice::MotorAngles => Box::new(MeasuredChannels::same_names(MOTOR_CHANNELS)),
         EstimatorChoice::Gauges => Box::new(MeasuredChannels::new([("x", "gauge_x"), ("y", "gauge_y")])),
         EstimatorChoice::Rts => Box::new(ToolKalman::new(rts_axes(), ToolKalmanParams::default())?),
         EstimatorChoice::Eks => Box::new(ekf(&setup.robot(seed)?, true)?),
+        EstimatorChoice::Complementary if spec.complementary_cutoff_hz.is_some() => {
+            let fc = spec.complementary_cutoff_hz.unwrap_or_default();
+            Box::new(ComplementaryFilter::new(
+                AxisChannels::xy(),
+                2,
+                fc,
+                1.0 / setup.config.sample_time_s,
+            )?)
+        }
         EstimatorChoice::Complementary => {
             let mut tuner = setup.robot(seed.wrapping_add(1000))?;
             let cmd = TrialCommand {
@@ -451,6 +490,44 @@ fn worst(criteria: &[(String, Criterion)], threshold: f64) -> Stability {
         .expect("at least one channel")
 }
 
+/// Designs the law on given models (no identification trials: the file workflow, where every
+/// trial is a lab's), with eq. 8 evaluated on the same models — a nominal check only.
+/// `models` has one model per learning channel of `case`.
+pub fn design_on_models(
+    law: LawChoice,
+    case: Case,
+    models: Vec<TransferOperator>,
+    samples: usize,
+    threshold: f64,
+) -> Result<(DesignedLaw, Stability), CaseError> {
+    let channels = learning_channels(case);
+    if models.len() != channels.len() {
+        return Err(CaseError::Spec(format!(
+            "{} models for the {} learning channels of {case:?}",
+            models.len(),
+            channels.len()
+        )));
+    }
+    let grid = design_grid();
+    let identified = Identified {
+        channels,
+        validation: models.clone(),
+        fit_percent: vec![f64::NAN; models.len()],
+        measured: models
+            .iter()
+            .map(|m| FrequencyResponse {
+                freq_hz: grid.clone(),
+                response: grid.iter().map(|&f| m.response_at(f, FS)).collect(),
+                coherence: vec![1.0; grid.len()],
+            })
+            .collect(),
+        models,
+    };
+    let designed = design_law(law, &identified, samples, threshold)?;
+    let stability = worst(&designed.1, threshold);
+    Ok((designed, stability))
+}
+
 /// A designed law, its eq. 8 curve per channel, and the Q cutoff it uses (Hz).
 pub type DesignedLaw = (Box<dyn LearningFilter>, Vec<(String, Criterion)>, Option<f64>);
 
@@ -558,7 +635,7 @@ pub fn check_case(spec: &CaseSpec, setup: &Setup) -> Result<Design, CaseError> {
     check_spec(spec)?;
     let mut robot = setup.robot(spec.seed)?;
     robot.validate_path(&setup.path, spec.case == Case::Case3)?;
-    let mut estimator = build_estimator(spec.estimator, spec.seed, setup)?;
+    let mut estimator = build_estimator(spec, setup)?;
     let identified = identify_case(&mut robot, spec.case, estimator.as_mut())?;
     let (law, criteria, q_cutoff_hz) = design_law(spec.law, &identified, setup.path.len(), spec.threshold)?;
     Ok(Design {
@@ -602,25 +679,8 @@ pub fn run_case_with(
     let mut robot = setup.robot(spec.seed)?;
     let r = setup.path.clone();
     robot.validate_path(&r, spec.case == Case::Case3)?;
-    let rm = robot.motor_reference(&r)?;
-    let xy = r.select(&["x", "y"])?;
-    let problem = match spec.case {
-        Case::Case1 => Problem {
-            reference: r.clone(),
-            injection: InjectionPoint::MotorReference,
-            target: rm.clone(),
-            tool_reference: Some(xy),
-            motor_reference: Some(rm),
-        },
-        Case::Case2 | Case::Case3 => Problem {
-            reference: r.clone(),
-            injection: InjectionPoint::ToolReference,
-            target: xy.clone(),
-            tool_reference: Some(xy),
-            motor_reference: Some(rm),
-        },
-    };
-    let mut estimator = build_estimator(spec.estimator, spec.seed, setup)?;
+    let problem = problem(spec.case, &r, &robot)?;
+    let mut estimator = build_estimator(spec, setup)?;
     let identified = identify_case(&mut robot, spec.case, estimator.as_mut())?;
     let (mut law, criteria, q_cutoff_hz) = design_law(spec.law, &identified, r.len(), spec.threshold)?;
     let stability = worst(&criteria, spec.threshold);

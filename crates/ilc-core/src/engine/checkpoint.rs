@@ -35,6 +35,18 @@ pub struct Checkpoint {
 }
 
 impl Checkpoint {
+    /// The run so far as a [`crate::RunResult`] (stop: the recorded one, or
+    /// [`StopReason::AwaitingTrial`] while the run goes on).
+    pub fn result(&self) -> crate::RunResult {
+        crate::RunResult {
+            records: self.records.clone(),
+            stop: self.stop.unwrap_or(StopReason::AwaitingTrial),
+            best_k: self.best_k,
+            best_input: self.best_input.clone(),
+            last_input: self.next_input.clone(),
+        }
+    }
+
     /// Reads a checkpoint file.
     pub fn load(path: &Path) -> Result<Self, EngineError> {
         let err = |reason: String| EngineError::Checkpoint {

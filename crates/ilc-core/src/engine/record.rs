@@ -49,6 +49,8 @@ pub enum StopReason {
     Converged,
     /// The divergence guard fired (error grew past the factor, or went non-finite).
     Diverged,
+    /// The run goes on outside this process and waits for the next trial (file workflow).
+    AwaitingTrial,
 }
 
 /// The outcome of a run: one record per finished iteration, and the inputs to keep.

@@ -1,0 +1,257 @@
+//! The file workflow end to end: the simulated Gantry-Tau plays the lab (read command_k.csv,
+//! run the trial, write log_k.csv), `ilc step` learns between trials, and the report equals the
+//! in-process run of the same seed to 1e-12 in every number. Bad logs are refused with file,
+//! line and column, and leave the state folder as it was.
+
+use gantry_tau::cases::{self, CaseSpec, Setup};
+use ilc_core::file_plant::{read_command, write_log};
+use ilc_core::{Engine, EngineConfig, Plant};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn ilc(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_ilc")).args(args).output().unwrap()
+}
+
+const EXPERIMENT: &str = r#"
+robot = "gantry-tau"
+case = "case2"
+estimator = "complementary"
+complementary_cutoff_hz = 4.5
+seed = 3
+iterations = 4
+threshold = 0.95
+
+[law]
+kind = "p-type"
+gamma = 0.9
+delta = 5
+q_cutoff_hz = 10.0
+model = { b = [0.03], a = [1.0, -0.97], shift = -5 }
+"#;
+
+/// The lab: plays command_k.csv on the simulated robot and logs the trial.
+fn lab(state: &Path, k: usize, out: &Path) -> PathBuf {
+    let cmd = read_command(&state.join(format!("command_{k}.csv"))).unwrap();
+    assert_eq!(cmd.iteration, k);
+    let mut robot = Setup::default().robot(3).unwrap();
+    let data = robot.run_trial(&cmd).unwrap();
+    let log = out.join(format!("log_{k}.csv"));
+    write_log(&log, k, &data).unwrap();
+    log
+}
+
+fn step(exp: &Path, state: &Path, log: Option<&Path>) -> Output {
+    let mut args = vec!["step", exp.to_str().unwrap(), "--state", state.to_str().unwrap()];
+    match log {
+        Some(l) => args.extend(["--trial", l.to_str().unwrap()]),
+        None => args.push("--init"),
+    }
+    ilc(&args)
+}
+
+fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_owned()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.push((p.clone(), std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn the_file_loop_equals_the_in_process_loop() {
+    let tmp = tempfile::tempdir().unwrap();
+    let exp = tmp.path().join("lab.toml");
+    std::fs::write(&exp, EXPERIMENT).unwrap();
+    let state = tmp.path().join("state");
+    let logs = tmp.path().join("logs");
+    std::fs::create_dir_all(&logs).unwrap();
+    let o = step(&exp, &state, None);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for k in 0..=4 {
+        let log = lab(&state, k, &logs);
+        let o = step(&exp, &state, Some(&log));
+        assert!(o.status.success(), "k {k}: {}", String::from_utf8_lossy(&o.stderr));
+        if k < 4 {
+            assert!(state.join(format!("command_{}.csv", k + 1)).exists());
+        }
+    }
+    assert!(String::from_utf8_lossy(&step(&exp, &state, Some(&lab_missing(&logs))).stderr).contains("error"));
+
+    // The same run in process.
+    let spec = CaseSpec {
+        estimator: cases::EstimatorChoice::Complementary,
+        complementary_cutoff_hz: Some(4.5),
+        seed: 3,
+        iterations: 4,
+        law: cases::LawChoice::PType {
+            gamma: 0.9,
+            delta: Some(5),
+            q_cutoff_hz: Some(10.0),
+        },
+        ..CaseSpec::shipped(cases::Case::Case2, 3)
+    };
+    let setup = Setup::default();
+    let mut robot = setup.robot(3).unwrap();
+    let problem = cases::problem(spec.case, &setup.path, &robot).unwrap();
+    let gm = ilc_dsp_model();
+    let ((mut law, _, _), _) = cases::design_on_models(spec.law, spec.case, vec![gm.clone(), gm], 1500, 0.95).unwrap();
+    let mut est = cases::build_estimator(&spec, &setup).unwrap();
+    let config = EngineConfig {
+        iterations: 4,
+        ..EngineConfig::default()
+    };
+    let result = Engine::new(problem, config)
+        .unwrap()
+        .run(&mut robot, est.as_mut(), law.as_mut(), &mut ())
+        .unwrap();
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(state.join("report.json")).unwrap()).unwrap();
+    let want = serde_json::to_value(&result.records).unwrap();
+    assert_eq!(report["stop"], "completed");
+    compare(&report["iterations"], &want, "iterations");
+}
+
+fn lab_missing(logs: &Path) -> PathBuf {
+    logs.join("log_4.csv") // already used: a repeated log
+}
+
+fn ilc_dsp_model() -> ilc_dsp::TransferOperator {
+    ilc_dsp::TransferOperator::new(&[0.03], &[1.0, -0.97], -5).unwrap()
+}
+
+/// Every number equal to 1e-12 relative.
+fn compare(a: &serde_json::Value, b: &serde_json::Value, at: &str) {
+    use serde_json::Value;
+    match (a, b) {
+        (Value::Number(x), Value::Number(y)) => {
+            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+            assert!(
+                (x - y).abs() <= 1e-12 * x.abs().max(y.abs()).max(1e-300),
+                "{at}: {x} vs {y}"
+            );
+        }
+        (Value::Array(x), Value::Array(y)) => {
+            assert_eq!(x.len(), y.len(), "{at}");
+            for (i, (p, q)) in x.iter().zip(y).enumerate() {
+                compare(p, q, &format!("{at}[{i}]"));
+            }
+        }
+        (Value::Object(x), Value::Object(y)) => {
+            assert_eq!(x.len(), y.len(), "{at}: keys");
+            for (k, v) in x {
+                compare(v, &y[k], &format!("{at}.{k}"));
+            }
+        }
+        _ => assert_eq!(a, b, "{at}"),
+    }
+}
+
+#[test]
+fn bad_logs_are_refused_with_file_line_and_column_and_leave_the_state_alone() {
+    let tmp = tempfile::tempdir().unwrap();
+    let exp = tmp.path().join("lab.toml");
+    std::fs::write(&exp, EXPERIMENT).unwrap();
+    let state = tmp.path().join("state");
+    let logs = tmp.path().join("logs");
+    std::fs::create_dir_all(&logs).unwrap();
+    assert!(step(&exp, &state, None).status.success());
+    let good = lab(&state, 0, &logs);
+    let text = std::fs::read_to_string(&good).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let header_at = lines.iter().position(|l| l.starts_with("t_s")).unwrap();
+    let header: Vec<&str> = lines[header_at].split(',').collect();
+    let acc_col = header.iter().position(|h| h.starts_with("acc_x")).unwrap();
+    let edit = |f: &dyn Fn(&mut Vec<String>)| {
+        let mut v: Vec<String> = lines.iter().map(|s| s.to_string()).collect();
+        f(&mut v);
+        v.join("\n") + "\n"
+    };
+    let set = |v: &mut Vec<String>, row: usize, col: usize, value: &str| {
+        let mut f: Vec<String> = v[row].split(',').map(str::to_owned).collect();
+        f[col] = value.to_owned();
+        v[row] = f.join(",");
+    };
+    let bad: Vec<(&str, String, &str)> = vec![
+        (
+            "missing column",
+            edit(&|v| {
+                let drop = |l: &str| {
+                    let mut f: Vec<&str> = l.split(',').collect();
+                    f.remove(acc_col);
+                    f.join(",")
+                };
+                for l in v.iter_mut().skip(header_at) {
+                    *l = drop(l);
+                }
+            }),
+            "column `acc_x`: missing column",
+        ),
+        (
+            "wrong unit",
+            edit(&|v| v[header_at] = v[header_at].replace("acc_x [m/s^2]", "acc_x [g]")),
+            "column `acc_x`: unit `g`",
+        ),
+        (
+            "one sample short",
+            edit(&|v| {
+                v.pop();
+            }),
+            "1499 samples, the trial has 1500",
+        ),
+        (
+            "jittered time",
+            edit(&|v| set(v, header_at + 101, 0, "0.4003")),
+            "column `t_s`: time 0.4003 s is",
+        ),
+        (
+            "reversed time",
+            edit(&|v| set(v, header_at + 101, 0, "0.3")),
+            "column `t_s`: time 0.3 s does not advance",
+        ),
+        (
+            "NaN",
+            edit(&|v| set(v, header_at + 51, acc_col, "NaN")),
+            "column `acc_x`: NaN",
+        ),
+        (
+            "wrong iteration",
+            edit(&|v| v[1] = "# iteration = 3".into()),
+            "iteration 3, the run expects iteration 0",
+        ),
+    ];
+    let before = snapshot(&state);
+    for (what, body, expected) in bad {
+        let f = tmp.path().join(format!("{}.csv", what.replace(' ', "_")));
+        std::fs::write(&f, body).unwrap();
+        let o = step(&exp, &state, Some(&f));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{what}: accepted");
+        assert!(
+            err.contains(f.file_name().unwrap().to_str().unwrap()),
+            "{what}: names the file: {err}"
+        );
+        assert!(err.contains(expected), "{what}: {err}");
+        assert!(!err.contains("panicked"), "{what}: {err}");
+        assert_eq!(snapshot(&state), before, "{what}: state changed");
+    }
+    // The line is named: the NaN sits on file line header + 52.
+    let f = tmp.path().join("NaN.csv");
+    let err = String::from_utf8_lossy(&step(&exp, &state, Some(&f)).stderr).into_owned();
+    assert!(err.contains(&format!(":{}:", header_at + 52)), "{err}");
+    // The good log still goes through, then the same file again is refused.
+    assert!(step(&exp, &state, Some(&good)).status.success());
+    let again = step(&exp, &state, Some(&good));
+    assert!(!again.status.success() && String::from_utf8_lossy(&again.stderr).contains("already used"));
+    // --init on a running state needs --force.
+    assert!(!step(&exp, &state, None).status.success());
+}
