@@ -1,0 +1,18 @@
+//! A flexible link robot for `ilc`: a motor-driven hub and a bending arm, described by a URDF
+//! (`flexible_link.urdf`, N rigid segments on revolute joints) and `flexible_link.toml`, and
+//! simulated as a rapier3d-f64 multibody. It shares nothing with the Gantry-Tau but the traits.
+//!
+//! - [`Chain`]: the validated URDF chain and the settings.
+//! - [`FlexibleLinkSim`]: the simulated robot, a [`ilc_core::Plant`].
+//! - [`LinkKinematics`]: the rigid chain's forward / inverse kinematics and Jacobian, an
+//!   [`ilc_core::Kinematics`].
+//! - [`path`]: the default swing motion of the tip.
+
+mod kinematics;
+mod model;
+pub mod path;
+mod sim;
+
+pub use kinematics::LinkKinematics;
+pub use model::{Accelerometer, Body, Camera, Chain, DEFAULT_TOML, DEFAULT_URDF, Flex, Motor, Settings};
+pub use sim::{FlexibleLinkSim, Hub, MEASURED};

@@ -1,0 +1,368 @@
+//! The flexible link simulated as a rapier3d-f64 multibody: a PD-controlled hub and a chain of
+//! rigid segments on spring-damper joints.
+
+use crate::Chain;
+use ilc_core::{
+    Channel, ChannelSpec, InjectionPoint, Plant, PlantError, PlantInfo, Signals, TrialCommand, TrialData, trial_seed,
+};
+use rand::SeedableRng;
+use rand::rngs::Xoshiro256PlusPlus;
+use rand_distr::{Distribution, StandardNormal};
+use rapier3d_f64::prelude::*;
+use std::f64::consts::PI;
+
+/// Measured channels: motor angle, tip accelerometer, the rigid-body tip estimate `yc`, camera.
+pub const MEASURED: [(&str, &str); 7] = [
+    ("theta_m", "rad"),
+    ("acc_x", "m/s^2"),
+    ("acc_y", "m/s^2"),
+    ("yc_x", "m"),
+    ("yc_y", "m"),
+    ("cam_x", "m"),
+    ("cam_y", "m"),
+];
+
+/// How the hub is driven in a trial.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Hub {
+    /// The PD loop of the settings follows the reference.
+    Controlled,
+    /// The motor is off: the hub turns freely.
+    Free,
+}
+
+/// The rapier world of one trial.
+struct World {
+    pipeline: PhysicsPipeline,
+    params: IntegrationParameters,
+    islands: IslandManager,
+    broad: DefaultBroadPhase,
+    narrow: NarrowPhase,
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    impulse: ImpulseJointSet,
+    multibody: MultibodyJointSet,
+    soft: SoftBodySet,
+    ccd: CCDSolver,
+    gravity: Vector,
+    handles: Vec<RigidBodyHandle>,
+    joints: Vec<MultibodyJointHandle>,
+}
+
+impl World {
+    fn step(&mut self) {
+        self.pipeline.step(
+            self.gravity,
+            &self.params,
+            &mut self.islands,
+            &mut self.broad,
+            &mut self.narrow,
+            &mut self.bodies,
+            &mut self.colliders,
+            &mut self.impulse,
+            &mut self.multibody,
+            &mut self.soft,
+            &mut self.ccd,
+            &(),
+            &(),
+        );
+    }
+
+    /// Generalised angle of joint `i` (0: the motor), rad.
+    fn angle(&self, i: usize) -> f64 {
+        let (mb, id) = self.multibody.get(self.joints[i]).expect("joint exists");
+        mb.link(id).expect("link exists").joint().coords()[3]
+    }
+
+    fn set_hub_target(&mut self, target: f64, kp: f64, kd: f64) {
+        let (mb, id) = self.multibody.get_mut(self.joints[0]).expect("joint exists");
+        mb.link_mut(id)
+            .expect("link exists")
+            .joint
+            .data
+            .set_motor_position(JointAxis::AngX, target, kp, kd);
+    }
+}
+
+/// A simulated flexible link: one [`Plant`] trial is a fresh rapier world run at
+/// `internal_steps` physics steps per sample, from rest with the hub at the first reference.
+///
+/// Per sample the hub's motor target is the commanded hub angle (reference, plus the ILC input
+/// at the motor, or the tool reference plus the input turned into a hub angle by the rigid
+/// kinematics); the PD loop `kp (r − θ) − kd θ̇` drives the hub (rapier force-based motor), each
+/// flex joint is a spring `k` with the URDF's damping. Measured: the motor angle quantised to
+/// the encoder, the tip acceleration (mean over the sample, world X/Y, with noise), the rigid
+/// estimate `yc = FK(θm)`, a camera's tip position with noise. Truth: tip `x, y`, tip angle,
+/// hub angle. Noise for trial k comes from `(seed, k)`; rapier is deterministic, so a trial is
+/// reproducible bit for bit.
+#[derive(Debug, Clone)]
+pub struct FlexibleLinkSim {
+    chain: Chain,
+    seed: u64,
+}
+
+impl FlexibleLinkSim {
+    /// A simulator of `chain`.
+    pub fn new(chain: Chain, seed: u64) -> Self {
+        Self { chain, seed }
+    }
+
+    /// The shipped robot with `seed`.
+    pub fn default_robot(seed: u64) -> Self {
+        Self::new(Chain::default_chain(), seed)
+    }
+
+    /// The chain simulated.
+    pub fn chain(&self) -> &Chain {
+        &self.chain
+    }
+
+    /// The chain straight along x with the hub at 0; `frame` (rad) is the angle of the world's
+    /// x axis in the simulation frame, so gravity is turned into it (a trial starting at hub
+    /// angle φ simulates in a frame rotated by φ and turns its outputs back).
+    fn build(&self, hub: Hub, frame: f64) -> World {
+        let s = &self.chain.settings;
+        let hub_angle = 0.0;
+        let mut bodies = RigidBodySet::new();
+        let mut multibody = MultibodyJointSet::new();
+        let base = bodies.insert(RigidBodyBuilder::fixed());
+        let (c, sn) = (hub_angle.cos(), hub_angle.sin());
+        let mut handles = Vec::new();
+        let mut joints = Vec::new();
+        let mut along = 0.0;
+        let mut parent = base;
+        let mut parent_length = 0.0;
+        for (i, b) in self.chain.bodies.iter().enumerate() {
+            let inertia = Vector::new(b.izz, b.izz, b.izz);
+            let body = RigidBodyBuilder::dynamic()
+                .translation(Vector::new(along * c, along * sn, 0.0))
+                .additional_mass_properties(MassProperties::new(Vector::new(b.com_x, 0.0, 0.0), b.mass, inertia))
+                .can_sleep(false);
+            let h = bodies.insert(body);
+            let mut joint = RevoluteJointBuilder::new(Vector::Z)
+                .local_anchor1(Vector::new(parent_length, 0.0, 0.0))
+                .local_anchor2(Vector::ZERO)
+                .motor_model(MotorModel::ForceBased);
+            if i == 0 {
+                if hub == Hub::Controlled {
+                    joint = joint.motor_position(hub_angle, s.motor.kp_nm_per_rad, s.motor.kd_nms_per_rad);
+                }
+            } else if b.damping > 0.0 {
+                // The flex joint's damper, relative to the parent segment (the spring is below).
+                joint = joint.motor_velocity(0.0, b.damping);
+            }
+            let jh = multibody.insert(parent, h, joint, true).expect("a chain has no loop");
+            if i > 0 {
+                // A passive spring integrated implicitly: the segments' own joint modes are far
+                // above what an explicit spring could take at this step (ω·dt > 2).
+                let (mb, id) = multibody.get_mut(jh).expect("just inserted");
+                mb.link_mut(id)
+                    .expect("link exists")
+                    .joint
+                    .set_spring(3, s.flex.stiffness_nm_per_rad, 0.0);
+            }
+            handles.push(h);
+            joints.push(jh);
+            parent = h;
+            parent_length = b.length;
+            along += b.length;
+        }
+        // No contacts: the joints are exact in reduced coordinates, only the motors are solved
+        // as constraints, for which one solver iteration is enough.
+        let params = IntegrationParameters {
+            dt: s.sample_time_s / s.internal_steps as f64,
+            num_solver_iterations: 1,
+            max_ccd_substeps: 0,
+            ..IntegrationParameters::default()
+        };
+        World {
+            pipeline: PhysicsPipeline::new(),
+            params,
+            islands: IslandManager::new(),
+            broad: DefaultBroadPhase::default(),
+            narrow: NarrowPhase::new(),
+            bodies,
+            colliders: ColliderSet::new(),
+            impulse: ImpulseJointSet::new(),
+            multibody,
+            soft: SoftBodySet::new(),
+            ccd: CCDSolver::new(),
+            gravity: {
+                let (c, sn) = (frame.cos(), frame.sin());
+                let g = s.gravity;
+                Vector::new(c * g[0] + sn * g[1], -sn * g[0] + c * g[1], g[2])
+            },
+            handles,
+            joints,
+        }
+    }
+
+    /// Tip position (m) and velocity (m/s) in the world.
+    fn tip(&self, w: &World) -> (Vector, Vector) {
+        let last = *w.handles.last().expect("a segment");
+        let b = &w.bodies[last];
+        let l = self.chain.bodies.last().expect("a segment").length;
+        let p = b.position() * Vector::new(l, 0.0, 0.0);
+        (p, b.velocity_at_point(p))
+    }
+
+    /// Total mechanical energy of the chain, J: kinetic energy of every body plus the flex
+    /// springs' potential energy (gravity acts along the joint axes and does no work).
+    fn energy(&self, w: &World) -> f64 {
+        let k = self.chain.settings.flex.stiffness_nm_per_rad;
+        let kinetic: f64 = w.handles.iter().map(|h| w.bodies[*h].kinetic_energy()).sum();
+        let springs: f64 = (1..w.joints.len()).map(|i| 0.5 * k * w.angle(i).powi(2)).sum();
+        kinetic + springs
+    }
+
+    /// A free response: the robot at rest with the hub at 0, an impulse `impulse_ns` (N·s) on
+    /// the tip along y during the first sample, then `samples` samples. Returns per sample the tip y (m), the flex angle
+    /// sum (rad) and the mechanical energy (J). With [`Hub::Controlled`] the PD loop holds the
+    /// hub at 0. For the mode-frequency and energy checks.
+    pub fn ring_down(&self, hub: Hub, impulse_ns: f64, samples: usize, zero_damping: bool) -> Vec<(f64, f64, f64)> {
+        let mut sim = self.clone();
+        if zero_damping {
+            for b in sim.chain.bodies.iter_mut() {
+                b.damping = 0.0;
+            }
+        }
+        let mut w = sim.build(hub, 0.0);
+        let (tip, _) = sim.tip(&w);
+        let last = *w.handles.last().expect("a segment");
+        let steps = sim.chain.settings.internal_steps;
+        // Multibody links take forces, not velocity impulses: the impulse is a constant force
+        // over the first sample.
+        let force = impulse_ns / sim.chain.settings.sample_time_s;
+        w.bodies[last].add_force_at_point(Vector::new(0.0, force, 0.0), tip, true);
+        let mut out = Vec::with_capacity(samples);
+        for k in 0..samples {
+            if k == 1 {
+                w.bodies[last].reset_forces(true);
+                w.bodies[last].reset_torques(true); // add_force_at_point also adds a torque
+            }
+            for _ in 0..steps {
+                w.step();
+            }
+            let (p, _) = sim.tip(&w);
+            let flex: f64 = (1..w.joints.len()).map(|i| w.angle(i)).sum();
+            out.push((p.y, flex, sim.energy(&w)));
+        }
+        out
+    }
+
+    /// The hub angle commanded at each sample (rad).
+    fn hub_command(&self, cmd: &TrialCommand) -> Result<Vec<f64>, PlantError> {
+        cmd.reference.check_same_timing(&cmd.input)?;
+        cmd.reference.check_finite()?;
+        cmd.input.check_finite()?;
+        let mut tool = cmd.reference.clone();
+        if cmd.injection == InjectionPoint::ToolReference {
+            for c in cmd.input.channels() {
+                let dst = tool.get_mut(&c.name)?;
+                dst.iter_mut().zip(&c.values).for_each(|(d, u)| *d += u);
+            }
+        }
+        let (x, y) = (tool.get("x")?, tool.get("y")?);
+        let mut hub: Vec<f64> = x.iter().zip(y).map(|(x, y)| y.atan2(*x)).collect();
+        if cmd.injection == InjectionPoint::MotorReference {
+            let u = cmd.input.get("theta_m")?;
+            hub.iter_mut().zip(u).for_each(|(h, u)| *h += u);
+        }
+        // The joint limit of the motor in the URDF is ±π; refuse commands that jump.
+        if let Some(i) = (1..hub.len()).find(|&i| (hub[i] - hub[i - 1]).abs() > 0.5) {
+            return Err(PlantError::Refused {
+                sample: i,
+                reason: format!("hub command jumps by {:.3} rad in one sample", hub[i] - hub[i - 1]),
+            });
+        }
+        Ok(hub)
+    }
+}
+
+impl Plant for FlexibleLinkSim {
+    fn describe(&self) -> PlantInfo {
+        PlantInfo {
+            name: "flexible-link".into(),
+            sample_time_s: self.chain.settings.sample_time_s,
+            injection_points: vec![InjectionPoint::MotorReference, InjectionPoint::ToolReference],
+            measured: MEASURED.iter().map(|(n, u)| ChannelSpec::new(*n, *u)).collect(),
+            truth: [("x", "m"), ("y", "m"), ("tip_angle", "rad"), ("hub_angle", "rad")]
+                .iter()
+                .map(|(n, u)| ChannelSpec::new(*n, *u))
+                .collect(),
+        }
+    }
+
+    fn run_trial(&mut self, cmd: &TrialCommand) -> Result<TrialData, PlantError> {
+        let s = self.chain.settings.clone();
+        let ts = s.sample_time_s;
+        if (cmd.reference.sample_time_s() - ts).abs() > 1e-9 * ts {
+            return Err(PlantError::Failed(format!(
+                "the robot samples every {ts} s, the command every {} s",
+                cmd.reference.sample_time_s()
+            )));
+        }
+        let hub = self.hub_command(cmd)?;
+        let n = hub.len();
+        let start = cmd.reference.get("y")?[0].atan2(cmd.reference.get("x")?[0]);
+        let mut w = self.build(Hub::Controlled, start);
+        let (cs, ss) = (start.cos(), start.sin());
+        let turn = |v: Vector| Vector::new(cs * v.x - ss * v.y, ss * v.x + cs * v.y, v.z);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(self.seed, cmd.iteration));
+        let mut gauss = move || -> f64 { StandardNormal.sample(&mut rng) };
+        let quantum = 2.0 * PI / s.motor.encoder_counts_per_rev as f64;
+        let length = self.chain.length();
+        let mut cols: Vec<Vec<f64>> = vec![Vec::with_capacity(n); MEASURED.len() + 4];
+        let mut v_prev = turn(self.tip(&w).1);
+        for (i, target) in hub.iter().enumerate() {
+            if i > 0 {
+                w.set_hub_target(*target - start, s.motor.kp_nm_per_rad, s.motor.kd_nms_per_rad);
+                for _ in 0..s.internal_steps {
+                    w.step();
+                }
+            }
+            let (p, v) = self.tip(&w);
+            let (p, v) = (turn(p), turn(v));
+            let a = if i == 0 { Vector::ZERO } else { (v - v_prev) / ts };
+            v_prev = v;
+            // The motor angle is relative to where the trial started (the joint's coordinate).
+            let theta = start + w.angle(0);
+            if !(p.is_finite() && theta.is_finite()) {
+                return Err(PlantError::Aborted {
+                    sample: i,
+                    reason: "the simulation became non-finite".into(),
+                });
+            }
+            let theta_m = (theta / quantum).round() * quantum;
+            let values = [
+                theta_m,
+                a.x + s.accelerometer.noise_std * gauss(),
+                a.y + s.accelerometer.noise_std * gauss(),
+                length * theta_m.cos(),
+                length * theta_m.sin(),
+                p.x + s.camera.noise_std_m * gauss(),
+                p.y + s.camera.noise_std_m * gauss(),
+                p.x,
+                p.y,
+                p.y.atan2(p.x),
+                theta,
+            ];
+            for (c, v) in cols.iter_mut().zip(values) {
+                c.push(v);
+            }
+        }
+        let mut cols = cols.into_iter();
+        let measured = MEASURED
+            .iter()
+            .map(|(name, unit)| Channel::new(*name, *unit, cols.next().expect("column")))
+            .collect();
+        let truth = [("x", "m"), ("y", "m"), ("tip_angle", "rad"), ("hub_angle", "rad")]
+            .iter()
+            .map(|(name, unit)| Channel::new(*name, *unit, cols.next().expect("column")))
+            .collect();
+        Ok(TrialData {
+            measured: Signals::new(ts, measured)?,
+            truth: Some(Signals::new(ts, truth)?),
+        })
+    }
+}

@@ -1,0 +1,133 @@
+//! The simulated flexible link: its first bending mode matches the lumped model's eigenvalue,
+//! it gains no energy with the motor off and no damping, the same seed gives the same trial,
+//! bad URDFs are refused with the field named, and the kinematics agree with finite differences.
+
+use flexible_link::*;
+use ilc_core::{InjectionPoint, Kinematics, Plant, TrialCommand};
+use nalgebra::{DMatrix, DVector, Vector3};
+use std::path::Path;
+
+/// The first natural frequency (Hz) of the lumped chain clamped at the hub, linearised about
+/// the straight arm: `M θ̈ + K θ = 0` with M from the segments' masses and inertias.
+fn lumped_first_mode(chain: &Chain) -> f64 {
+    let segs = chain.segments();
+    let n = segs.len();
+    let k = chain.settings.flex.stiffness_nm_per_rad;
+    // Absolute segment angles φ = S θ; centre of segment i moves by Σ_{j<i} l_j φ_j + c_i φ_i.
+    let mut m_phi = DMatrix::<f64>::zeros(n, n);
+    for i in 0..n {
+        let mut a = DVector::<f64>::zeros(n);
+        for j in 0..i {
+            a[j] = segs[j].length;
+        }
+        a[i] = segs[i].com_x;
+        m_phi += segs[i].mass * &a * a.transpose();
+        m_phi[(i, i)] += segs[i].izz;
+    }
+    let s = DMatrix::<f64>::from_fn(n, n, |i, j| if j <= i { 1.0 } else { 0.0 });
+    let m = s.transpose() * m_phi * &s;
+    // Generalised eigenproblem K v = ω² M v through the Cholesky factor of M.
+    let l = m.cholesky().unwrap().l();
+    let li = l.clone().try_inverse().unwrap();
+    let a = &li * DMatrix::<f64>::identity(n, n) * k * li.transpose();
+    let w2 = a.symmetric_eigenvalues().iter().cloned().fold(f64::INFINITY, f64::min);
+    w2.sqrt() / (2.0 * std::f64::consts::PI)
+}
+
+/// Frequency of the dominant oscillation of `x` (Hz) from its mean-crossings.
+fn crossing_frequency(x: &[f64], ts: f64) -> f64 {
+    let mean = x.iter().sum::<f64>() / x.len() as f64;
+    let ups: Vec<usize> = (1..x.len()).filter(|&i| x[i - 1] < mean && x[i] >= mean).collect();
+    (ups.len() - 1) as f64 / ((ups[ups.len() - 1] - ups[0]) as f64 * ts)
+}
+
+#[test]
+fn first_bending_mode_matches_the_lumped_model_and_the_beam() {
+    let sim = FlexibleLinkSim::default_robot(1);
+    let chain = sim.chain().clone();
+    // A stiff hub loop stands in for the clamp of the analytic model.
+    let mut stiff = chain.clone();
+    stiff.settings.motor.kp_nm_per_rad = 1e6;
+    stiff.settings.motor.kd_nms_per_rad = 1e3;
+    let ring = FlexibleLinkSim::new(stiff, 1).ring_down(Hub::Controlled, 0.01, 500, true);
+    let flex: Vec<f64> = ring.iter().map(|r| r.1).collect();
+    let f_sim = crossing_frequency(&flex, chain.settings.sample_time_s);
+    let f_lumped = lumped_first_mode(&chain);
+    // Euler–Bernoulli cantilever: f1 = 1.875² / (2π) √(EI / (m L³)), EI = k l.
+    let l = chain.segments()[0].length;
+    let mass: f64 = chain.segments().iter().map(|b| b.mass).sum();
+    let ei = chain.settings.flex.stiffness_nm_per_rad * l;
+    let f_beam = 1.875f64.powi(2) / (2.0 * std::f64::consts::PI) * (ei / (mass * chain.length().powi(3))).sqrt();
+    assert!((f_sim - f_lumped).abs() < 0.1 * f_lumped, "simulated {f_sim} Hz vs lumped {f_lumped} Hz");
+    assert!((f_lumped - f_beam).abs() < 0.15 * f_beam, "lumped {f_lumped} Hz vs beam {f_beam} Hz");
+    assert!((5.0..15.0).contains(&f_sim), "first mode {f_sim} Hz");
+}
+
+#[test]
+fn no_energy_is_gained_with_the_motor_off_and_no_damping() {
+    let sim = FlexibleLinkSim::default_robot(1);
+    let ring = sim.ring_down(Hub::Free, 0.01, 1000, true);
+    // After the push (sample 0) no sample holds more energy than right after it: the implicit
+    // spring integration only dissipates (numerically, ≈ ω·dt/2 of damping per mode).
+    let e1 = ring[1].2;
+    assert!(e1 > 0.0);
+    let max = ring[1..].iter().map(|r| r.2).fold(0.0, f64::max);
+    assert!(max <= e1 * (1.0 + 1e-3), "energy grew from {e1} to {max} J");
+    // The hub turns on freely after the push (angular momentum is kept, no motor holds it).
+    assert!(ring.last().unwrap().0 > 10.0 * ring[1].0, "tip y {} m", ring.last().unwrap().0);
+}
+
+fn trial(sim: &mut FlexibleLinkSim, k: usize) -> ilc_core::TrialData {
+    let r = path::default_path(sim.chain().length(), sim.chain().settings.sample_time_s);
+    let cmd = TrialCommand {
+        iteration: k,
+        input: r.select(&["y"]).unwrap().zeros_like(),
+        reference: r,
+        injection: InjectionPoint::ToolReference,
+    };
+    sim.run_trial(&cmd).unwrap()
+}
+
+#[test]
+fn same_seed_same_trial_bit_for_bit_and_the_arm_bends() {
+    let a = trial(&mut FlexibleLinkSim::default_robot(4), 2);
+    let b = trial(&mut FlexibleLinkSim::default_robot(4), 2);
+    assert_eq!(a, b);
+    let c = trial(&mut FlexibleLinkSim::default_robot(4), 3);
+    assert_ne!(a.measured, c.measured, "trial k draws its own noise");
+    let truth = a.truth.as_ref().unwrap();
+    let (ty, yc) = (truth.get("y").unwrap(), a.measured.get("yc_y").unwrap());
+    let deflection = ty.iter().zip(yc).map(|(t, y)| (t - y).abs()).fold(0.0, f64::max);
+    assert!(deflection > 1e-3 && deflection < 0.05, "tip deflection {deflection} m");
+}
+
+#[test]
+fn bad_urdfs_are_refused_naming_the_field() {
+    let s = Chain::default_chain().settings;
+    let f = Path::new("bad.urdf");
+    let t = Path::new("flexible_link.toml");
+    let err = |urdf: String| Chain::from_parts(&urdf, f, s.clone(), t).unwrap_err().to_string();
+    let e = err(DEFAULT_URDF.replace("<parent link=\"seg3\"/>", "<parent link=\"seg99\"/>"));
+    assert!(e.contains("flex4.parent") && e.contains("seg99"), "{e}");
+    let e = err(DEFAULT_URDF.replacen("<mass value=\"0.067500\"/>", "<mass value=\"-1\"/>", 1));
+    assert!(e.contains("seg1.inertial.mass"), "{e}");
+    let e = err(DEFAULT_URDF.replace("<child link=\"hub\"/>", "<child link=\"seg5\"/>"));
+    assert!(e.contains("child of two joints") || e.contains("root"), "{e}");
+    let e = err(DEFAULT_URDF.replace("<axis xyz=\"0 0 1\"/>\n    <limit lower=\"-0.5\"", "<axis xyz=\"1 0 0\"/>\n    <limit lower=\"-0.5\""));
+    assert!(e.contains("axis"), "{e}");
+    assert!(err("<robot name=\"x\"><link".into()).contains("syntax"));
+}
+
+#[test]
+fn kinematics_match_finite_differences_and_invert() {
+    let k = LinkKinematics { length: 1.0 };
+    for q in [-1.0, -0.2, 0.0, 0.4, 2.0] {
+        let j = k.jacobian(&DVector::from_element(1, q)).unwrap();
+        let h = 1e-6;
+        let d = (k.forward(&DVector::from_element(1, q + h)).unwrap() - k.forward(&DVector::from_element(1, q - h)).unwrap()) / (2.0 * h);
+        assert!((Vector3::new(j[(0, 0)], j[(1, 0)], j[(2, 0)]) - d).norm() < 1e-8);
+        let p = k.forward(&DVector::from_element(1, q)).unwrap();
+        assert!((k.inverse(&p).unwrap()[0] - q).abs() < 1e-12);
+    }
+    assert!(k.inverse(&Vector3::zeros()).is_err());
+}
