@@ -105,3 +105,17 @@ pub fn trial_seed(seed: u64, iteration: usize) -> u64 {
     }
     mix(seed ^ mix(iteration as u64 ^ 0xA5A5_5A5A_C3C3_3C3C))
 }
+
+impl From<crate::KinematicsError> for PlantError {
+    /// A kinematic map that fails inside a plant (a plugin's own simulation, say).
+    fn from(e: crate::KinematicsError) -> Self {
+        PlantError::Failed(format!("kinematics: {e}"))
+    }
+}
+
+impl From<ilc_dsp::DspError> for PlantError {
+    /// A filter a plant uses cannot be built or applied.
+    fn from(e: ilc_dsp::DspError) -> Self {
+        PlantError::Failed(format!("signal processing: {e}"))
+    }
+}

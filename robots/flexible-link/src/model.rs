@@ -97,16 +97,23 @@ impl Chain {
     /// The shipped robot: 1 m arm, 10 segments.
     pub fn default_chain() -> Self {
         let s: Settings = parse_toml(DEFAULT_TOML, Path::new("flexible_link.toml")).expect("shipped settings parse");
-        Self::from_parts(DEFAULT_URDF, Path::new("flexible_link.urdf"), s, Path::new("flexible_link.toml"))
-            .expect("shipped robot is valid")
+        Self::from_parts(
+            DEFAULT_URDF,
+            Path::new("flexible_link.urdf"),
+            s,
+            Path::new("flexible_link.toml"),
+        )
+        .expect("shipped robot is valid")
     }
 
     /// Reads the settings file and the URDF it names.
     pub fn from_file(settings: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(settings).map_err(|e| ConfigError::new(settings, "(file)", e.to_string()))?;
+        let text =
+            std::fs::read_to_string(settings).map_err(|e| ConfigError::new(settings, "(file)", e.to_string()))?;
         let s: Settings = parse_toml(&text, settings)?;
         let urdf_path = settings.parent().unwrap_or(Path::new(".")).join(&s.urdf);
-        let urdf = std::fs::read_to_string(&urdf_path).map_err(|e| ConfigError::new(settings, "urdf", format!("{}: {e}", urdf_path.display())))?;
+        let urdf = std::fs::read_to_string(&urdf_path)
+            .map_err(|e| ConfigError::new(settings, "urdf", format!("{}: {e}", urdf_path.display())))?;
         Self::from_parts(&urdf, &urdf_path, s, settings)
     }
 
@@ -120,7 +127,10 @@ impl Chain {
         for j in &robot.joints {
             for (role, name) in [("parent", &j.parent.link), ("child", &j.child.link)] {
                 if link(name).is_none() {
-                    return Err(bad(format!("joint {}.{role}", j.name), format!("link `{name}` does not exist")));
+                    return Err(bad(
+                        format!("joint {}.{role}", j.name),
+                        format!("link `{name}` does not exist"),
+                    ));
                 }
             }
             if robot.joints.iter().filter(|o| o.child.link == j.child.link).count() > 1 {
@@ -166,15 +176,26 @@ impl Chain {
         }
         let revolute: Vec<_> = joints
             .iter()
-            .take_while(|j| matches!(j.joint_type, urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous))
+            .take_while(|j| {
+                matches!(
+                    j.joint_type,
+                    urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous
+                )
+            })
             .collect();
         if revolute.len() < 2 {
-            return Err(bad("robot".into(), "needs the motor joint and at least one flex joint".into()));
+            return Err(bad(
+                "robot".into(),
+                "needs the motor joint and at least one flex joint".into(),
+            ));
         }
         for j in &revolute {
             let a = j.axis.xyz.0;
             if (a[0].abs() + a[1].abs()) > 1e-9 || a[2].abs() < 1e-9 {
-                return Err(bad(format!("joint {}.axis", j.name), format!("{a:?}: every joint must turn about z")));
+                return Err(bad(
+                    format!("joint {}.axis", j.name),
+                    format!("{a:?}: every joint must turn about z"),
+                ));
             }
             let o = j.origin.xyz.0;
             if o[1].abs() > 1e-12 || o[2].abs() > 1e-12 || j.origin.rpy.0.iter().any(|v| v.abs() > 1e-12) {
@@ -193,10 +214,16 @@ impl Chain {
             let mass = inertial.mass.value;
             let izz = inertial.inertia.izz;
             if !(mass.is_finite() && mass > 0.0) {
-                return Err(bad(format!("link {}.inertial.mass", l.name), format!("{mass} must be positive")));
+                return Err(bad(
+                    format!("link {}.inertial.mass", l.name),
+                    format!("{mass} must be positive"),
+                ));
             }
             if !(izz.is_finite() && izz > 0.0) {
-                return Err(bad(format!("link {}.inertial.inertia.izz", l.name), format!("{izz} must be positive")));
+                return Err(bad(
+                    format!("link {}.inertial.inertia.izz", l.name),
+                    format!("{izz} must be positive"),
+                ));
             }
             let length = offset(i + 1);
             if i > 0 && !(length.is_finite() && length > 0.0) {
@@ -243,10 +270,18 @@ fn check_settings(s: &Settings, file: &Path) -> Result<(), ConfigError> {
         return Err(ConfigError::new(file, "motor.kd_nms_per_rad", "must be non-negative"));
     }
     if s.internal_steps == 0 || s.motor.encoder_counts_per_rev == 0 {
-        return Err(ConfigError::new(file, "internal_steps / encoder_counts_per_rev", "must be at least 1"));
+        return Err(ConfigError::new(
+            file,
+            "internal_steps / encoder_counts_per_rev",
+            "must be at least 1",
+        ));
     }
     if !(s.accelerometer.noise_std >= 0.0 && s.camera.noise_std_m >= 0.0) {
-        return Err(ConfigError::new(file, "accelerometer / camera", "noise must be non-negative"));
+        return Err(ConfigError::new(
+            file,
+            "accelerometer / camera",
+            "noise must be non-negative",
+        ));
     }
     if s.gravity.iter().any(|g| !g.is_finite()) {
         return Err(ConfigError::new(file, "gravity", "must be finite"));

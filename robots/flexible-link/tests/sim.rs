@@ -58,8 +58,14 @@ fn first_bending_mode_matches_the_lumped_model_and_the_beam() {
     let mass: f64 = chain.segments().iter().map(|b| b.mass).sum();
     let ei = chain.settings.flex.stiffness_nm_per_rad * l;
     let f_beam = 1.875f64.powi(2) / (2.0 * std::f64::consts::PI) * (ei / (mass * chain.length().powi(3))).sqrt();
-    assert!((f_sim - f_lumped).abs() < 0.1 * f_lumped, "simulated {f_sim} Hz vs lumped {f_lumped} Hz");
-    assert!((f_lumped - f_beam).abs() < 0.15 * f_beam, "lumped {f_lumped} Hz vs beam {f_beam} Hz");
+    assert!(
+        (f_sim - f_lumped).abs() < 0.1 * f_lumped,
+        "simulated {f_sim} Hz vs lumped {f_lumped} Hz"
+    );
+    assert!(
+        (f_lumped - f_beam).abs() < 0.15 * f_beam,
+        "lumped {f_lumped} Hz vs beam {f_beam} Hz"
+    );
     assert!((5.0..15.0).contains(&f_sim), "first mode {f_sim} Hz");
 }
 
@@ -74,7 +80,11 @@ fn no_energy_is_gained_with_the_motor_off_and_no_damping() {
     let max = ring[1..].iter().map(|r| r.2).fold(0.0, f64::max);
     assert!(max <= e1 * (1.0 + 1e-3), "energy grew from {e1} to {max} J");
     // The hub turns on freely after the push (angular momentum is kept, no motor holds it).
-    assert!(ring.last().unwrap().0 > 10.0 * ring[1].0, "tip y {} m", ring.last().unwrap().0);
+    assert!(
+        ring.last().unwrap().0 > 10.0 * ring[1].0,
+        "tip y {} m",
+        ring.last().unwrap().0
+    );
 }
 
 fn trial(sim: &mut FlexibleLinkSim, k: usize) -> ilc_core::TrialData {
@@ -113,7 +123,10 @@ fn bad_urdfs_are_refused_naming_the_field() {
     assert!(e.contains("seg1.inertial.mass"), "{e}");
     let e = err(DEFAULT_URDF.replace("<child link=\"hub\"/>", "<child link=\"seg5\"/>"));
     assert!(e.contains("child of two joints") || e.contains("root"), "{e}");
-    let e = err(DEFAULT_URDF.replace("<axis xyz=\"0 0 1\"/>\n    <limit lower=\"-0.5\"", "<axis xyz=\"1 0 0\"/>\n    <limit lower=\"-0.5\""));
+    let e = err(DEFAULT_URDF.replace(
+        "<axis xyz=\"0 0 1\"/>\n    <limit lower=\"-0.5\"",
+        "<axis xyz=\"1 0 0\"/>\n    <limit lower=\"-0.5\"",
+    ));
     assert!(e.contains("axis"), "{e}");
     assert!(err("<robot name=\"x\"><link".into()).contains("syntax"));
 }
@@ -124,7 +137,9 @@ fn kinematics_match_finite_differences_and_invert() {
     for q in [-1.0, -0.2, 0.0, 0.4, 2.0] {
         let j = k.jacobian(&DVector::from_element(1, q)).unwrap();
         let h = 1e-6;
-        let d = (k.forward(&DVector::from_element(1, q + h)).unwrap() - k.forward(&DVector::from_element(1, q - h)).unwrap()) / (2.0 * h);
+        let d = (k.forward(&DVector::from_element(1, q + h)).unwrap()
+            - k.forward(&DVector::from_element(1, q - h)).unwrap())
+            / (2.0 * h);
         assert!((Vector3::new(j[(0, 0)], j[(1, 0)], j[(2, 0)]) - d).norm() < 1e-8);
         let p = k.forward(&DVector::from_element(1, q)).unwrap();
         assert!((k.inverse(&p).unwrap()[0] - q).abs() < 1e-12);
