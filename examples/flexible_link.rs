@@ -13,14 +13,10 @@
 //!
 //! `cargo run --release --example flexible_link -- --out out/flexible_link --seed 1`
 
-use flexible_link::{FlexibleLinkSim, path};
-use ilc::core::report::{Report, RunLabels, SignalCsvWriter, table3, write_iterations_csv};
+use flexible_link::cases::run_cases;
+use ilc::core::IterationRecord;
+use ilc::core::report::table3;
 use ilc::core::svg::{Series, line_plot};
-use ilc::core::*;
-use ilc::dsp::{TransferOperator, frequency_grid};
-use ilc::estimate::{AxisChannels, ComplementaryFilter, tune_cutoff};
-use ilc::ident::{Experiment, prbs, record, select_model};
-use ilc::learn::{Criterion, QLearning};
 use std::path::Path;
 
 mod common;
@@ -32,198 +28,31 @@ fn main() {
     }
 }
 
-type Failure = Box<dyn std::error::Error>;
-
-/// Identifies `input → output` (through `est`) from two independent PRBS trials at rest:
-/// the design model and the validation model.
-fn identify(
-    robot: &mut FlexibleLinkSim,
-    injection: InjectionPoint,
-    input: &str,
-    est: &mut dyn Estimator,
-    amplitude: f64,
-) -> Result<(TransferOperator, TransferOperator, f64), Failure> {
-    let (ts, l, n) = (robot.chain().settings.sample_time_s, robot.chain().length(), 2000);
-    let rest = Signals::new(
-        ts,
-        vec![Channel::new("x", "m", vec![l; n]), Channel::new("y", "m", vec![0.0; n])],
-    )?;
-    let layout = Signals::new(
-        ts,
-        vec![Channel::new(
-            input,
-            if input == "y" { "m" } else { "rad" },
-            vec![0.0; n],
-        )],
-    )?;
-    let excitation = |seed: u64| -> Result<Vec<f64>, Failure> {
-        let mut e = vec![0.0; 50];
-        e.extend(prbs(10, 3, amplitude, seed)?);
-        e.truncate(n);
-        Ok(e)
-    };
-    let (fit_exc, val_exc) = (excitation(3)?, excitation(77)?);
-    let mut exp = |exc: &[f64], iteration| -> Result<Vec<f64>, Failure> {
-        let e = Experiment {
-            reference: &rest,
-            input_layout: &layout,
-            injection,
-            input,
-            output: input,
-            excitation: exc,
-            iteration,
-        };
-        Ok(record(robot, &e, Some(&mut *est))?)
-    };
-    let (y_fit, y_val) = (exp(&fit_exc, 10_000)?, exp(&val_exc, 10_002)?);
-    let orders: Vec<(usize, usize)> = (1..=6).map(|k| (k, k)).collect();
-    let (model, score) = select_model((&fit_exc, &y_fit), (&val_exc, &y_val), &orders, 10)?;
-    let (validation, _) = select_model((&val_exc, &y_val), (&fit_exc, &y_fit), &orders, 10)?;
-    Ok((model.operator()?, validation.operator()?, score))
-}
-
-/// L = 0.9 Ĝ⁻¹ with the highest Q cutoff that keeps eq. 8 below 0.95 on the validation model.
-fn design(model: &TransferOperator, validation: &TransferOperator, fs: f64) -> Result<(QLearning, f64, f64), Failure> {
-    let grid = frequency_grid(2000, fs);
-    for fc in [30.0, 20.0, 15.0, 12.0, 10.0, 8.0, 6.0, 4.0, 2.0] {
-        let law = QLearning::model_inverse(model, 0.9, Some((2, fc)), fs)?;
-        let s = Criterion::siso(law.q(), law.l(), validation, &grid, fs).stability(0.95);
-        if s.satisfied {
-            return Ok((law, fc, s.max_magnitude));
-        }
-    }
-    Err("no Q cutoff keeps eq. 8 below 0.95".into())
-}
-
-struct Case<'a> {
-    name: &'a str,
-    injection: InjectionPoint,
-    channel: &'a str,
-    estimator: Box<dyn Estimator>,
-    amplitude: f64,
-}
-
-fn run() -> Result<(), Failure> {
+fn run() -> Result<(), Box<dyn std::error::Error>> {
     let (out, seed) = common::parse_args("out/flexible_link")?;
-    let base = FlexibleLinkSim::default_robot(seed);
-    let (ts, l) = (base.chain().settings.sample_time_s, base.chain().length());
-    let fs = 1.0 / ts;
-    let r = path::default_path(l, ts);
-    let theta_ref: Vec<f64> = r.get("x")?.iter().zip(r.get("y")?).map(|(x, y)| y.atan2(*x)).collect();
-    let rm = Signals::new(ts, vec![Channel::new("theta_m", "rad", theta_ref)])?;
-    let tip = r.select(&["y"])?;
-
-    // The complementary filter's cutoff, tuned on a trial of a separate robot (seed + 1000).
-    let axis = vec![AxisChannels::new("y", "yc_y", "acc_y")];
-    let tcmd = TrialCommand {
-        iteration: 0,
-        input: tip.zeros_like(),
-        reference: r.clone(),
-        injection: InjectionPoint::ToolReference,
-    };
-    let tdata = FlexibleLinkSim::default_robot(seed + 1000).run_trial(&tcmd)?;
-    let candidates: Vec<f64> = (1..=40).map(|i| 0.5 * i as f64).collect();
-    let (cutoff, _) = tune_cutoff(
-        &axis,
-        2,
-        &candidates,
-        &tcmd,
-        &tdata.measured,
-        tdata.truth.as_ref().ok_or("truth")?,
-    )?;
-
-    let cases = vec![
-        Case {
-            name: "case1",
-            injection: InjectionPoint::MotorReference,
-            channel: "theta_m",
-            estimator: Box::new(MeasuredChannels::same_names(["theta_m"])),
-            amplitude: 0.02,
-        },
-        Case {
-            name: "case2",
-            injection: InjectionPoint::ToolReference,
-            channel: "y",
-            estimator: Box::new(ComplementaryFilter::new(axis.clone(), 2, cutoff, fs)?),
-            amplitude: 0.02,
-        },
-        Case {
-            name: "case3",
-            injection: InjectionPoint::ToolReference,
-            channel: "y",
-            estimator: Box::new(MeasuredChannels::new([("y", "cam_y")])),
-            amplitude: 0.02,
-        },
-    ];
-    println!(
-        "flexible link: {} segments, {l} m; complementary cutoff {cutoff} Hz",
-        base.chain().segments().len()
-    );
+    let (cutoff, outcomes) = run_cases(&out, seed)?;
+    println!("flexible link: 10 segments, 1 m; complementary cutoff {cutoff} Hz (tuned on a separate trial)");
     println!("case    identified (order, delay, fit %)   Q (Hz)  eq. 8   tip Y % at k = 10  mean 5-10");
-    let mut summary = Vec::new();
-    for mut case in cases {
-        let dir = out.join(case.name);
-        std::fs::create_dir_all(&dir)?;
-        let mut robot = FlexibleLinkSim::default_robot(seed);
-        let (model, validation, fit) = identify(
-            &mut robot,
-            case.injection,
-            case.channel,
-            case.estimator.as_mut(),
-            case.amplitude,
-        )?;
-        let (mut law, fc, eq8) = design(&model, &validation, fs)?;
-        let problem = Problem {
-            reference: r.clone(),
-            injection: case.injection,
-            target: if case.injection == InjectionPoint::MotorReference {
-                rm.clone()
-            } else {
-                tip.clone()
-            },
-            tool_reference: Some(tip.clone()),
-            motor_reference: Some(rm.clone()),
-        };
-        let stability = Criterion::siso(law.q(), law.l(), &validation, &frequency_grid(2000, fs), fs).stability(0.95);
-        let engine = Engine::new(problem.clone(), EngineConfig::default())?
-            .with_design_check(stability, false)?
-            .with_checkpoint(dir.join("checkpoint.json"));
-        let result = engine.run(
-            &mut robot,
-            case.estimator.as_mut(),
-            &mut law,
-            &mut SignalCsvWriter::new(&dir),
-        )?;
-        let labels = RunLabels {
-            robot: "flexible-link".into(),
-            case: case.name.into(),
-            estimator: case.estimator.name(),
-            learning: law.name(),
-            seed,
-        };
-        Report::new(labels, &problem, &result, Some(stability)).write(&dir)?;
-        write_iterations_csv(&dir, &result.records)?;
-        plot(&dir, case.name, &result.records)?;
-        let last = result.records.last().ok_or("no iteration")?;
-        let t3 = table3(&result.records)["y"];
+    for c in &outcomes {
+        let last = c.result.records.last().ok_or("no iteration")?;
         println!(
             "{:<7} ({}, {}, {:.1})                 {:>6} {:>6.3} {:>12.2} {:>10.2}",
-            case.name,
-            model.a().len() - 1,
-            -model.shift(),
-            fit,
-            fc,
-            eq8,
+            c.name,
+            c.model.a().len() - 1,
+            -c.model.shift(),
+            c.fit_percent,
+            c.q_cutoff_hz,
+            c.eq8,
             last.tool_error_percent["y"],
-            t3
+            table3(&c.result.records)["y"]
         );
-        summary.push((case.name, t3));
+        plot(&out.join(&c.name), &c.name, &c.result.records)?;
     }
     println!("reports in {}/case{{1,2,3}}/report.json", out.display());
     Ok(())
 }
 
-fn plot(dir: &Path, name: &str, records: &[IterationRecord]) -> Result<(), Failure> {
+fn plot(dir: &Path, name: &str, records: &[IterationRecord]) -> Result<(), Box<dyn std::error::Error>> {
     let k: Vec<f64> = records.iter().map(|r| r.k as f64).collect();
     let tip: Vec<f64> = records.iter().map(|r| r.tool_error_percent["y"]).collect();
     let motor: Vec<f64> = records

@@ -7,7 +7,9 @@
 //! - [`LinkKinematics`]: the rigid chain's forward / inverse kinematics and Jacobian, an
 //!   [`ilc_core::Kinematics`].
 //! - [`path`]: the default swing motion of the tip.
+//! - [`cases`]: the paper's three cases on this robot.
 
+pub mod cases;
 mod kinematics;
 mod model;
 pub mod path;

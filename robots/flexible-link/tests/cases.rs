@@ -1,0 +1,26 @@
+//! The three cases on the flexible link: ILC on the estimated tip position ends with a clearly
+//! lower tip error than ILC on the motor angle (the Gantry-Tau's lesson on another robot), the
+//! measured tip is best, and every design passed eq. 8 on independent data.
+
+use flexible_link::cases::run_cases;
+use ilc_core::StopReason;
+use ilc_core::report::table3;
+
+#[test]
+fn estimated_tip_beats_motor_angle_ilc() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, outcomes) = run_cases(dir.path(), 1).unwrap();
+    let t3: Vec<f64> = outcomes.iter().map(|c| table3(&c.result.records)["y"]).collect();
+    for c in &outcomes {
+        assert_eq!(c.result.stop, StopReason::Completed, "{}", c.name);
+        assert!(c.eq8 < 0.95, "{}: eq. 8 {}", c.name, c.eq8);
+        assert!(dir.path().join(&c.name).join("report.json").exists());
+    }
+    assert!(
+        t3[1] < 0.7 * t3[0],
+        "estimated tip {} % vs motor angle {} %",
+        t3[1],
+        t3[0]
+    );
+    assert!(t3[2] < t3[1], "measured tip {} % vs estimated {} %", t3[2], t3[1]);
+}
