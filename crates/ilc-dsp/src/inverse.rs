@@ -106,14 +106,7 @@ impl LinearOperator for StableInverse {
             a.reset();
             a.run_backward(scratch);
         }
-        for (t, out) in y.iter_mut().enumerate() {
-            let src = t as i64 + self.shift;
-            *out = if (0..n as i64).contains(&src) {
-                scratch[src as usize]
-            } else {
-                0.0
-            };
-        }
+        crate::operator::shift_into(&scratch[..n], y, self.shift);
     }
 
     fn response_at(&self, freq_hz: f64, fs_hz: f64) -> Complex<f64> {

@@ -110,14 +110,7 @@ impl TransferOperator {
         let mut r = self.recursion.clone();
         r.reset();
         r.run_forward(scratch);
-        for (t, out) in y.iter_mut().enumerate() {
-            let src = t as i64 + self.shift;
-            *out = if (0..n as i64).contains(&src) {
-                scratch[src as usize]
-            } else {
-                0.0
-            };
-        }
+        shift_into(&scratch[..n], y, self.shift);
     }
 
     /// Causal impulse response of `B/A` (without the shift), `len` samples.
@@ -151,6 +144,16 @@ impl TransferOperator {
     /// Static gain `H(1)` (the shift does not change it).
     pub fn dc_gain(&self) -> f64 {
         self.b().iter().sum::<f64>() / self.a().iter().sum::<f64>()
+    }
+}
+
+/// `y[t] = x[t + shift]`, zero where `t + shift` falls outside the trial (the lifted convention
+/// for a delay or an advance).
+pub(crate) fn shift_into(x: &[f64], y: &mut [f64], shift: i64) {
+    let n = x.len() as i64;
+    for (t, out) in y.iter_mut().enumerate() {
+        let src = t as i64 + shift;
+        *out = if (0..n).contains(&src) { x[src as usize] } else { 0.0 };
     }
 }
 

@@ -33,6 +33,10 @@ impl Criterion {
         );
         let one = Complex::new(1.0, 0.0);
         let without_q: Vec<f64> = l.iter().zip(t).map(|(l, t)| (one - l * t).norm()).collect();
+        Self::assemble(freq_hz, q, without_q)
+    }
+
+    fn assemble(freq_hz: &[f64], q: &[Complex<f64>], without_q: Vec<f64>) -> Self {
         let q_mag: Vec<f64> = q.iter().map(|q| q.norm()).collect();
         Self {
             freq_hz: freq_hz.to_vec(),
@@ -87,13 +91,7 @@ impl Criterion {
                 m.singular_values().max()
             })
             .collect();
-        let q_mag: Vec<f64> = q.iter().map(|q| q.norm()).collect();
-        Self {
-            freq_hz: freq_hz.to_vec(),
-            magnitude: without_q.iter().zip(&q_mag).map(|(a, b)| a * b).collect(),
-            magnitude_without_q: without_q,
-            q_magnitude: q_mag,
-        }
+        Self::assemble(freq_hz, q, without_q)
     }
 
     /// Eq. 8 for norm-optimal ILC in its long-trial (frequency-domain) form: with `Tᵀ ↔ T̂*`
