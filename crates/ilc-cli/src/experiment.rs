@@ -7,7 +7,7 @@ use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
 /// Robots this command line can run.
-pub const ROBOTS: [&str; 1] = ["gantry-tau"];
+pub const ROBOTS: [&str; 2] = ["gantry-tau", "flexible-link"];
 
 /// One experiment file. Paths inside it are relative to the file's folder.
 #[derive(Debug, Clone, Deserialize)]
@@ -21,10 +21,10 @@ pub struct Experiment {
     pub path: Option<PathBuf>,
     /// `case1`, `case2` or `case3`.
     pub case: Case,
-    /// Estimator of the controlled variable.
-    pub estimator: EstimatorChoice,
-    /// Learning law.
-    pub law: LawSpec,
+    /// Estimator of the controlled variable (gantry-tau; the flexible link's cases fix theirs).
+    pub estimator: Option<EstimatorChoice>,
+    /// Learning law (gantry-tau; the flexible link's cases design theirs).
+    pub law: Option<LawSpec>,
     /// Seed of the simulation's noise.
     #[serde(default = "one")]
     pub seed: u64,
@@ -149,6 +149,8 @@ fn threshold() -> f64 {
 /// An experiment ready to run: the spec, the robot and path, and where its file is.
 #[derive(Debug, Clone)]
 pub struct Loaded {
+    /// The robot plugin.
+    pub robot: String,
     /// The design model of `[law] model`, if given.
     pub model: Option<ilc_dsp::TransferOperator>,
     /// The run's definition.
@@ -178,6 +180,36 @@ pub fn load(file: &Path) -> Result<Loaded, ConfigError> {
     if exp.iterations == 0 || exp.iterations > 1000 {
         return Err(bad("iterations", format!("{} must be in 1..=1000", exp.iterations)));
     }
+    let flexible = exp.robot == "flexible-link";
+    if flexible {
+        for (key, present) in [
+            ("estimator", exp.estimator.is_some()),
+            ("law", exp.law.is_some()),
+            ("robot_config", exp.robot_config.is_some()),
+            ("path", exp.path.is_some()),
+            ("complementary_cutoff_hz", exp.complementary_cutoff_hz.is_some()),
+        ] {
+            if present {
+                return Err(bad(
+                    key,
+                    "not set by the file for flexible-link: its cases fix the robot, path, estimator and law (robots/flexible-link)".into(),
+                ));
+            }
+        }
+    }
+    let estimator = match (exp.estimator, flexible) {
+        (Some(e), _) => e,
+        (None, true) => EstimatorChoice::MotorAngles,
+        (None, false) => return Err(bad("estimator", "missing field `estimator`".into())),
+    };
+    let law = match (&exp.law, flexible) {
+        (Some(l), _) => l.choice(file)?,
+        (None, true) => LawChoice::ModelInverse {
+            gamma: 0.9,
+            q_cutoff_hz: None,
+        },
+        (None, false) => return Err(bad("law", "missing table `[law]`".into())),
+    };
     let dir = file.parent().unwrap_or(Path::new("."));
     let config = match &exp.robot_config {
         Some(p) => GantryTauConfig::from_file(&dir.join(p))?,
@@ -194,8 +226,8 @@ pub fn load(file: &Path) -> Result<Loaded, ConfigError> {
     let output = exp.output.clone().unwrap_or_else(|| PathBuf::from("out").join(&label));
     let spec = CaseSpec {
         case: exp.case,
-        estimator: exp.estimator,
-        law: exp.law.choice(file)?,
+        estimator,
+        law,
         seed: exp.seed,
         iterations: exp.iterations,
         threshold: exp.threshold,
@@ -212,7 +244,8 @@ pub fn load(file: &Path) -> Result<Loaded, ConfigError> {
         ));
     }
     Ok(Loaded {
-        model: exp.law.model.clone(),
+        robot: exp.robot.clone(),
+        model: exp.law.as_ref().and_then(|l| l.model.clone()),
         spec,
         setup: Setup { config, path },
         output,

@@ -249,6 +249,9 @@ fn run(
         }
     }
     let mut progress = progress::Progress::new(mode);
+    if loaded.robot == "flexible-link" {
+        return run_flexible(file, &loaded, &out, resume, mode, &mut progress);
+    }
     let run = cases::run_case_with(&loaded.spec, &loaded.setup, &out, resume, &mut progress).map_err(|e| {
         let key = match &e {
             cases::CaseError::Engine(ilc_core::EngineError::UnstableDesign { .. })
@@ -268,6 +271,55 @@ fn run(
             print!("{}", cases::table(&run));
         }
         println!("report: {}", out.join("report.json").display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn run_flexible(
+    file: &Path,
+    loaded: &experiment::Loaded,
+    out: &Path,
+    resume: bool,
+    mode: progress::Mode,
+    progress: &mut progress::Progress,
+) -> Result<ExitCode, Failure> {
+    let name = format!("{:?}", loaded.spec.case).to_lowercase();
+    let (_, outcome) = flexible_link::cases::run_case(&name, loaded.spec.seed, out, resume, progress)
+        .map_err(|e| format!("{}: {e}", file.display()))?;
+    let recs = &outcome.result.records;
+    let k: Vec<f64> = recs.iter().map(|r| r.k as f64).collect();
+    let tip: Vec<f64> = recs.iter().map(|r| r.tool_error_percent["y"]).collect();
+    let motor: Vec<f64> = recs
+        .iter()
+        .map(|r| r.motor_error_percent.first().copied().unwrap_or(f64::NAN))
+        .collect();
+    let svg = ilc_core::svg::line_plot(
+        &format!("flexible link {name}: error in % of iteration 0"),
+        "iteration k",
+        "error 2-norm (% of k = 0)",
+        &[
+            ilc_core::svg::Series {
+                label: "tip Y (eq. 18)",
+                x: &k,
+                y: &tip,
+            },
+            ilc_core::svg::Series {
+                label: "motor angle (eq. 17)",
+                x: &k,
+                y: &motor,
+            },
+        ],
+    );
+    let plot = out.join("error_reduction.svg");
+    std::fs::write(&plot, svg).map_err(|e| format!("{}: {e}", plot.display()))?;
+    png::render(&plot)?;
+    if mode != progress::Mode::Json {
+        let t3 = ilc_core::report::table3(recs);
+        println!(
+            "flexible link {name}: tip Y {:.2} % of iteration 0 (mean 5-10); report: {}",
+            t3.get("y").copied().unwrap_or(f64::NAN),
+            out.join("report.json").display()
+        );
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -296,6 +348,17 @@ fn print_design(design: &Design) {
 
 fn check(file: &Path, seed: Option<u64>) -> Result<ExitCode, Failure> {
     let mut loaded = experiment::load(file)?;
+    if loaded.robot == "flexible-link" {
+        let chain = flexible_link::Chain::default_chain();
+        println!(
+            "{}: flexible-link {:?}: {} segments, {:.3} m; the case identifies its loop and checks eq. 8 on independent data when it runs",
+            file.display(),
+            loaded.spec.case,
+            chain.segments().len(),
+            chain.length()
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
     if let Some(s) = seed {
         loaded.spec.seed = s;
     }

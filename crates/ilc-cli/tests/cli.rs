@@ -213,6 +213,38 @@ fn check_ident_and_compare_estimators_run() {
 }
 
 #[test]
+fn the_flexible_link_runs_from_its_experiment_file() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/flexible-link/experiments");
+    let out = tmp.path().join("fl1");
+    let o = run(&[
+        "run",
+        dir.join("case1.toml").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["robot"], "flexible-link");
+    assert!(out.join("error_reduction.png").exists());
+    let f = write(
+        tmp.path(),
+        "fl_bad.toml",
+        "robot = \"flexible-link\"\ncase = \"case2\"\nestimator = \"rts\"\n",
+    );
+    let o = run(&[
+        "run",
+        f.to_str().unwrap(),
+        "--out",
+        tmp.path().join("x").to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_clean_failure(&o, "fl_bad.toml", "estimator");
+}
+
+#[test]
 fn a_run_killed_with_sigkill_resumes_to_the_same_report() {
     let tmp = tempfile::tempdir().unwrap();
     let file = experiments().join("case1.toml");

@@ -105,8 +105,32 @@ pub struct CaseOutcome {
     pub result: RunResult,
 }
 
-/// Runs the three cases with `seed`, each into `out/<case>` (report.json, CSV, checkpoint).
+/// Runs the three cases with `seed`, each into `out/<case>` (report.json, CSV, checkpoint);
+/// returns the complementary filter's tuned cutoff (Hz) and the outcomes.
 pub fn run_cases(out: &Path, seed: u64) -> Result<(f64, Vec<CaseOutcome>), Failure> {
+    let mut outcomes = Vec::new();
+    let mut cutoff = f64::NAN;
+    for name in CASES {
+        let (c, o) = run_case(name, seed, &out.join(name), false, &mut ())?;
+        cutoff = c.unwrap_or(cutoff);
+        outcomes.push(o);
+    }
+    Ok((cutoff, outcomes))
+}
+
+/// The cases this robot runs.
+pub const CASES: [&str; 3] = ["case1", "case2", "case3"];
+
+/// Runs one case (`case1`: motor angle, `case2`: complementary-filter tip estimate, `case3`:
+/// camera) with `seed` into `dir`, resuming from its checkpoint when `resume`, reporting progress
+/// to `observer`. Returns the complementary filter's tuned cutoff (case 2) and the outcome.
+pub fn run_case(
+    name: &str,
+    seed: u64,
+    dir: &Path,
+    resume: bool,
+    observer: &mut dyn Observer,
+) -> Result<(Option<f64>, CaseOutcome), Failure> {
     let base = FlexibleLinkSim::default_robot(seed);
     let (ts, l) = (base.chain().settings.sample_time_s, base.chain().length());
     let fs = 1.0 / ts;
@@ -114,106 +138,102 @@ pub fn run_cases(out: &Path, seed: u64) -> Result<(f64, Vec<CaseOutcome>), Failu
     let theta_ref: Vec<f64> = r.get("x")?.iter().zip(r.get("y")?).map(|(x, y)| y.atan2(*x)).collect();
     let rm = Signals::new(ts, vec![Channel::new("theta_m", "rad", theta_ref)])?;
     let tip = r.select(&["y"])?;
-
-    // The complementary filter's cutoff, tuned on a trial of a separate robot (seed + 1000).
-    let axis = vec![AxisChannels::new("y", "yc_y", "acc_y")];
-    let tcmd = TrialCommand {
-        iteration: 0,
-        input: tip.zeros_like(),
-        reference: r.clone(),
-        injection: InjectionPoint::ToolReference,
-    };
-    let tdata = FlexibleLinkSim::default_robot(seed + 1000).run_trial(&tcmd)?;
-    let candidates: Vec<f64> = (1..=40).map(|i| 0.5 * i as f64).collect();
-    let (cutoff, _) = tune_cutoff(
-        &axis,
-        2,
-        &candidates,
-        &tcmd,
-        &tdata.measured,
-        tdata.truth.as_ref().ok_or("truth")?,
-    )?;
-
-    let cases = vec![
-        Case {
+    let mut cutoff = None;
+    let mut case = match name {
+        "case1" => Case {
             name: "case1",
             injection: InjectionPoint::MotorReference,
             channel: "theta_m",
             estimator: Box::new(MeasuredChannels::same_names(["theta_m"])),
             amplitude: 0.02,
         },
-        Case {
-            name: "case2",
-            injection: InjectionPoint::ToolReference,
-            channel: "y",
-            estimator: Box::new(ComplementaryFilter::new(axis.clone(), 2, cutoff, fs)?),
-            amplitude: 0.02,
-        },
-        Case {
+        "case2" => {
+            // The complementary filter's cutoff, tuned on a trial of a separate robot (seed + 1000).
+            let axis = vec![AxisChannels::new("y", "yc_y", "acc_y")];
+            let tcmd = TrialCommand {
+                iteration: 0,
+                input: tip.zeros_like(),
+                reference: r.clone(),
+                injection: InjectionPoint::ToolReference,
+            };
+            let tdata = FlexibleLinkSim::default_robot(seed + 1000).run_trial(&tcmd)?;
+            let candidates: Vec<f64> = (1..=40).map(|i| 0.5 * i as f64).collect();
+            let truth = tdata.truth.as_ref().ok_or("truth")?;
+            let (fc, _) = tune_cutoff(&axis, 2, &candidates, &tcmd, &tdata.measured, truth)?;
+            cutoff = Some(fc);
+            Case {
+                name: "case2",
+                injection: InjectionPoint::ToolReference,
+                channel: "y",
+                estimator: Box::new(ComplementaryFilter::new(axis, 2, fc, fs)?),
+                amplitude: 0.02,
+            }
+        }
+        "case3" => Case {
             name: "case3",
             injection: InjectionPoint::ToolReference,
             channel: "y",
             estimator: Box::new(MeasuredChannels::new([("y", "cam_y")])),
             amplitude: 0.02,
         },
-    ];
-    let mut outcomes = Vec::new();
-    for mut case in cases {
-        let dir = out.join(case.name);
-        std::fs::create_dir_all(&dir)?;
-        let mut robot = FlexibleLinkSim::default_robot(seed);
-        let (model, validation, fit) = identify(
-            &mut robot,
-            case.injection,
-            case.channel,
-            case.estimator.as_mut(),
-            case.amplitude,
-        )?;
-        let (mut law, fc, eq8) = design(&model, &validation, fs)?;
-        let problem = Problem {
-            reference: r.clone(),
-            injection: case.injection,
-            target: if case.injection == InjectionPoint::MotorReference {
-                rm.clone()
-            } else {
-                tip.clone()
-            },
-            tool_reference: Some(tip.clone()),
-            motor_reference: Some(rm.clone()),
-        };
-        let stability = Criterion::siso(law.q(), law.l(), &validation, &frequency_grid(2000, fs), fs).stability(0.95);
-        // At convergence the error sits at the estimate's noise floor and fluctuates by up to 2×
-        // between trials: the guard must look for growth beyond that.
-        let config = EngineConfig {
-            divergence_factor: Some(4.0),
-            ..EngineConfig::default()
-        };
-        let engine = Engine::new(problem.clone(), config)?
-            .with_design_check(stability, false)?
-            .with_checkpoint(dir.join("checkpoint.json"));
-        let result = engine.run(
-            &mut robot,
-            case.estimator.as_mut(),
-            &mut law,
-            &mut SignalCsvWriter::new(&dir),
-        )?;
-        let labels = RunLabels {
-            robot: "flexible-link".into(),
-            case: case.name.into(),
-            estimator: case.estimator.name(),
-            learning: law.name(),
-            seed,
-        };
-        Report::new(labels, &problem, &result, Some(stability)).write(&dir)?;
-        write_iterations_csv(&dir, &result.records)?;
-        outcomes.push(CaseOutcome {
+        other => return Err(format!("unknown case `{other}` (the flexible link runs {CASES:?})").into()),
+    };
+    let mut robot = FlexibleLinkSim::default_robot(seed);
+    let (model, validation, fit) = identify(
+        &mut robot,
+        case.injection,
+        case.channel,
+        case.estimator.as_mut(),
+        case.amplitude,
+    )?;
+    let (mut law, fc, eq8) = design(&model, &validation, fs)?;
+    let problem = Problem {
+        reference: r.clone(),
+        injection: case.injection,
+        target: if case.injection == InjectionPoint::MotorReference {
+            rm.clone()
+        } else {
+            tip.clone()
+        },
+        tool_reference: Some(tip.clone()),
+        motor_reference: Some(rm.clone()),
+    };
+    let stability = Criterion::siso(law.q(), law.l(), &validation, &frequency_grid(2000, fs), fs).stability(0.95);
+    // At convergence the error sits at the estimate's noise floor and fluctuates by up to 2×
+    // between trials: the guard must look for growth beyond that.
+    let config = EngineConfig {
+        divergence_factor: Some(4.0),
+        ..EngineConfig::default()
+    };
+    let engine = Engine::new(problem.clone(), config)?
+        .with_design_check(stability, false)?
+        .with_checkpoint(dir.join("checkpoint.json"))
+        .resuming(resume);
+    std::fs::create_dir_all(dir)?;
+    let result = engine.run(
+        &mut robot,
+        case.estimator.as_mut(),
+        &mut law,
+        &mut (SignalCsvWriter::new(dir), observer),
+    )?;
+    let labels = RunLabels {
+        robot: "flexible-link".into(),
+        case: case.name.into(),
+        estimator: case.estimator.name(),
+        learning: law.name(),
+        seed,
+    };
+    Report::new(labels, &problem, &result, Some(stability)).write(dir)?;
+    write_iterations_csv(dir, &result.records)?;
+    Ok((
+        cutoff,
+        CaseOutcome {
             name: case.name.into(),
             model,
             fit_percent: fit,
             q_cutoff_hz: fc,
             eq8,
             result,
-        });
-    }
-    Ok((cutoff, outcomes))
+        },
+    ))
 }
