@@ -31,7 +31,12 @@ fn main() {
 fn run() -> Result<(), Box<dyn std::error::Error>> {
     let (out, seed) = common::parse_args("out/flexible_link")?;
     let (cutoff, outcomes) = run_cases(&out, seed)?;
-    println!("flexible link: 10 segments, 1 m; complementary cutoff {cutoff} Hz (tuned on a separate trial)");
+    let chain = flexible_link::Chain::default_chain();
+    println!(
+        "flexible link: {} segments, {:.3} m; complementary cutoff {cutoff} Hz (tuned on a separate trial)",
+        chain.segments().len(),
+        chain.length()
+    );
     println!("case    identified (order, delay, fit %)   Q (Hz)  eq. 8   tip Y % at k = 10  mean 5-10");
     for c in &outcomes {
         let last = c.result.records.last().ok_or("no iteration")?;

@@ -23,9 +23,7 @@
 //! ignored; `truth.NAME [UNIT]` columns, when present, are read as ground truth), one row per
 //! sample at the command's sample time.
 
-use crate::{
-    Channel, ChannelSpec, InjectionPoint, Plant, PlantError, PlantInfo, SignalError, Signals, TrialCommand, TrialData,
-};
+use crate::{Channel, ChannelSpec, InjectionPoint, Plant, PlantError, PlantInfo, Signals, TrialCommand, TrialData};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -485,7 +483,8 @@ impl FilePlant {
                 if let Some(i) = values.iter().position(|v| v.is_infinite()) {
                     return Err(FileError::new(path, t.line(i), Some(&name), "infinite value"));
                 }
-                let nan_ok = prefix.is_empty() && self.may_be_missing.contains(&spec.name) || !prefix.is_empty();
+                // Truth columns may hold NaN; measured ones only where a sensor may be out of range.
+                let nan_ok = !prefix.is_empty() || self.may_be_missing.contains(&spec.name);
                 if !nan_ok && let Some(i) = values.iter().position(|v| v.is_nan()) {
                     return Err(FileError::new(
                         path,
@@ -541,11 +540,5 @@ impl Plant for FilePlant {
             iteration: cmd.iteration,
             command: path,
         })
-    }
-}
-
-impl From<SignalError> for FileError {
-    fn from(e: SignalError) -> Self {
-        FileError::new(Path::new("<signals>"), 0, None, e.to_string())
     }
 }

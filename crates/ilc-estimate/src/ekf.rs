@@ -13,6 +13,7 @@ type Cov = SMatrix<f64, N, N>;
 
 /// The stacked linear part of the model: transition, process noise, the accelerometer row of
 /// each axis (over its 6 states), prior covariance.
+#[derive(Debug, Clone, Copy)]
 struct Model {
     f: Cov,
     q: Cov,
@@ -73,6 +74,8 @@ pub struct KinematicEkf<K> {
     modes: [Option<AxisMode>; 3],
     params: EkfParams,
     smooth: bool,
+    /// The discretised model for the last sample time seen (it depends on `Ts` only).
+    model: Option<(f64, Model)>,
 }
 
 impl<K: Kinematics> KinematicEkf<K> {
@@ -111,6 +114,7 @@ impl<K: Kinematics> KinematicEkf<K> {
             modes,
             params,
             smooth,
+            model: None,
         })
     }
 
@@ -135,7 +139,12 @@ impl<K: Kinematics> KinematicEkf<K> {
         Ok(d)
     }
 
-    fn model(&self, ts: f64) -> Result<Model, EstimateError> {
+    fn model(&mut self, ts: f64) -> Result<Model, EstimateError> {
+        if let Some((cached, m)) = self.model
+            && cached == ts
+        {
+            return Ok(m);
+        }
         let proto = ToolKalman::rigid(Vec::new(), self.params.axis)?;
         let (mut f, mut q, mut p0) = (Cov::zeros(), Cov::zeros(), Cov::zeros());
         let mut acc_rows = [SVector::<f64, 6>::zeros(); 3];
@@ -148,7 +157,9 @@ impl<K: Kinematics> KinematicEkf<K> {
             p0.fixed_view_mut::<6, 6>(6 * i, 6 * i).copy_from(&m.p0);
             acc_rows[i] = m.h.row(1).transpose();
         }
-        Ok(Model { f, q, acc_rows, p0 })
+        let m = Model { f, q, acc_rows, p0 };
+        self.model = Some((ts, m));
+        Ok(m)
     }
 }
 

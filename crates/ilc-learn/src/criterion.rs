@@ -113,7 +113,18 @@ impl Criterion {
             .iter()
             .map(|d| Complex::new((w * d.norm_sqr() + r) / (w * d.norm_sqr() + s + r), 0.0))
             .collect();
-        let l: Vec<Complex<f64>> = design.iter().map(|d| d.conj() * w / (w * d.norm_sqr() + r)).collect();
+        // Where the model has no gain and r = 0 the law does not learn: L = 0, not 0/0.
+        let l: Vec<Complex<f64>> = design
+            .iter()
+            .map(|d| {
+                let den = w * d.norm_sqr() + r;
+                if den > 0.0 {
+                    d.conj() * (w / den)
+                } else {
+                    Complex::new(0.0, 0.0)
+                }
+            })
+            .collect();
         Self::from_responses(freq_hz, &q, &l, t)
     }
 

@@ -122,11 +122,9 @@ impl FlexibleLinkSim {
     /// angle φ simulates in a frame rotated by φ and turns its outputs back).
     fn build(&self, hub: Hub, frame: f64) -> World {
         let s = &self.chain.settings;
-        let hub_angle = 0.0;
         let mut bodies = RigidBodySet::new();
         let mut multibody = MultibodyJointSet::new();
         let base = bodies.insert(RigidBodyBuilder::fixed());
-        let (c, sn) = (hub_angle.cos(), hub_angle.sin());
         let mut handles = Vec::new();
         let mut joints = Vec::new();
         let mut along = 0.0;
@@ -135,7 +133,7 @@ impl FlexibleLinkSim {
         for (i, b) in self.chain.bodies.iter().enumerate() {
             let inertia = Vector::new(b.izz, b.izz, b.izz);
             let body = RigidBodyBuilder::dynamic()
-                .translation(Vector::new(along * c, along * sn, 0.0))
+                .translation(Vector::new(along, 0.0, 0.0))
                 .additional_mass_properties(MassProperties::new(Vector::new(b.com_x, 0.0, 0.0), b.mass, inertia))
                 .can_sleep(false);
             let h = bodies.insert(body);
@@ -145,7 +143,7 @@ impl FlexibleLinkSim {
                 .motor_model(MotorModel::ForceBased);
             if i == 0 {
                 if hub == Hub::Controlled {
-                    joint = joint.motor_position(hub_angle, s.motor.kp_nm_per_rad, s.motor.kd_nms_per_rad);
+                    joint = joint.motor_position(0.0, s.motor.kp_nm_per_rad, s.motor.kd_nms_per_rad);
                 }
             } else if b.damping > 0.0 {
                 // The flex joint's damper, relative to the parent segment (the spring is below).

@@ -364,15 +364,9 @@ pub fn build_estimator(spec: &CaseSpec, setup: &Setup) -> Result<Box<dyn Estimat
         EstimatorChoice::Gauges => Box::new(MeasuredChannels::new([("x", "gauge_x"), ("y", "gauge_y")])),
         EstimatorChoice::Rts => Box::new(ToolKalman::new(rts_axes(), ToolKalmanParams::default())?),
         EstimatorChoice::Eks => Box::new(ekf(&setup.robot(seed)?, true)?),
-        EstimatorChoice::Complementary if spec.complementary_cutoff_hz.is_some() => {
-            let fc = spec.complementary_cutoff_hz.unwrap_or_default();
-            Box::new(ComplementaryFilter::new(
-                AxisChannels::xy(),
-                2,
-                fc,
-                1.0 / setup.config.sample_time_s,
-            )?)
-        }
+        EstimatorChoice::Complementary if let Some(fc) = spec.complementary_cutoff_hz => Box::new(
+            ComplementaryFilter::new(AxisChannels::xy(), 2, fc, 1.0 / setup.config.sample_time_s)?,
+        ),
         EstimatorChoice::Complementary => {
             let mut tuner = setup.robot(seed.wrapping_add(1000))?;
             let cmd = TrialCommand {
