@@ -146,10 +146,7 @@ impl Plant for ArmSim {
             .map(|((n, u), v)| Channel::new(*n, *u, v))
             .collect();
         let truth = sig.split_off(6);
-        Ok(TrialData {
-            measured: Signals::new(TS, sig)?,
-            truth: Some(Signals::new(TS, truth)?),
-        })
+        Ok(TrialData::new(Signals::new(TS, sig)?, Some(Signals::new(TS, truth)?)))
     }
 }
 

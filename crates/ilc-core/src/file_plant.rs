@@ -149,22 +149,6 @@ impl FilePlant {
     pub fn command_path(&self, iteration: usize) -> PathBuf {
         self.dir.join(format!("command_{iteration}.csv"))
     }
-
-    /// What the controller plays: the reference plus the input at the injection point.
-    fn play(&self, cmd: &TrialCommand) -> Result<Signals, PlantError> {
-        let mut play = match cmd.injection {
-            InjectionPoint::ToolReference => cmd.reference.clone(),
-            InjectionPoint::MotorReference => self.motor_reference.clone().ok_or_else(|| {
-                PlantError::Failed("motor-reference injection needs the motor references (with_motor_reference)".into())
-            })?,
-        };
-        cmd.reference.check_same_timing(&play)?;
-        for c in cmd.input.channels() {
-            let dst = play.get_mut(&c.name)?;
-            dst.iter_mut().zip(&c.values).for_each(|(d, u)| *d += u);
-        }
-        Ok(play)
-    }
 }
 
 /// Writes a command file (module docs) for `cmd`, `play` being the signal to follow.
@@ -515,7 +499,7 @@ impl FilePlant {
         } else {
             read(&self.info.truth, "truth.", false)?
         };
-        Ok(TrialData { measured, truth })
+        Ok(TrialData::new(measured, truth))
     }
 }
 
@@ -533,7 +517,7 @@ impl Plant for FilePlant {
         if let Some(check) = &mut self.check {
             check(cmd)?;
         }
-        let play = self.play(cmd)?;
+        let play = cmd.play(self.motor_reference.as_ref())?;
         let path = self.command_path(cmd.iteration);
         write_command(&path, cmd, &play)?;
         Err(PlantError::AwaitingLog {

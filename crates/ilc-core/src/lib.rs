@@ -52,6 +52,6 @@ pub use estimator::{EstimateError, Estimator, MeasuredChannels};
 pub use kinematics::{Kinematics, KinematicsError};
 pub use learning::{LearnError, LearningFilter};
 pub use lti_plant::LtiPlant;
-pub use plant::{ChannelSpec, Plant, PlantError, PlantInfo, trial_seed};
+pub use plant::{ChannelSpec, Plant, PlantError, PlantInfo, StreamingPlant, trial_seed};
 pub use signals::{Channel, SignalError, Signals, norm2};
 pub use trial::{InjectionPoint, TrialCommand, TrialData};

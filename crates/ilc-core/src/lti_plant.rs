@@ -74,9 +74,9 @@ impl Plant for LtiPlant {
             truth.push(Channel::new(spec.name.clone(), spec.unit.clone(), y));
             measured.push(Channel::new(spec.name.clone(), spec.unit.clone(), noisy));
         }
-        Ok(TrialData {
-            measured: Signals::new(self.sample_time_s, measured)?,
-            truth: Some(Signals::new(self.sample_time_s, truth)?),
-        })
+        Ok(TrialData::new(
+            Signals::new(self.sample_time_s, measured)?,
+            Some(Signals::new(self.sample_time_s, truth)?),
+        ))
     }
 }

@@ -94,6 +94,35 @@ pub trait Plant {
     fn run_trial(&mut self, cmd: &TrialCommand) -> Result<TrialData, PlantError>;
 }
 
+/// A simulated plant that can also be played one sample at a time, its reference arriving live
+/// (what a simulated controller behind a network link needs: `ilc_egm`'s simulated EGM
+/// controller).
+///
+/// # Implementation
+/// Stepping through a whole trial must give the samples [`Plant::run_trial`] gives for the same
+/// played reference and iteration: the same model, the same noise. A sample may only depend on
+/// the played samples up to its own.
+pub trait StreamingPlant: Plant {
+    /// Channels of one played sample at `injection` (e.g. tool `x, y, z` in m, or the motor
+    /// references in rad), in the order [`StreamingPlant::step`] takes them.
+    fn play_channels(&self, injection: InjectionPoint) -> Result<Vec<ChannelSpec>, PlantError>;
+    /// Starts trial `iteration` of at most `samples` samples with the robot at rest where
+    /// `start` (one sample of the play channels) puts it.
+    fn begin(
+        &mut self,
+        iteration: usize,
+        injection: InjectionPoint,
+        start: &[f64],
+        samples: usize,
+    ) -> Result<(), PlantError>;
+    /// Plays the next sample of the reference and returns that sample's measurements, in the
+    /// order of [`PlantInfo::measured`].
+    fn step(&mut self, play: &[f64]) -> Result<Vec<f64>, PlantError>;
+    /// Ends the trial and returns what was played of it (measurements and truth), as
+    /// [`Plant::run_trial`] would have for those samples.
+    fn finish(&mut self) -> Result<TrialData, PlantError>;
+}
+
 /// The RNG seed of trial `iteration` of a run seeded with `seed` (SplitMix64 mixing, so nearby
 /// seeds and iterations give unrelated streams).
 pub fn trial_seed(seed: u64, iteration: usize) -> u64 {

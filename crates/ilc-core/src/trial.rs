@@ -1,7 +1,8 @@
 //! What goes into one trial and what comes out of it.
 
-use crate::Signals;
+use crate::{PlantError, Signals};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// Where the ILC input `u` is added to the commanded motion.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -36,6 +37,26 @@ pub struct TrialCommand {
     pub injection: InjectionPoint,
 }
 
+impl TrialCommand {
+    /// What the robot's controller follows: `r + u` at the tool reference, `rm + u` at the
+    /// motor reference (`motor_reference` being the motor references `rm` of the task).
+    /// Input channels are matched by name.
+    pub fn play(&self, motor_reference: Option<&Signals>) -> Result<Signals, PlantError> {
+        let mut play = match self.injection {
+            InjectionPoint::ToolReference => self.reference.clone(),
+            InjectionPoint::MotorReference => motor_reference
+                .ok_or_else(|| PlantError::Failed("motor-reference injection needs the motor references rm".into()))?
+                .clone(),
+        };
+        self.reference.check_same_timing(&play)?;
+        for c in self.input.channels() {
+            let dst = play.get_mut(&c.name)?;
+            dst.iter_mut().zip(&c.values).for_each(|(d, u)| *d += u);
+        }
+        Ok(play)
+    }
+}
+
 /// What one trial produced: the measurements, and for a simulation only, the ground truth.
 ///
 /// The two are separate fields so that the engine hands estimators [`TrialData::measured`]
@@ -46,4 +67,20 @@ pub struct TrialData {
     pub measured: Signals,
     /// Ground truth (true tool position, cart positions…), when the plant is a simulation.
     pub truth: Option<Signals>,
+    /// What the plant says about how the trial went, beyond the samples (a hardware link's lost
+    /// packets and cycle jitter, say): name → value, units in the name. The engine copies it into
+    /// the iteration's record and so into `report.json`.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub diagnostics: BTreeMap<String, f64>,
+}
+
+impl TrialData {
+    /// Measurements and, for a simulation, the truth; no diagnostics.
+    pub fn new(measured: Signals, truth: Option<Signals>) -> Self {
+        Self {
+            measured,
+            truth,
+            diagnostics: BTreeMap::new(),
+        }
+    }
 }

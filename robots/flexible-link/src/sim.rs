@@ -358,9 +358,9 @@ impl Plant for FlexibleLinkSim {
             .iter()
             .map(|(name, unit)| Channel::new(*name, *unit, cols.next().expect("column")))
             .collect();
-        Ok(TrialData {
-            measured: Signals::new(ts, measured)?,
-            truth: Some(Signals::new(ts, truth)?),
-        })
+        Ok(TrialData::new(
+            Signals::new(ts, measured)?,
+            Some(Signals::new(ts, truth)?),
+        ))
     }
 }

@@ -3,7 +3,8 @@
 //! - [`GantryTauKinematics`]: closed-form inverse / forward kinematics, Jacobians, cart rates,
 //!   singularity margins.
 //! - [`GantryTauConfig`]: every parameter, from `gantry_tau.toml`.
-//! - [`GantryTauSim`]: the simulated flexible robot, a [`ilc_core::Plant`].
+//! - [`GantryTauSim`]: the simulated flexible robot, a [`ilc_core::Plant`] that can also be
+//!   played sample by sample ([`ilc_core::StreamingPlant`], for the simulated EGM controller).
 //! - [`path`]: the paper's test path, a circle, paths from CSV.
 //! - [`cases`]: the paper's three experiments and their variants, one code path for examples
 //!   and the command line.
@@ -16,6 +17,7 @@ mod config;
 mod kinematics;
 pub mod path;
 mod sim;
+mod stream;
 
 pub use check::{CollisionChecker, MotionCheck};
 pub use config::{

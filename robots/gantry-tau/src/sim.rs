@@ -17,13 +17,13 @@ pub const MOTOR_CHANNELS: [&str; 3] = ["theta_m1", "theta_m2", "theta_m3"];
 
 /// One structural mode discretised exactly for a sample-and-hold base acceleration.
 #[derive(Debug, Clone)]
-struct DiscreteMode {
-    phi: Matrix2<f64>,
-    gamma: Vector2<f64>,
-    shape: Vector3<f64>,
-    gain: f64,
-    omega: f64,
-    zeta: f64,
+pub(crate) struct DiscreteMode {
+    pub(crate) phi: Matrix2<f64>,
+    pub(crate) gamma: Vector2<f64>,
+    pub(crate) shape: Vector3<f64>,
+    pub(crate) gain: f64,
+    pub(crate) omega: f64,
+    pub(crate) zeta: f64,
 }
 
 /// A simulated Gantry-Tau that runs a whole trial at the controller rate.
@@ -37,14 +37,16 @@ struct DiscreteMode {
 /// structural deflection `dx, dy, dz` (tool minus rigid point).
 #[derive(Debug, Clone)]
 pub struct GantryTauSim {
-    cfg: GantryTauConfig,
-    nominal: GantryTauKinematics,
-    actual: GantryTauKinematics,
+    pub(crate) cfg: GantryTauConfig,
+    pub(crate) nominal: GantryTauKinematics,
+    pub(crate) actual: GantryTauKinematics,
     loops: Vec<TransferOperator>,
-    modes: Vec<DiscreteMode>,
-    accel_rotation: Matrix3<f64>,
-    collision: CollisionChecker,
-    seed: u64,
+    pub(crate) modes: Vec<DiscreteMode>,
+    pub(crate) accel_rotation: Matrix3<f64>,
+    pub(crate) collision: CollisionChecker,
+    pub(crate) seed: u64,
+    /// The trial being played sample by sample ([`ilc_core::StreamingPlant`]).
+    pub(crate) stream: Option<Box<crate::stream::StreamState>>,
 }
 
 impl GantryTauSim {
@@ -99,6 +101,7 @@ impl GantryTauSim {
             loops,
             modes,
             seed,
+            stream: None,
         })
     }
 
@@ -459,9 +462,9 @@ impl Plant for GantryTauSim {
                 z.iter().zip(&rigid).map(|(p, r)| p[k] - r[k]).collect(),
             ));
         }
-        Ok(TrialData {
-            measured: Signals::new(ts, measured)?,
-            truth: Some(Signals::new(ts, truth)?),
-        })
+        Ok(TrialData::new(
+            Signals::new(ts, measured)?,
+            Some(Signals::new(ts, truth)?),
+        ))
     }
 }

@@ -30,6 +30,9 @@ pub struct IterationRecord {
     pub input_rms: PerChannel,
     /// Samples of `u_k` that the input limits changed when it was formed.
     pub limited_samples: usize,
+    /// The plant's own diagnostics of this trial ([`crate::TrialData::diagnostics`]).
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub plant: std::collections::BTreeMap<String, f64>,
 }
 
 impl IterationRecord {

@@ -386,6 +386,7 @@ fn measure(
         control_error_norm,
         input_rms: by_name(input, input.rms()),
         limited_samples,
+        plant: trial.diagnostics.clone(),
     })
 }
 
