@@ -4,11 +4,13 @@
 //! [`core`] (signals, the four traits, the iteration engine, reports), [`dsp`] (transfer
 //! operators, Butterworth, zero-phase filtering, lifted matrices) and [`learn`] (learning laws
 //! and convergence analysis), [`estimate`] (complementary filter, Kalman filter and RTS
-//! smoother, EKF) and [`ident`] (PRBS, ARX / output-error fits). Robots are plugins under
+//! smoother, EKF), [`ident`] (PRBS, ARX / output-error fits) and [`egm`] (the ABB EGM hardware
+//! adapter and a simulated EGM controller). Robots are plugins under
 //! `robots/`; see the README.
 
 pub use ilc_core as core;
 pub use ilc_dsp as dsp;
+pub use ilc_egm as egm;
 pub use ilc_estimate as estimate;
 pub use ilc_ident as ident;
 pub use ilc_learn as learn;

@@ -396,6 +396,18 @@ pub fn identify_case(
     case: Case,
     estimator: &mut dyn Estimator,
 ) -> Result<Identified, CaseError> {
+    let model = robot.clone();
+    identify_on(robot, &model, case, estimator)
+}
+
+/// [`identify_case`] with the trials on any `plant` (a robot behind EGM, say) and the home
+/// point, sample time and nominal kinematics taken from `robot`.
+pub fn identify_on(
+    plant: &mut dyn Plant,
+    robot: &GantryTauSim,
+    case: Case,
+    estimator: &mut dyn Estimator,
+) -> Result<Identified, CaseError> {
     let home = robot.config().limits.home;
     let n = 2000;
     let rest = |v: f64| vec![v; n];
@@ -454,8 +466,8 @@ pub fn identify_case(
             iteration: 10_002 + 4 * c,
             ..fit_exp.clone()
         };
-        let y_fit = record(robot, &fit_exp, Some(&mut *estimator))?;
-        let y_val = record(robot, &val_exp, Some(&mut *estimator))?;
+        let y_fit = record(plant, &fit_exp, Some(&mut *estimator))?;
+        let y_val = record(plant, &val_exp, Some(&mut *estimator))?;
         let (model, score) = select_model((&fit_exc, &y_fit), (&val_exc, &y_val), orders, 12)?;
         // The validation model: the chosen structure fitted on the independent data alone.
         let structure = Structure {
@@ -669,13 +681,34 @@ pub fn run_case_with(
     resume: bool,
     observer: &mut dyn Observer,
 ) -> Result<CaseRun, CaseError> {
-    check_spec(spec)?;
     let mut robot = setup.robot(spec.seed)?;
+    run_case_on(spec, setup, &mut robot, None, "gantry-tau", out, resume, observer)
+}
+
+/// [`run_case_with`] on any plant that is this robot (the simulated Gantry-Tau behind EGM, the
+/// real one): identification trials on `design_plant` (`None`: on `plant` itself), the
+/// iterations on `plant`; `robot` names the robot in the report.
+#[allow(clippy::too_many_arguments)]
+pub fn run_case_on(
+    spec: &CaseSpec,
+    setup: &Setup,
+    plant: &mut dyn Plant,
+    design_plant: Option<&mut dyn Plant>,
+    robot: &str,
+    out: &Path,
+    resume: bool,
+    observer: &mut dyn Observer,
+) -> Result<CaseRun, CaseError> {
+    check_spec(spec)?;
+    let model = setup.robot(spec.seed)?;
     let r = setup.path.clone();
-    robot.validate_path(&r, spec.case == Case::Case3)?;
-    let problem = problem(spec.case, &r, &robot)?;
+    model.validate_path(&r, spec.case == Case::Case3)?;
+    let problem = problem(spec.case, &r, &model)?;
     let mut estimator = build_estimator(spec, setup)?;
-    let identified = identify_case(&mut robot, spec.case, estimator.as_mut())?;
+    let identified = match design_plant {
+        Some(p) => identify_on(p, &model, spec.case, estimator.as_mut())?,
+        None => identify_on(plant, &model, spec.case, estimator.as_mut())?,
+    };
     let (mut law, criteria, q_cutoff_hz) = design_law(spec.law, &identified, r.len(), spec.threshold)?;
     let stability = worst(&criteria, spec.threshold);
     let design = Design {
@@ -698,13 +731,13 @@ pub fn run_case_with(
         .resuming(resume);
     std::fs::create_dir_all(out).map_err(|e| ilc_core::report::ReportError::at(out, e))?;
     let result = engine.run(
-        &mut robot,
+        plant,
         estimator.as_mut(),
         law.as_mut(),
         &mut (ilc_core::report::SignalCsvWriter::new(out), observer),
     )?;
     let labels = RunLabels {
-        robot: "gantry-tau".into(),
+        robot: robot.into(),
         case: spec.label.clone(),
         estimator: design.estimator.clone(),
         learning: design.learning.clone(),

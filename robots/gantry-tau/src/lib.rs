@@ -9,11 +9,13 @@
 //! - [`cases`]: the paper's three experiments and their variants, one code path for examples
 //!   and the command line.
 //! - [`compare`]: the estimator comparison of Fig. 8.
+//! - [`egm`]: the robot behind ABB EGM (channel map, limits, the simulated controller).
 
 pub mod cases;
 mod check;
 pub mod compare;
 mod config;
+pub mod egm;
 mod kinematics;
 pub mod path;
 mod sim;

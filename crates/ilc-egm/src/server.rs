@@ -1,0 +1,572 @@
+//! A simulated EGM controller: [`ControllerModel`] behind real UDP, paced like a controller
+//! (it sends first, one message per cycle), with fault injection.
+
+use crate::codec;
+use crate::controller::{ControllerModel, Feedback, Reference};
+use crate::proto::egm::{
+    EgmCartesian, EgmClock, EgmFeedBack, EgmHeader, EgmJoints, EgmMciState, EgmMotorState, EgmPose, EgmQuaternion,
+    EgmRapidCtrlExecState, EgmRobot, EgmSensor, egm_header::MessageType, egm_mci_state::MciStateType,
+    egm_motor_state::MotorStateType, egm_rapid_ctrl_exec_state::RapidCtrlExecStateType,
+};
+use crate::proto::sensor::SensorSample;
+use crate::units::MM_PER_M;
+use ilc_core::{InjectionPoint, PlantError, StreamingPlant, TrialData};
+use rand::rngs::Xoshiro256PlusPlus;
+use rand::{RngExt, SeedableRng};
+use serde::{Deserialize, Serialize};
+use std::net::{SocketAddr, UdpSocket};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+/// The controller drops the link for a while mid-session (a cable pulled, a controller fault).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Disconnect {
+    /// Session (0-based) in which it happens.
+    pub session: usize,
+    /// Cycle of that session from which nothing is sent.
+    pub cycle: usize,
+    /// How long the link stays down before sessions resume, s.
+    pub seconds: f64,
+}
+
+/// What goes wrong on the simulated link. Probabilities are per message, drawn from the
+/// server's seed (the same seed gives the same faults).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Faults {
+    /// Probability that a message is lost, in each direction.
+    pub loss: f64,
+    /// Extra latency of every controller message, ms (more than a cycle reorders them).
+    pub delay_ms: f64,
+    /// Probability that a controller message is sent twice.
+    pub duplicate: f64,
+    /// Probability that a controller message is swapped with the next.
+    pub reorder: f64,
+    /// Probability that a garbage datagram is sent next to a message.
+    pub malformed: f64,
+    /// A mid-session disconnect.
+    pub disconnect: Option<Disconnect>,
+}
+
+impl Faults {
+    fn validate(&self) -> Result<(), String> {
+        for (name, p) in [
+            ("loss", self.loss),
+            ("duplicate", self.duplicate),
+            ("reorder", self.reorder),
+            ("malformed", self.malformed),
+        ] {
+            if !(0.0..=1.0).contains(&p) {
+                return Err(format!("faults.{name} must be a probability in [0, 1], is {p}"));
+            }
+        }
+        if !(self.delay_ms.is_finite() && self.delay_ms >= 0.0) {
+            return Err(format!("faults.delay_ms must be ≥ 0, is {}", self.delay_ms));
+        }
+        Ok(())
+    }
+}
+
+/// How the simulated controller runs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ServerConfig {
+    /// Address the controller sends from. Loopback unless `allow_remote`.
+    pub bind: SocketAddr,
+    /// Binding a non-loopback address must be asked for explicitly.
+    pub allow_remote: bool,
+    /// The adapter's EGM address (the controller's UCdevice).
+    pub sensor: SocketAddr,
+    /// Where the external sensor samples go, if anywhere.
+    pub sensor_stream: Option<SocketAddr>,
+    /// EGMRunJoint (motor reference) or EGMRunPose (tool reference).
+    pub injection: InjectionPoint,
+    /// Where the robot rests before each session, played units (SI).
+    pub start: Vec<f64>,
+    /// Cycles per session (RAPID's condition time).
+    pub cycles: usize,
+    /// Cycle time, s.
+    pub cycle_s: f64,
+    /// A session ends after this long without a reply, s.
+    pub comm_timeout_s: f64,
+    /// Pause between sessions (the RAPID loop moving on), s.
+    pub between_sessions_s: f64,
+    /// Stop after this many sessions.
+    pub max_sessions: Option<usize>,
+    /// Faults to inject.
+    pub faults: Faults,
+    /// Seed of the faults.
+    pub seed: u64,
+}
+
+impl ServerConfig {
+    /// A loopback controller sending to `sensor`, `cycles` cycles per session at 4 ms, starting
+    /// each session at rest at `start`, no faults.
+    pub fn new(sensor: SocketAddr, injection: InjectionPoint, start: Vec<f64>, cycles: usize) -> Self {
+        Self {
+            bind: SocketAddr::from(([127, 0, 0, 1], 0)),
+            allow_remote: false,
+            sensor,
+            sensor_stream: None,
+            injection,
+            start,
+            cycles,
+            cycle_s: 0.004,
+            comm_timeout_s: 0.2,
+            between_sessions_s: 0.3,
+            max_sessions: None,
+            faults: Faults::default(),
+            seed: 0,
+        }
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        if !self.bind.ip().is_loopback() && !self.allow_remote {
+            return Err(format!(
+                "refusing to bind {} : the simulated controller binds loopback unless remote binding is allowed explicitly",
+                self.bind
+            ));
+        }
+        for (name, v) in [
+            ("cycle_s", self.cycle_s),
+            ("comm_timeout_s", self.comm_timeout_s),
+            ("between_sessions_s", self.between_sessions_s),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{name} must be positive, is {v}"));
+            }
+        }
+        if self.cycles < 2 {
+            return Err(format!("cycles must be at least 2, is {}", self.cycles));
+        }
+        self.faults.validate()
+    }
+}
+
+/// What one session did to the simulated robot.
+#[derive(Debug, Clone)]
+pub struct TrialTruth {
+    /// Session number (0-based; also the plant's trial iteration, so its noise).
+    pub session: usize,
+    /// Whether all its cycles ran.
+    pub completed: bool,
+    /// The controller clock of its first message, s (the adapter logs the same value as
+    /// `egm_time[0]`, which matches a trial to its session).
+    pub start_time_s: f64,
+    /// Cycles that found no reply from the sensor (lost, late or never sent).
+    pub missed_replies: usize,
+    /// Measurements and truth of the cycles played.
+    pub data: TrialData,
+}
+
+/// A running simulated controller (a thread).
+pub struct ServerHandle {
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<Result<(), PlantError>>>,
+    truth: Arc<Mutex<Vec<TrialTruth>>>,
+    addr: SocketAddr,
+}
+
+impl ServerHandle {
+    /// The controller's address.
+    pub fn addr(&self) -> SocketAddr {
+        self.addr
+    }
+
+    /// The sessions so far, with the robot's truth.
+    pub fn truth(&self) -> Vec<TrialTruth> {
+        self.truth.lock().map(|t| t.clone()).unwrap_or_default()
+    }
+
+    /// Stops the controller after its current cycle and returns how it ended.
+    pub fn stop(mut self) -> Result<Vec<TrialTruth>, PlantError> {
+        self.stop.store(true, Ordering::SeqCst);
+        let result = match self.thread.take().map(|t| t.join()) {
+            Some(Ok(r)) => r,
+            Some(Err(_)) => Err(PlantError::Failed("the simulated controller thread panicked".into())),
+            None => Ok(()),
+        };
+        result.map(|()| self.truth())
+    }
+}
+
+impl Drop for ServerHandle {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::SeqCst);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// The simulated controller (module docs).
+pub struct SimController<P> {
+    model: ControllerModel<P>,
+    cfg: ServerConfig,
+    socket: UdpSocket,
+    rng: Xoshiro256PlusPlus,
+    epoch: Instant,
+    seqno_out: u32,
+    /// Messages held back by delay or reordering: (when to send, bytes).
+    outbox: Vec<(Instant, Vec<u8>)>,
+    sent_sample: u32,
+}
+
+enum SessionEnd {
+    Completed,
+    Silent,
+    Disconnected(f64),
+    Fault,
+}
+
+impl<P: StreamingPlant + Send + 'static> SimController<P> {
+    /// A controller around `model`, bound as `cfg` says.
+    pub fn new(model: ControllerModel<P>, cfg: ServerConfig) -> Result<Self, PlantError> {
+        cfg.validate()
+            .map_err(|r| PlantError::Failed(format!("simulated controller: {r}")))?;
+        let socket = UdpSocket::bind(cfg.bind)
+            .map_err(|e| PlantError::Failed(format!("simulated controller: cannot bind {}: {e}", cfg.bind)))?;
+        socket
+            .set_nonblocking(true)
+            .map_err(|e| PlantError::Failed(format!("simulated controller: {e}")))?;
+        Ok(Self {
+            model,
+            rng: Xoshiro256PlusPlus::seed_from_u64(cfg.seed),
+            cfg,
+            socket,
+            epoch: Instant::now(),
+            seqno_out: 0,
+            outbox: Vec::new(),
+            sent_sample: 0,
+        })
+    }
+
+    /// Runs the controller on its own thread.
+    pub fn spawn(self) -> Result<ServerHandle, PlantError> {
+        let addr = self
+            .socket
+            .local_addr()
+            .map_err(|e| PlantError::Failed(format!("simulated controller: {e}")))?;
+        let stop = Arc::new(AtomicBool::new(false));
+        let truth = Arc::new(Mutex::new(Vec::new()));
+        let (s, t) = (stop.clone(), truth.clone());
+        let thread = std::thread::Builder::new()
+            .name("egm-controller".into())
+            .spawn(move || self.serve(&s, &t))
+            .map_err(|e| PlantError::Failed(format!("simulated controller thread: {e}")))?;
+        Ok(ServerHandle {
+            stop,
+            thread: Some(thread),
+            truth,
+            addr,
+        })
+    }
+
+    /// Runs sessions until `stop` is set or `max_sessions` have run, logging each into `truth`.
+    pub fn serve(mut self, stop: &AtomicBool, truth: &Mutex<Vec<TrialTruth>>) -> Result<(), PlantError> {
+        let mut session = 0;
+        while !stop.load(Ordering::SeqCst) && self.cfg.max_sessions.is_none_or(|m| session < m) {
+            sleep_checked(Duration::from_secs_f64(self.cfg.between_sessions_s), stop);
+            if stop.load(Ordering::SeqCst) {
+                break;
+            }
+            let (end, start_time_s, missed_replies, data) = self.session(session, stop)?;
+            if let Ok(mut t) = truth.lock() {
+                t.push(TrialTruth {
+                    session,
+                    completed: matches!(end, SessionEnd::Completed),
+                    start_time_s,
+                    missed_replies,
+                    data,
+                });
+            }
+            if let SessionEnd::Disconnected(seconds) = end {
+                sleep_checked(Duration::from_secs_f64(seconds), stop);
+            }
+            session += 1;
+        }
+        Ok(())
+    }
+
+    fn session(
+        &mut self,
+        session: usize,
+        stop: &AtomicBool,
+    ) -> Result<(SessionEnd, f64, usize, TrialData), PlantError> {
+        let cfg = self.cfg.clone();
+        let cycle = Duration::from_secs_f64(cfg.cycle_s);
+        let scale = self.model.wire_scale(cfg.injection);
+        let disconnect = cfg.faults.disconnect.filter(|d| d.session == session);
+        let mut fb = self.model.begin(session, cfg.injection, &cfg.start, cfg.cycles)?;
+        let mut next = Instant::now();
+        let mut last_reply = next;
+        let mut end = SessionEnd::Completed;
+        let mut start_time = f64::NAN;
+        let mut missed = 0;
+        for i in 0..cfg.cycles {
+            if stop.load(Ordering::SeqCst) {
+                end = SessionEnd::Silent;
+                break;
+            }
+            if i > 0 {
+                self.wait_until(next);
+                let reply = self.take_reply(cfg.injection, &scale);
+                if reply.is_some() {
+                    last_reply = Instant::now();
+                } else {
+                    missed += 1;
+                }
+                if reply.is_none() && last_reply.elapsed().as_secs_f64() > cfg.comm_timeout_s {
+                    end = SessionEnd::Silent;
+                    break;
+                }
+                match self.model.advance(reply) {
+                    Ok(Some(f)) => fb = f,
+                    Ok(None) => break,
+                    Err(_) => {
+                        // The robot stopped (a refused motion): say so and end the session.
+                        let _ = self.send_robot(i, &fb, true);
+                        end = SessionEnd::Fault;
+                        break;
+                    }
+                }
+            }
+            if let Some(d) = disconnect
+                && i >= d.cycle
+            {
+                end = SessionEnd::Disconnected(d.seconds);
+                break;
+            }
+            let t = self.send_robot(i, &fb, false);
+            if i == 0 {
+                start_time = t;
+            }
+            self.send_sample(&fb, t);
+            // After a hiccup (the thread descheduled), slip the pace rather than burst: the
+            // sensor always gets at least half a cycle to answer.
+            next = (next + cycle).max(Instant::now() + cycle / 2);
+        }
+        self.outbox.clear();
+        let data = self.model.finish()?;
+        Ok((end, start_time, missed, data))
+    }
+
+    /// Sleeps until `t`, sending held-back messages when they fall due. The last fraction of a
+    /// millisecond is spun, so the cycle keeps its pace to tens of microseconds.
+    fn wait_until(&mut self, t: Instant) {
+        loop {
+            self.flush_outbox();
+            let now = Instant::now();
+            if now >= t {
+                return;
+            }
+            let left = t - now;
+            if left > Duration::from_micros(300) {
+                std::thread::sleep((left - Duration::from_micros(250)).min(Duration::from_micros(500)));
+            } else {
+                std::hint::spin_loop();
+            }
+        }
+    }
+
+    fn flush_outbox(&mut self) {
+        let now = Instant::now();
+        let (due, keep): (Vec<_>, Vec<_>) = std::mem::take(&mut self.outbox)
+            .into_iter()
+            .partition(|(t, _)| *t <= now);
+        self.outbox = keep;
+        for (_, bytes) in due {
+            let _ = self.socket.send_to(&bytes, self.cfg.sensor);
+        }
+    }
+
+    /// The oldest queued valid reply, as a reference in SI units; a lost one (fault) or a
+    /// malformed one is skipped. One per cycle: extra replies stay queued, as lag.
+    fn take_reply(&mut self, injection: InjectionPoint, scale: &[f64]) -> Option<Reference> {
+        let mut buf = [0u8; codec::MAX_DATAGRAM + 1];
+        loop {
+            let (len, _) = self.socket.recv_from(&mut buf).ok()?;
+            let lost = self.rng.random::<f64>() < self.cfg.faults.loss;
+            let Ok(msg) = codec::decode_sensor(&buf[..len.min(buf.len())]) else {
+                continue;
+            };
+            if lost {
+                return None;
+            }
+            if let Some(r) = reference_of(&msg, injection, scale) {
+                return Some(r);
+            }
+        }
+    }
+
+    /// Sends (or, by the faults, loses, delays, duplicates…) the message of cycle `i`; returns
+    /// its controller clock, s.
+    fn send_robot(&mut self, i: usize, fb: &Feedback, fault: bool) -> f64 {
+        let f = &self.cfg.faults;
+        let (loss, dup, reorder, garbage, delay) = (f.loss, f.duplicate, f.reorder, f.malformed, f.delay_ms);
+        let since = self.epoch.elapsed();
+        let time = clock(since).0;
+        let msg = robot_message(i as u32, since, fb, &self.model, fault);
+        let bytes = codec::encode(&msg);
+        self.seqno_out = self.seqno_out.wrapping_add(1);
+        if self.rng.random::<f64>() < garbage {
+            let len = self.rng.random_range(1..64);
+            let junk: Vec<u8> = (0..len).map(|_| self.rng.random()).collect();
+            let _ = self.socket.send_to(&junk, self.cfg.sensor);
+        }
+        if self.rng.random::<f64>() < loss {
+            return time;
+        }
+        let mut at = Instant::now() + Duration::from_secs_f64(delay * 1e-3);
+        if self.rng.random::<f64>() < reorder {
+            // Overtaken by the next message.
+            at += Duration::from_secs_f64(self.cfg.cycle_s * 1.5);
+        }
+        let copies = if self.rng.random::<f64>() < dup { 2 } else { 1 };
+        for _ in 0..copies {
+            self.outbox.push((at, bytes.clone()));
+        }
+        self.flush_outbox();
+        time
+    }
+
+    fn send_sample(&mut self, fb: &Feedback, time_s: f64) {
+        let Some(to) = self.cfg.sensor_stream else { return };
+        self.sent_sample = self.sent_sample.wrapping_add(1);
+        let sample = SensorSample {
+            seqno: self.sent_sample,
+            time_s,
+            values: fb.sensors.clone(),
+        };
+        let _ = self.socket.send_to(&codec::encode(&sample), to);
+    }
+}
+
+/// Seconds and the EGM clock of a time since the controller's epoch (whole microseconds, so
+/// the sensor stream and the feedback carry the very same instant).
+fn clock(t: Duration) -> (f64, EgmClock) {
+    let usec = t.as_micros() as u64;
+    let c = EgmClock {
+        sec: usec / 1_000_000,
+        usec: usec % 1_000_000,
+    };
+    (c.sec as f64 + c.usec as f64 * 1e-6, c)
+}
+
+fn robot_message<P: StreamingPlant>(
+    seqno: u32,
+    since_epoch: Duration,
+    fb: &Feedback,
+    model: &ControllerModel<P>,
+    fault: bool,
+) -> EgmRobot {
+    let joints: Vec<f64> = fb
+        .joints
+        .iter()
+        .zip(&model.map().joints)
+        .map(|(v, (_, k))| v * k.wire_per_si())
+        .collect();
+    let (_, time) = clock(since_epoch);
+    EgmRobot {
+        header: Some(EgmHeader {
+            seqno: Some(seqno),
+            tm: Some(since_epoch.as_millis() as u32),
+            mtype: Some(MessageType::MsgtypeData as i32),
+        }),
+        feed_back: Some(EgmFeedBack {
+            joints: Some(EgmJoints { joints }),
+            cartesian: Some(EgmPose {
+                pos: Some(EgmCartesian {
+                    x: fb.pose[0] * MM_PER_M,
+                    y: fb.pose[1] * MM_PER_M,
+                    z: fb.pose[2] * MM_PER_M,
+                }),
+                orient: Some(EgmQuaternion {
+                    u0: 1.0,
+                    u1: 0.0,
+                    u2: 0.0,
+                    u3: 0.0,
+                }),
+                euler: None,
+            }),
+            external_joints: None,
+            time: Some(time),
+            time_stamp: None,
+        }),
+        planned: None,
+        motor_state: Some(EgmMotorState {
+            state: if fault {
+                MotorStateType::MotorsOff
+            } else {
+                MotorStateType::MotorsOn
+            } as i32,
+        }),
+        mci_state: Some(EgmMciState {
+            state: if fault {
+                MciStateType::MciError
+            } else {
+                MciStateType::MciRunning
+            } as i32,
+        }),
+        mci_convergence_met: Some(false),
+        test_signals: None,
+        rapid_exec_state: Some(EgmRapidCtrlExecState {
+            state: RapidCtrlExecStateType::RapidRunning as i32,
+        }),
+        measured_force: None,
+        utilization_rate: None,
+        move_index: None,
+    }
+}
+
+/// The position and speed a sensor message commands, SI units; `None` when it lacks them.
+fn reference_of(msg: &EgmSensor, injection: InjectionPoint, scale: &[f64]) -> Option<Reference> {
+    let si = |v: &[f64]| -> Vec<f64> { v.iter().zip(scale).map(|(x, s)| x / s).collect() };
+    let planned = msg.planned.as_ref()?;
+    let (position, speed) = match injection {
+        InjectionPoint::MotorReference => {
+            let p = &planned.joints.as_ref()?.joints;
+            let v = msg
+                .speed_ref
+                .as_ref()
+                .and_then(|s| s.joints.as_ref())
+                .map(|j| j.joints.clone())
+                .unwrap_or_else(|| vec![0.0; p.len()]);
+            (p.clone(), v)
+        }
+        InjectionPoint::ToolReference => {
+            let p = planned.cartesian.as_ref()?.pos.as_ref()?;
+            let v = msg
+                .speed_ref
+                .as_ref()
+                .and_then(|s| s.cartesians.as_ref())
+                .map(|c| c.value.iter().take(3).copied().collect())
+                .unwrap_or_else(|| vec![0.0; 3]);
+            (vec![p.x, p.y, p.z], v)
+        }
+    };
+    if position.len() != scale.len()
+        || speed.len() != scale.len()
+        || position.iter().chain(&speed).any(|v| !v.is_finite())
+    {
+        return None;
+    }
+    Some(Reference {
+        position: si(&position),
+        speed: si(&speed),
+    })
+}
+
+fn sleep_checked(d: Duration, stop: &AtomicBool) {
+    let end = Instant::now() + d;
+    while !stop.load(Ordering::SeqCst) {
+        let now = Instant::now();
+        if now >= end {
+            return;
+        }
+        std::thread::sleep((end - now).min(Duration::from_millis(20)));
+    }
+}

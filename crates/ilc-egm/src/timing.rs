@@ -1,0 +1,43 @@
+//! Cycle timing statistics: what the report says about keeping the 4 ms pace.
+
+/// The `q`-quantile (0–1) of `values` by nearest rank; NaN when empty.
+pub fn quantile(values: &[f64], q: f64) -> f64 {
+    if values.is_empty() {
+        return f64::NAN;
+    }
+    let mut v: Vec<f64> = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    let rank = ((q.clamp(0.0, 1.0) * v.len() as f64).ceil() as usize).clamp(1, v.len());
+    v[rank - 1]
+}
+
+/// Timing of one trial's link, ms.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CycleStats {
+    /// Median time between consecutive messages.
+    pub period_p50_ms: f64,
+    /// 99th percentile of the same.
+    pub period_p99_ms: f64,
+    /// 99th percentile of |period − nominal|.
+    pub jitter_p99_ms: f64,
+    /// Median time from receiving a message to its reply leaving.
+    pub reply_p50_ms: f64,
+    /// 99th percentile of the same.
+    pub reply_p99_ms: f64,
+}
+
+impl CycleStats {
+    /// From the periods between consecutive messages and the reply latencies (s), against the
+    /// nominal cycle (s).
+    pub fn new(periods_s: &[f64], replies_s: &[f64], nominal_s: f64) -> Self {
+        let ms = |v: f64| v * 1e3;
+        let jitter: Vec<f64> = periods_s.iter().map(|p| (p - nominal_s).abs()).collect();
+        Self {
+            period_p50_ms: ms(quantile(periods_s, 0.5)),
+            period_p99_ms: ms(quantile(periods_s, 0.99)),
+            jitter_p99_ms: ms(quantile(&jitter, 0.99)),
+            reply_p50_ms: ms(quantile(replies_s, 0.5)),
+            reply_p99_ms: ms(quantile(replies_s, 0.99)),
+        }
+    }
+}
