@@ -502,6 +502,12 @@ impl Plant for EgmPlant {
                 Some(m) => m,
                 None => match self.socket.recv_until(Instant::now() + link_timeout).map_err(io_failed) {
                     Ok(Some(m)) => m,
+                    Ok(None) if log.last.is_some_and(|l| n - 1 - l <= self.cfg.max_consecutive_lost) => {
+                        // The session's last messages were lost: the trial is over all the
+                        // same, its tail interpolated.
+                        log.lost += n - 1 - log.last.unwrap_or(0);
+                        break Ok(());
+                    }
                     Ok(None) => {
                         break Err(PlantError::Aborted {
                             sample: log.last.map_or(0, |l| l + 1),
@@ -667,14 +673,18 @@ impl EgmPlant {
             let mut samples = log.sensor;
             samples.sort_by(|a, b| a.0.total_cmp(&b.0));
             samples.dedup_by(|a, b| a.0 == b.0);
+            // At the samples whose feedback arrived, the sensor at their time stamp; across lost
+            // feedback, interpolated like the feedback itself (its time is not known).
+            sensor_missing = known
+                .iter()
+                .filter(|&&i| locate(&samples, times[i], s.max_gap_s).is_none())
+                .count();
             for (k, spec) in s.channels.iter().enumerate() {
-                let values: Vec<f64> = times.iter().map(|&t| align(&samples, t, k, s.max_gap_s)).collect();
-                if k == 0 {
-                    sensor_missing = times
-                        .iter()
-                        .filter(|&&t| locate(&samples, t, s.max_gap_s).is_none())
-                        .count();
+                let mut values = vec![f64::NAN; n];
+                for &i in &known {
+                    values[i] = align(&samples, times[i], k, s.max_gap_s);
                 }
+                fill_gaps(&mut values, &known);
                 channels.push(Channel::new(spec.name.clone(), spec.unit.clone(), values));
             }
         }

@@ -1,0 +1,496 @@
+//! The adapter on real UDP (127.0.0.1): against the simulated controller around a toy plant,
+//! and against a scripted fake controller for every way a trial must stop.
+
+use ilc_core::*;
+use ilc_egm::proto::egm::*;
+use ilc_egm::units::AxisKind;
+use ilc_egm::*;
+use std::net::{SocketAddr, UdpSocket};
+use std::sync::Mutex;
+use std::time::Duration;
+
+/// Real-time threads share the cores: one test at a time.
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+const TS: f64 = 0.004;
+const START: [f64; 3] = [0.5, -0.2, 0.3];
+
+/// Three first-order axes `y = p y₋₁ + (1 − p) r` as joints (rad) and tool position (m), and
+/// an "accelerometer" (second difference of x).
+#[derive(Default)]
+struct Toy {
+    y: [f64; 3],
+    rows: Vec<Vec<f64>>,
+    n: usize,
+}
+
+const P: f64 = 0.9;
+
+impl Plant for Toy {
+    fn describe(&self) -> PlantInfo {
+        let mut measured: Vec<ChannelSpec> = ["j1", "j2", "j3"].iter().map(|n| ChannelSpec::new(*n, "rad")).collect();
+        measured.extend(["px", "py", "pz"].iter().map(|n| ChannelSpec::new(*n, "m")));
+        measured.push(ChannelSpec::new("acc", "m/s^2"));
+        PlantInfo {
+            name: "toy".into(),
+            sample_time_s: TS,
+            injection_points: vec![InjectionPoint::ToolReference],
+            measured,
+            truth: vec![],
+        }
+    }
+    fn run_trial(&mut self, cmd: &TrialCommand) -> Result<TrialData, PlantError> {
+        let play = cmd.play(None)?;
+        let cols: Vec<&[f64]> = ["x", "y", "z"].iter().map(|n| play.get(n)).collect::<Result<_, _>>()?;
+        let start: Vec<f64> = ["x", "y", "z"]
+            .iter()
+            .map(|n| cmd.reference.get(n).map(|c| c[0]))
+            .collect::<Result<_, _>>()?;
+        self.begin(cmd.iteration, cmd.injection, &start, play.len())?;
+        for i in 0..play.len() {
+            self.step(&[cols[0][i], cols[1][i], cols[2][i]])?;
+        }
+        self.finish()
+    }
+}
+
+impl StreamingPlant for Toy {
+    fn play_channels(&self, _: InjectionPoint) -> Result<Vec<ChannelSpec>, PlantError> {
+        Ok(["x", "y", "z"].iter().map(|n| ChannelSpec::new(*n, "m")).collect())
+    }
+    fn begin(&mut self, _: usize, _: InjectionPoint, start: &[f64], samples: usize) -> Result<(), PlantError> {
+        self.y = [start[0], start[1], start[2]];
+        self.rows.clear();
+        self.n = samples;
+        Ok(())
+    }
+    fn step(&mut self, play: &[f64]) -> Result<Vec<f64>, PlantError> {
+        for (y, r) in self.y.iter_mut().zip(play) {
+            *y = P * *y + (1.0 - P) * r;
+        }
+        let k = self.rows.len();
+        let x = |j: usize| self.rows[j][3];
+        let acc = if k >= 2 {
+            (self.y[0] - 2.0 * x(k - 1) + x(k - 2)) / (TS * TS)
+        } else {
+            0.0
+        };
+        let row = vec![self.y[0], self.y[1], self.y[2], self.y[0], self.y[1], self.y[2], acc];
+        self.rows.push(row.clone());
+        Ok(row)
+    }
+    fn finish(&mut self) -> Result<TrialData, PlantError> {
+        let specs = self.describe().measured;
+        let channels = specs
+            .iter()
+            .enumerate()
+            .map(|(c, s)| Channel::new(s.name.clone(), s.unit.clone(), self.rows.iter().map(|r| r[c]).collect()))
+            .collect();
+        Ok(TrialData::new(Signals::new(TS, channels)?, None))
+    }
+}
+
+fn map() -> FeedbackMap {
+    FeedbackMap {
+        joints: ["j1", "j2", "j3"]
+            .iter()
+            .map(|n| (n.to_string(), AxisKind::Rotary))
+            .collect(),
+        pose: ["px".into(), "py".into(), "pz".into()],
+        sensors: vec!["acc".into()],
+    }
+}
+
+fn config() -> EgmConfig {
+    let mut c = EgmConfig::new(
+        ["j1", "j2", "j3"]
+            .iter()
+            .map(|n| (n.to_string(), AxisKind::Rotary))
+            .collect(),
+        ["px".into(), "py".into(), "pz".into()],
+        ["x".into(), "y".into(), "z".into()],
+    );
+    c.bind = "127.0.0.1:0".into();
+    c.tool_limits = Some(Limits {
+        axes: vec![
+            AxisLimits {
+                min: -1.0,
+                max: 1.0,
+                speed: 1.0,
+                accel: 100.0,
+            };
+            3
+        ],
+        start_tolerance: 1e-3,
+        max_tracking_error: 0.05,
+    });
+    c.sensor = Some(SensorConfig {
+        bind: "127.0.0.1:0".into(),
+        channels: vec![ChannelSpec::new("acc", "m/s^2")],
+        max_gap_s: 2.5 * TS,
+    });
+    c.start_timeout_s = 3.0;
+    c
+}
+
+fn command(n: usize, amplitude: f64) -> TrialCommand {
+    let ch = |name: &str, c: f64, a: f64| {
+        Channel::new(
+            name,
+            "m",
+            (0..n).map(|i| c + a * (1.0 - (i as f64 * 0.05).cos())).collect(),
+        )
+    };
+    let reference = Signals::new(
+        TS,
+        vec![
+            ch("x", START[0], amplitude),
+            ch("y", START[1], -amplitude),
+            ch("z", START[2], 0.0),
+        ],
+    )
+    .unwrap();
+    TrialCommand {
+        iteration: 0,
+        input: reference.select(&["x", "y"]).unwrap().zeros_like(),
+        reference,
+        injection: InjectionPoint::ToolReference,
+    }
+}
+
+fn server(plant: &EgmPlant, cycles: usize, faults: Faults) -> ServerHandle {
+    let model = ControllerModel::new(Toy::default(), LoopLaw::default(), map()).unwrap();
+    let mut cfg = ServerConfig::new(
+        plant.local_addr().unwrap(),
+        InjectionPoint::ToolReference,
+        START.to_vec(),
+        cycles,
+    );
+    cfg.sensor_stream = plant.sensor_addr();
+    cfg.between_sessions_s = 0.05;
+    cfg.faults = faults;
+    cfg.seed = 3;
+    SimController::new(model, cfg).unwrap().spawn().unwrap()
+}
+
+fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+}
+
+#[test]
+fn a_trial_over_udp_equals_the_in_process_controller() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let mut plant = EgmPlant::new(config()).unwrap();
+    let cmd = command(400, 0.01);
+    let srv = server(&plant, 400, Faults::default());
+    let data = plant.run_trial(&cmd).unwrap();
+    let truth = srv.stop().unwrap();
+    let session = truth.iter().find(|t| t.completed).unwrap();
+    let mut local = ControllerModel::new(Toy::default(), LoopLaw::default(), map()).unwrap();
+    let expected = local.run_trial(&cmd).unwrap();
+    // The feedback crosses the wire in millimetres.
+    let wire: Vec<f64> = expected
+        .measured
+        .get("px")
+        .unwrap()
+        .iter()
+        .map(|v| (v * 1000.0) / 1000.0)
+        .collect();
+    let d = max_diff(data.measured.get("px").unwrap(), &wire);
+    println!(
+        "missed replies {}, max |Δpx| {d:e}, {:?}",
+        session.missed_replies, data.diagnostics
+    );
+    if session.missed_replies == 0 {
+        // Nothing lost: the same bits, through degrees and millimetres and back.
+        assert_eq!(d, 0.0);
+        let acc = max_diff(data.measured.get("acc").unwrap(), expected.measured.get("acc").unwrap());
+        assert_eq!(
+            acc, 0.0,
+            "the sensor stream aligned by time stamps is exactly the controller's"
+        );
+    } else {
+        assert!(
+            d < 1e-3,
+            "a few held cycles (this machine was descheduled) move the robot little: {d}"
+        );
+    }
+    assert_eq!(data.measured.len(), 400);
+    assert_eq!(data.diagnostics["egm_lost"], 0.0);
+    assert!((data.diagnostics["egm_period_p50_ms"] - 4.0).abs() < 0.2);
+    assert!(data.diagnostics["egm_jitter_p99_ms"].is_finite());
+    assert_eq!(data.diagnostics["sensor_missing_samples"], 0.0);
+    assert!(data.truth.is_none(), "hardware has no truth");
+}
+
+#[test]
+fn lossy_duplicating_reordering_and_garbled_links_still_complete_and_say_so() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let mut plant = EgmPlant::new(config()).unwrap();
+    let faults = Faults {
+        loss: 0.02,
+        duplicate: 0.03,
+        reorder: 0.03,
+        malformed: 0.03,
+        ..Faults::default()
+    };
+    let srv = server(&plant, 500, faults);
+    let data = plant.run_trial(&command(500, 0.01)).unwrap();
+    let truth = srv.stop().unwrap();
+    let d = &data.diagnostics;
+    println!("{d:?}");
+    assert!(
+        d["egm_lost"] > 0.0 && d["egm_late_or_duplicate"] > 0.0 && d["egm_rejected_datagrams"] > 0.0,
+        "{d:?}"
+    );
+    for c in data.measured.channels() {
+        let bad: Vec<usize> = c
+            .values
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| !v.is_finite())
+            .map(|(i, _)| i)
+            .collect();
+        assert!(
+            bad.is_empty(),
+            "{}: non-finite at {bad:?} (lost samples are interpolated)",
+            c.name
+        );
+    }
+    assert!(
+        truth.iter().any(|t| t.completed && t.missed_replies > 0),
+        "the controller lost replies too"
+    );
+}
+
+#[test]
+fn unsafe_or_malformed_commands_are_refused_before_anything_moves() {
+    let mut plant = EgmPlant::new(config()).unwrap();
+    let mut far = command(100, 0.01);
+    far.input.values_mut(0)[50] = 2.0;
+    match plant.run_trial(&far) {
+        Err(PlantError::Refused { sample: 50, reason }) => assert!(reason.contains("outside"), "{reason}"),
+        other => panic!("{other:?}"),
+    }
+    let mut fast = command(100, 0.01);
+    fast.input.values_mut(1)[30] = 0.01;
+    match plant.run_trial(&fast) {
+        Err(PlantError::Refused { sample: 30, reason }) => assert!(reason.contains("speed"), "{reason}"),
+        other => panic!("{other:?}"),
+    }
+    let mut jump = command(100, 0.01);
+    for (i, u) in jump.input.values_mut(0).iter_mut().enumerate() {
+        *u = 0.006 * (1.0 - i as f64 / 50.0).max(0.0);
+    }
+    match plant.run_trial(&jump) {
+        Err(PlantError::Refused { sample: 0, reason }) => assert!(reason.contains("rest position"), "{reason}"),
+        other => panic!("{other:?}"),
+    }
+    let mut nan = command(100, 0.01);
+    nan.input.values_mut(0)[3] = f64::NAN;
+    assert!(plant.run_trial(&nan).is_err());
+    let mut joint = command(100, 0.01);
+    joint.injection = InjectionPoint::MotorReference;
+    assert!(plant.run_trial(&joint).is_err(), "no motor references, no joint limits");
+    let mut cfg = config();
+    cfg.start_timeout_s = 0.2;
+    let mut idle = EgmPlant::new(cfg).unwrap();
+    match idle.run_trial(&command(100, 0.01)) {
+        Err(PlantError::Failed(r)) => assert!(r.contains("no session started"), "{r}"),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn the_simulated_controller_binds_loopback_unless_told_otherwise() {
+    let model = ControllerModel::new(Toy::default(), LoopLaw::default(), map()).unwrap();
+    let mut cfg = ServerConfig::new(
+        SocketAddr::from(([127, 0, 0, 1], 6510)),
+        InjectionPoint::ToolReference,
+        START.to_vec(),
+        10,
+    );
+    cfg.bind = SocketAddr::from(([0, 0, 0, 0], 0));
+    let err = SimController::new(model, cfg).err().expect("refused");
+    assert!(err.to_string().contains("loopback"), "{err}");
+    assert!(
+        ServerConfig::new(
+            SocketAddr::from(([127, 0, 0, 1], 1)),
+            InjectionPoint::ToolReference,
+            vec![],
+            10
+        )
+        .bind
+        .ip()
+        .is_loopback()
+    );
+}
+
+/// A scripted controller: message `i` is `script(i)` (None: nothing that cycle), every 4 ms,
+/// to `to`; returns the replies it got.
+fn fake(
+    to: SocketAddr,
+    cycles: usize,
+    script: impl Fn(u32) -> Option<Vec<u8>> + Send + 'static,
+) -> std::thread::JoinHandle<Vec<EgmSensor>> {
+    std::thread::spawn(move || {
+        let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
+        sock.set_nonblocking(true).unwrap();
+        let mut replies = Vec::new();
+        let mut buf = [0u8; 4096];
+        // Let the adapter start listening (it drains what came before the trial).
+        std::thread::sleep(Duration::from_millis(150));
+        for i in 0..cycles as u32 {
+            if let Some(bytes) = script(i) {
+                sock.send_to(&bytes, to).unwrap();
+            }
+            std::thread::sleep(Duration::from_millis(4));
+            while let Ok((n, _)) = sock.recv_from(&mut buf) {
+                replies.push(ilc_egm::codec::decode_sensor(&buf[..n]).unwrap());
+            }
+        }
+        replies
+    })
+}
+
+fn message(i: u32, pos: [f64; 3], motors_on: bool) -> Vec<u8> {
+    let mm = |v: f64| v * 1000.0;
+    let deg = |v: f64| v.to_degrees();
+    ilc_egm::codec::encode(&EgmRobot {
+        header: Some(EgmHeader {
+            seqno: Some(i),
+            tm: Some(4 * i),
+            mtype: Some(egm_header::MessageType::MsgtypeData as i32),
+        }),
+        feed_back: Some(EgmFeedBack {
+            joints: Some(EgmJoints {
+                joints: pos.iter().map(|v| deg(*v)).collect(),
+            }),
+            cartesian: Some(EgmPose {
+                pos: Some(EgmCartesian {
+                    x: mm(pos[0]),
+                    y: mm(pos[1]),
+                    z: mm(pos[2]),
+                }),
+                ..Default::default()
+            }),
+            time: Some(EgmClock {
+                sec: 100,
+                usec: 4000 * i as u64,
+            }),
+            ..Default::default()
+        }),
+        motor_state: Some(EgmMotorState {
+            state: if motors_on { 1 } else { 2 },
+        }),
+        rapid_exec_state: Some(EgmRapidCtrlExecState { state: 2 }),
+        ..Default::default()
+    })
+}
+
+fn scripted(
+    script: impl Fn(u32) -> Option<Vec<u8>> + Send + 'static,
+    cycles: usize,
+) -> (Result<TrialData, PlantError>, Vec<EgmSensor>) {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let mut cfg = config();
+    cfg.sensor = None;
+    let mut plant = EgmPlant::new(cfg).unwrap();
+    let robot = fake(plant.local_addr().unwrap(), cycles, script);
+    let out = plant.run_trial(&command(60, 0.001));
+    (out, robot.join().unwrap())
+}
+
+fn assert_aborted(out: Result<TrialData, PlantError>, at: usize, words: &str) {
+    match out {
+        Err(PlantError::Aborted { sample, reason }) => {
+            assert_eq!(sample, at, "{reason}");
+            assert!(reason.contains(words), "{reason}");
+        }
+        other => panic!("expected an abort at {at}, got {other:?}"),
+    }
+}
+
+/// After an abort the last reply holds: zero speed.
+fn assert_held(replies: &[EgmSensor]) {
+    let last = replies.last().expect("replies");
+    let v = &last.speed_ref.as_ref().unwrap().cartesians.as_ref().unwrap().value;
+    assert!(v.iter().all(|x| *x == 0.0), "{v:?}");
+}
+
+#[test]
+fn motors_off_mid_trial_aborts_and_holds() {
+    let (out, replies) = scripted(|i| Some(message(i, START, i < 20)), 40);
+    assert_aborted(out, 20, "Motors");
+    assert_held(&replies);
+    assert_eq!(replies.len(), 21, "20 answers and one hold, then silence");
+}
+
+#[test]
+fn nan_feedback_aborts() {
+    let (out, replies) = scripted(
+        |i| Some(message(i, if i == 7 { [f64::NAN, 0.0, 0.0] } else { START }, true)),
+        30,
+    );
+    assert_aborted(out, 7, "non-finite");
+    assert_held(&replies);
+}
+
+#[test]
+fn too_many_lost_in_a_row_aborts() {
+    let (out, _) = scripted(|i| (!(6..12).contains(&i)).then(|| message(i, START, true)), 30);
+    assert_aborted(out, 12, "6 messages in a row");
+}
+
+#[test]
+fn a_silent_controller_aborts_the_trial_as_a_lost_link() {
+    let (out, replies) = scripted(|i| (i < 25).then(|| message(i, START, true)), 80);
+    assert_aborted(out, 25, "link lost");
+    assert_held(&replies);
+}
+
+#[test]
+fn a_robot_away_from_the_start_is_refused_and_never_answered() {
+    let (out, replies) = scripted(|i| Some(message(i, [START[0] + 0.01, START[1], START[2]], true)), 10);
+    match out {
+        Err(PlantError::Refused { sample: 0, reason }) => assert!(reason.contains("jump"), "{reason}"),
+        other => panic!("{other:?}"),
+    }
+    assert!(replies.iter().all(|r| {
+        r.speed_ref
+            .as_ref()
+            .unwrap()
+            .cartesians
+            .as_ref()
+            .unwrap()
+            .value
+            .iter()
+            .all(|v| *v == 0.0)
+    }));
+}
+
+#[test]
+fn garbage_and_duplicates_are_skipped_and_lost_samples_interpolated() {
+    let (out, _) = scripted(
+        |i| match i {
+            5 => Some(vec![0xff; 17]),
+            9 => Some(message(8, START, true)),
+            13 | 14 => None,
+            _ => Some(message(i, START, true)),
+        },
+        70,
+    );
+    let data = out.unwrap();
+    let d = &data.diagnostics;
+    assert_eq!(
+        (d["egm_lost"], d["egm_late_or_duplicate"], d["egm_rejected_datagrams"]),
+        (4.0, 1.0, 1.0),
+        "{d:?}"
+    );
+    let t = data.measured.get("egm_time").unwrap();
+    assert!(
+        (t[13] - (100.0 + 13.0 * 0.004)).abs() < 1e-9,
+        "time interpolated across the gap: {}",
+        t[13]
+    );
+}
