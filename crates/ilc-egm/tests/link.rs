@@ -47,8 +47,8 @@ impl Plant for Toy {
             .map(|n| cmd.reference.get(n).map(|c| c[0]))
             .collect::<Result<_, _>>()?;
         self.begin(cmd.iteration, cmd.injection, &start, play.len())?;
-        for i in 0..play.len() {
-            self.step(&[cols[0][i], cols[1][i], cols[2][i]])?;
+        for ((x, y), z) in cols[0].iter().zip(cols[1]).zip(cols[2]) {
+            self.step(&[*x, *y, *z])?;
         }
         self.finish()
     }
