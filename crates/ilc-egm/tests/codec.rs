@@ -118,9 +118,8 @@ fn every_message_round_trips() {
     assert_eq!(back.values[..2], [0.1, -9.81]);
     assert!(back.values[2].is_nan(), "NaN (a gauge out of range) survives the wire");
     // The nested messages on their own, too.
-    for m in [full_robot().feed_back.unwrap()] {
-        assert_eq!(EgmFeedBack::decode(m.encode_to_vec().as_slice()).unwrap(), m);
-    }
+    let fb = full_robot().feed_back.unwrap();
+    assert_eq!(EgmFeedBack::decode(fb.encode_to_vec().as_slice()).unwrap(), fb);
 }
 
 /// Appends a protobuf key.
