@@ -1,9 +1,10 @@
-//! ILC over EGM on real UDP (127.0.0.1) against the simulated controller around the simulated
-//! Gantry-Tau, compared with the same controller model in-process.
+//! ILC over EGM on real UDP (127.0.0.1): the adapter against the simulated controller around the
+//! simulated Gantry-Tau, compared with the same controller model in-process; with packet loss;
+//! and with a disconnect mid-trial followed by a resumed run.
 //!
 //! The tests share the machine's cores with real-time threads, so they run one at a time.
 
-use gantry_tau::cases::{Case, CaseRun, CaseSpec, Setup, run_case_on};
+use gantry_tau::cases::{Case, CaseError, CaseRun, CaseSpec, Setup, run_case_on};
 use gantry_tau::egm;
 use ilc::core::*;
 use ilc::egm::*;
@@ -14,88 +15,41 @@ static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 const ITERATIONS: usize = 4;
 
-fn spec(seed: u64) -> CaseSpec {
+fn spec() -> CaseSpec {
     CaseSpec {
         iterations: ITERATIONS,
-        ..CaseSpec::shipped(Case::Case2, seed)
+        ..CaseSpec::shipped(Case::Case2, 1)
     }
 }
 
-fn server(setup: &Setup, plant: &EgmPlant, seed: u64, faults: Faults) -> ServerHandle {
-    let model = egm::controller(setup, seed, LoopLaw::default()).unwrap();
-    let mut cfg = ServerConfig::new(
-        plant.local_addr().unwrap(),
-        InjectionPoint::ToolReference,
-        egm::start(setup, InjectionPoint::ToolReference).unwrap(),
-        setup.path.len(),
-    );
-    cfg.sensor_stream = plant.sensor_addr();
-    cfg.faults = faults;
-    cfg.seed = seed;
-    cfg.between_sessions_s = 0.2;
-    SimController::new(model, cfg).unwrap().spawn().unwrap()
+fn controller(setup: &Setup, plant: &EgmPlant, faults: Faults) -> ServerHandle {
+    egm::simulated_controller(setup, 1, plant, InjectionPoint::ToolReference, faults)
+        .unwrap()
+        .with_between_sessions(0.2)
+        .spawn()
+        .unwrap()
 }
 
-fn over_egm(
-    setup: &Setup,
-    plant: &mut EgmPlant,
-    out: &Path,
-    resume: bool,
-) -> Result<CaseRun, gantry_tau::cases::CaseError> {
-    // The design identifies on the same controller model in-process (the network adds nothing
-    // the model lacks, and identification in real time would take a minute).
+/// The design identifies on the same controller model in-process (identification in real time
+/// would take a minute).
+fn over_egm(setup: &Setup, plant: &mut EgmPlant, out: &Path, resume: bool) -> Result<CaseRun, CaseError> {
     let mut design = egm::controller(setup, 11, LoopLaw::default()).unwrap();
-    run_case_on(&spec(1), setup, plant, Some(&mut design), "egm", out, resume, &mut ())
+    run_case_on(&spec(), setup, plant, Some(&mut design), "egm", out, resume, &mut ())
 }
 
-fn control_error(run: &RunResult) -> Vec<f64> {
-    run.records
-        .iter()
-        .map(|r| (r.control_error_percent["x"] + r.control_error_percent["y"]) / 2.0)
-        .collect()
-}
-
-fn true_error(run: &CaseRun, plant: &EgmPlant, truth: &[TrialTruth]) -> Vec<f64> {
-    let r = &run.problem.reference;
-    let norms: Vec<[f64; 2]> = run
-        .result
-        .records
-        .iter()
-        .map(|rec| {
-            let start = plant.sessions().iter().rev().find(|(k, _)| *k == rec.k).unwrap().1;
-            let t = truth
-                .iter()
-                .find(|t| (t.start_time_s - start).abs() < 0.02)
-                .expect("a session for every trial");
-            let z = t.data.truth.as_ref().unwrap();
-            std::array::from_fn(|a| {
-                let name = ["x", "y"][a];
-                let e: Vec<f64> = r
-                    .get(name)
-                    .unwrap()
-                    .iter()
-                    .zip(z.get(name).unwrap())
-                    .map(|(p, q)| p - q)
-                    .collect();
-                norm2(&e)
-            })
-        })
-        .collect();
-    norms
-        .iter()
-        .map(|n| 50.0 * (n[0] / norms[0][0] + n[1] / norms[0][1]))
-        .collect()
+fn mean_xy(m: &PerChannel) -> f64 {
+    (m["x"] + m["y"]) / 2.0
 }
 
 #[test]
 fn ilc_over_egm_reaches_the_in_process_error_reduction() {
-    let _serial = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let setup = Setup::default();
     let dir = tempfile::tempdir().unwrap();
     let mut design = egm::controller(&setup, 11, LoopLaw::default()).unwrap();
     let mut local = egm::controller(&setup, 1, LoopLaw::default()).unwrap();
     let reference = run_case_on(
-        &spec(1),
+        &spec(),
         &setup,
         &mut local,
         Some(&mut design),
@@ -107,50 +61,127 @@ fn ilc_over_egm_reaches_the_in_process_error_reduction() {
     .unwrap();
 
     let mut plant = egm::adapter(&setup, "127.0.0.1:0", Some("127.0.0.1:0")).unwrap();
-    let srv = server(&setup, &plant, 1, Faults::default());
-    let over = over_egm(&setup, &mut plant, &dir.path().join("egm"), false).unwrap();
+    let srv = controller(&setup, &plant, Faults::default());
+    let mut over = over_egm(&setup, &mut plant, &dir.path().join("egm"), false).unwrap();
     let truth = srv.stop().unwrap();
-    let (a, b) = (control_error(&reference.result), control_error(&over.result));
-    let (ta, tb) = (
-        reference
-            .report
-            .iterations
-            .iter()
-            .map(|r| (r.tool_error_percent["x"] + r.tool_error_percent["y"]) / 2.0)
-            .collect::<Vec<_>>(),
-        true_error(&over, &plant, &truth),
+    let filled = egm::fill_tool_error(
+        &mut over.result.records,
+        &reference.problem.reference,
+        plant.sessions(),
+        &truth,
+        0.004,
     );
-    println!("estimate error %: in-process {a:.2?}, over EGM {b:.2?}");
-    println!("true tool error %: in-process {ta:.2?}, over EGM {tb:.2?}");
+    assert_eq!(filled, ITERATIONS + 1, "every trial matched to its controller session");
+    let local_true: Vec<f64> = reference
+        .result
+        .records
+        .iter()
+        .map(|r| mean_xy(&r.tool_error_percent))
+        .collect();
+    let net_true: Vec<f64> = over
+        .result
+        .records
+        .iter()
+        .map(|r| mean_xy(&r.tool_error_percent))
+        .collect();
+    println!("true tool error %: in-process {local_true:.2?}, over EGM {net_true:.2?}");
     for r in &over.result.records {
         println!("k {}: {:?}", r.k, r.plant);
     }
-    println!(
-        "controller: missed replies per session {:?}",
-        truth.iter().map(|t| t.missed_replies).collect::<Vec<_>>()
-    );
-    let last = ITERATIONS;
-    assert!(tb[last] < 40.0, "ILC over EGM must cut the true error: {tb:.2?}");
-    assert!(
-        (ta[last] - tb[last]).abs() < 5.0,
-        "in-process {:.2} % vs over EGM {:.2} %",
-        ta[last],
-        tb[last]
-    );
-    assert!((a[last] - b[last]).abs() < 5.0);
+    let (a, b) = (local_true[ITERATIONS], net_true[ITERATIONS]);
+    assert!(b < 15.0, "ILC over EGM cuts the true tool error: {net_true:.2?}");
+    assert!((a - b).abs() < 5.0, "in-process {a:.2} % vs over EGM {b:.2} %");
     for r in &over.result.records {
         assert_eq!(r.plant["egm_lost"], 0.0);
-        assert!(
-            r.plant["egm_period_p50_ms"] > 3.9 && r.plant["egm_period_p50_ms"] < 4.1,
-            "{:?}",
-            r.plant
-        );
-        assert!(r.plant.contains_key("egm_jitter_p99_ms"));
+        assert!((r.plant["egm_period_p50_ms"] - 4.0).abs() < 0.1, "{:?}", r.plant);
     }
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("egm/report.json")).unwrap()).unwrap();
+    for key in [
+        "egm_period_p50_ms",
+        "egm_period_p99_ms",
+        "egm_jitter_p99_ms",
+        "egm_lost",
+    ] {
+        assert!(
+            report["iterations"][0]["plant"][key].is_number(),
+            "{key} in report.json"
+        );
+    }
+}
+
+#[test]
+fn with_two_percent_loss_the_run_completes_and_reports_the_losses() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let setup = Setup::default();
+    let dir = tempfile::tempdir().unwrap();
+    let mut plant = egm::adapter(&setup, "127.0.0.1:0", Some("127.0.0.1:0")).unwrap();
+    let srv = controller(
+        &setup,
+        &plant,
+        Faults {
+            loss: 0.02,
+            ..Faults::default()
+        },
+    );
+    let run = over_egm(&setup, &mut plant, dir.path(), false).unwrap();
+    let truth = srv.stop().unwrap();
+    assert_eq!(run.result.records.len(), ITERATIONS + 1);
+    let lost: Vec<f64> = run.result.records.iter().map(|r| r.plant["egm_lost"]).collect();
+    println!(
+        "lost per trial {lost:?}; controller missed replies {:?}",
+        truth.iter().map(|t| t.missed_replies).collect::<Vec<_>>()
+    );
+    // 2 % of 1500 ≈ 30 per trial; every trial lost some and said so.
+    assert!(lost.iter().all(|&l| (5.0..=60.0).contains(&l)), "{lost:?}");
+    let last = run.result.records.last().unwrap();
     assert!(
-        report["iterations"][0]["plant"]["egm_period_p99_ms"].is_number(),
-        "jitter in report.json"
+        mean_xy(&last.control_error_percent) < 20.0,
+        "still learns: {:?}",
+        last.control_error_percent
+    );
+}
+
+#[test]
+fn a_disconnect_mid_trial_aborts_it_and_the_run_resumes_from_the_last_finished_iteration() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let setup = Setup::default();
+    let dir = tempfile::tempdir().unwrap();
+    let mut plant = egm::adapter(&setup, "127.0.0.1:0", Some("127.0.0.1:0")).unwrap();
+    let cut = Disconnect {
+        session: 2,
+        cycle: 500,
+        seconds: 0.5,
+    };
+    let srv = controller(
+        &setup,
+        &plant,
+        Faults {
+            disconnect: Some(cut),
+            ..Faults::default()
+        },
+    );
+    match over_egm(&setup, &mut plant, dir.path(), false) {
+        Err(CaseError::Engine(EngineError::Plant { k: 2, source, .. })) => {
+            assert!(
+                matches!(&source, PlantError::Aborted { sample: 500, reason } if reason.contains("link lost")),
+                "{source}"
+            )
+        }
+        other => panic!(
+            "expected trial 2 to abort at sample 500, got {:?}",
+            other.map(|r| r.result.records.len())
+        ),
+    }
+    let saved = Checkpoint::load(&dir.path().join("checkpoint.json")).unwrap();
+    assert_eq!(saved.records.len(), 2, "iterations 0 and 1 survived the abort");
+    let run = over_egm(&setup, &mut plant, dir.path(), true).unwrap();
+    drop(srv);
+    let ks: Vec<usize> = run.result.records.iter().map(|r| r.k).collect();
+    assert_eq!(ks, (0..=ITERATIONS).collect::<Vec<_>>());
+    assert_eq!(
+        run.result.records[..2],
+        saved.records[..],
+        "the finished iterations were kept, not re-run"
     );
 }

@@ -148,11 +148,25 @@ struct Log {
     late: usize,
     /// Messages left unanswered because a newer one was already waiting.
     unanswered: usize,
+    /// Replies skipped to drain a queue of late replies at the controller.
+    resynced: usize,
     periods: Vec<f64>,
     replies: Vec<f64>,
     previous_arrival: Option<(usize, Instant)>,
     sensor: Vec<(f64, Vec<f64>)>,
     sensor_rejected: usize,
+}
+
+/// The reference the controller reports it is using, in wire units.
+fn planned_wire(robot: &EgmRobot, injection: InjectionPoint) -> Option<Vec<f64>> {
+    let p = robot.planned.as_ref()?;
+    match injection {
+        InjectionPoint::MotorReference => Some(p.joints.as_ref()?.joints.clone()),
+        InjectionPoint::ToolReference => {
+            let c = p.cartesian.as_ref()?.pos.as_ref()?;
+            Some(vec![c.x, c.y, c.z])
+        }
+    }
 }
 
 fn clock_s(robot: &EgmRobot) -> Option<f64> {
@@ -475,6 +489,7 @@ impl Plant for EgmPlant {
             lost: 0,
             late: 0,
             unanswered: 0,
+            resynced: 0,
             periods: Vec::with_capacity(n),
             replies: Vec::with_capacity(n),
             previous_arrival: None,
@@ -496,6 +511,8 @@ impl Plant for EgmPlant {
         let at = |i: usize| -> Vec<f64> { columns.iter().map(|c| c[i]).collect() };
         let mut last_sent = Reference::hold(at(0));
         let mut message = Some(first);
+        let mut sent_wire: Vec<Option<Vec<f64>>> = vec![None; n];
+        let mut behind_before = false;
         let link_timeout = Duration::from_secs_f64(self.cfg.link_timeout_s);
         let outcome: Result<(), PlantError> = loop {
             let m = match message.take() {
@@ -592,6 +609,21 @@ impl Plant for EgmPlant {
             log.previous_arrival = Some((i, m.at));
             log.last = Some(i);
 
+            // The controller reports the reference it is using. Two cycles in a row on the one
+            // sent two cycles ago means a late reply queued up: one reply is skipped so the
+            // queue drains and the controller is back in step (a single such cycle is a lost
+            // reply, which needs nothing).
+            let planned = planned_wire(&m.robot, cmd.injection);
+            let behind = i >= 2
+                && planned.is_some()
+                && planned.as_ref() == sent_wire[i - 2].as_ref()
+                && planned.as_ref() != sent_wire[i - 1].as_ref();
+            if behind && behind_before {
+                behind_before = false;
+                log.resynced += 1;
+                continue;
+            }
+            behind_before = behind;
             if i + 1 < n {
                 // Fallen behind (this thread was descheduled): a newer message is waiting.
                 // Answer only that one; two replies in one cycle would queue up as lag.
@@ -606,6 +638,7 @@ impl Plant for EgmPlant {
                 }
             }
             last_sent = Reference::for_reply(&columns, i, ts);
+            sent_wire[i] = Some(last_sent.position.iter().zip(&scale).map(|(x, s)| x * s).collect());
             let reply = self.sensor_message(cmd.injection, &last_sent, &scale, &orient);
             if let Err(e) = self.socket.reply(peer, &reply) {
                 break Err(io_failed(e));
@@ -695,6 +728,7 @@ impl EgmPlant {
             ("egm_lost", log.lost as f64),
             ("egm_late_or_duplicate", log.late as f64),
             ("egm_unanswered", log.unanswered as f64),
+            ("egm_resynced", log.resynced as f64),
             ("egm_rejected_datagrams", rejected as f64),
             ("egm_period_p50_ms", stats.period_p50_ms),
             ("egm_period_p99_ms", stats.period_p99_ms),

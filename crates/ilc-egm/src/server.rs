@@ -4,8 +4,8 @@
 use crate::codec;
 use crate::controller::{ControllerModel, Feedback, Reference};
 use crate::proto::egm::{
-    EgmCartesian, EgmClock, EgmFeedBack, EgmHeader, EgmJoints, EgmMciState, EgmMotorState, EgmPose, EgmQuaternion,
-    EgmRapidCtrlExecState, EgmRobot, EgmSensor, egm_header::MessageType, egm_mci_state::MciStateType,
+    EgmCartesian, EgmClock, EgmFeedBack, EgmHeader, EgmJoints, EgmMciState, EgmMotorState, EgmPlanned, EgmPose,
+    EgmQuaternion, EgmRapidCtrlExecState, EgmRobot, EgmSensor, egm_header::MessageType, egm_mci_state::MciStateType,
     egm_motor_state::MotorStateType, egm_rapid_ctrl_exec_state::RapidCtrlExecStateType,
 };
 use crate::proto::sensor::SensorSample;
@@ -24,7 +24,8 @@ use std::time::{Duration, Instant};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Disconnect {
-    /// Session (0-based) in which it happens.
+    /// The session it happens in: the n-th (0-based) that the adapter answers (sessions that
+    /// nobody answered, the adapter still busy, do not count).
     pub session: usize,
     /// Cycle of that session from which nothing is sent.
     pub cycle: usize,
@@ -213,6 +214,10 @@ pub struct SimController<P> {
     /// Messages held back by delay or reordering: (when to send, bytes).
     outbox: Vec<(Instant, Vec<u8>)>,
     sent_sample: u32,
+    /// The reference in use, as the sensor sent it (reported back as `planned`).
+    applied: Option<Vec<f64>>,
+    /// Sessions the sensor answered so far.
+    answered: usize,
 }
 
 enum SessionEnd {
@@ -241,7 +246,18 @@ impl<P: StreamingPlant + Send + 'static> SimController<P> {
             seqno_out: 0,
             outbox: Vec::new(),
             sent_sample: 0,
+            applied: None,
+            answered: 0,
         })
+    }
+
+    /// The pause between sessions, s (the RAPID loop's; the adapter's learning update must fit
+    /// in it or the next session is missed).
+    pub fn with_between_sessions(mut self, seconds: f64) -> Self {
+        if seconds.is_finite() && seconds > 0.0 {
+            self.cfg.between_sessions_s = seconds;
+        }
+        self
     }
 
     /// Runs the controller on its own thread.
@@ -299,8 +315,9 @@ impl<P: StreamingPlant + Send + 'static> SimController<P> {
         let cfg = self.cfg.clone();
         let cycle = Duration::from_secs_f64(cfg.cycle_s);
         let scale = self.model.wire_scale(cfg.injection);
-        let disconnect = cfg.faults.disconnect.filter(|d| d.session == session);
+        let mut this_answered = None;
         let mut fb = self.model.begin(session, cfg.injection, &cfg.start, cfg.cycles)?;
+        self.applied = None;
         let mut next = Instant::now();
         let mut last_reply = next;
         let mut end = SessionEnd::Completed;
@@ -313,9 +330,16 @@ impl<P: StreamingPlant + Send + 'static> SimController<P> {
             }
             if i > 0 {
                 self.wait_until(next);
-                let reply = self.take_reply(cfg.injection, &scale);
+                let reply = self.take_reply(cfg.injection, &scale).map(|(r, wire)| {
+                    self.applied = Some(wire);
+                    r
+                });
                 if reply.is_some() {
                     last_reply = Instant::now();
+                    if this_answered.is_none() {
+                        this_answered = Some(self.answered);
+                        self.answered += 1;
+                    }
                 } else {
                     missed += 1;
                 }
@@ -334,7 +358,8 @@ impl<P: StreamingPlant + Send + 'static> SimController<P> {
                     }
                 }
             }
-            if let Some(d) = disconnect
+            if let Some(d) = cfg.faults.disconnect
+                && this_answered == Some(d.session)
                 && i >= d.cycle
             {
                 end = SessionEnd::Disconnected(d.seconds);
@@ -385,7 +410,7 @@ impl<P: StreamingPlant + Send + 'static> SimController<P> {
 
     /// The oldest queued valid reply, as a reference in SI units; a lost one (fault) or a
     /// malformed one is skipped. One per cycle: extra replies stay queued, as lag.
-    fn take_reply(&mut self, injection: InjectionPoint, scale: &[f64]) -> Option<Reference> {
+    fn take_reply(&mut self, injection: InjectionPoint, scale: &[f64]) -> Option<(Reference, Vec<f64>)> {
         let mut buf = [0u8; codec::MAX_DATAGRAM + 1];
         loop {
             let (len, _) = self.socket.recv_from(&mut buf).ok()?;
@@ -409,7 +434,15 @@ impl<P: StreamingPlant + Send + 'static> SimController<P> {
         let (loss, dup, reorder, garbage, delay) = (f.loss, f.duplicate, f.reorder, f.malformed, f.delay_ms);
         let since = self.epoch.elapsed();
         let time = clock(since).0;
-        let msg = robot_message(i as u32, since, fb, &self.model, fault);
+        let msg = robot_message(
+            i as u32,
+            since,
+            fb,
+            &self.model,
+            fault,
+            self.cfg.injection,
+            self.applied.as_deref(),
+        );
         let bytes = codec::encode(&msg);
         self.seqno_out = self.seqno_out.wrapping_add(1);
         if self.rng.random::<f64>() < garbage {
@@ -462,7 +495,26 @@ fn robot_message<P: StreamingPlant>(
     fb: &Feedback,
     model: &ControllerModel<P>,
     fault: bool,
+    injection: InjectionPoint,
+    applied: Option<&[f64]>,
 ) -> EgmRobot {
+    let planned = applied.map(|p| match injection {
+        InjectionPoint::MotorReference => EgmPlanned {
+            joints: Some(EgmJoints { joints: p.to_vec() }),
+            ..Default::default()
+        },
+        InjectionPoint::ToolReference => EgmPlanned {
+            cartesian: Some(EgmPose {
+                pos: Some(EgmCartesian {
+                    x: p[0],
+                    y: p[1],
+                    z: p[2],
+                }),
+                ..Default::default()
+            }),
+            ..Default::default()
+        },
+    });
     let joints: Vec<f64> = fb
         .joints
         .iter()
@@ -496,7 +548,7 @@ fn robot_message<P: StreamingPlant>(
             time: Some(time),
             time_stamp: None,
         }),
-        planned: None,
+        planned,
         motor_state: Some(EgmMotorState {
             state: if fault {
                 MotorStateType::MotorsOff
@@ -522,8 +574,9 @@ fn robot_message<P: StreamingPlant>(
     }
 }
 
-/// The position and speed a sensor message commands, SI units; `None` when it lacks them.
-fn reference_of(msg: &EgmSensor, injection: InjectionPoint, scale: &[f64]) -> Option<Reference> {
+/// The position and speed a sensor message commands, SI units, and the position as it came
+/// (wire units); `None` when it lacks them.
+fn reference_of(msg: &EgmSensor, injection: InjectionPoint, scale: &[f64]) -> Option<(Reference, Vec<f64>)> {
     let si = |v: &[f64]| -> Vec<f64> { v.iter().zip(scale).map(|(x, s)| x / s).collect() };
     let planned = msg.planned.as_ref()?;
     let (position, speed) = match injection {
@@ -554,10 +607,13 @@ fn reference_of(msg: &EgmSensor, injection: InjectionPoint, scale: &[f64]) -> Op
     {
         return None;
     }
-    Some(Reference {
-        position: si(&position),
-        speed: si(&speed),
-    })
+    Some((
+        Reference {
+            position: si(&position),
+            speed: si(&speed),
+        },
+        position,
+    ))
 }
 
 fn sleep_checked(d: Duration, stop: &AtomicBool) {

@@ -810,7 +810,13 @@ pub fn plots_from(
     )?);
 
     let last = recs.last().map_or(0, |r| r.k);
-    let cols = ["r.x [m]", "r.y [m]", "truth.x [m]", "truth.y [m]"];
+    // Hardware (EGM, the file workflow) has no truth: plot the estimate instead.
+    let truth = ["r.x [m]", "r.y [m]", "truth.x [m]", "truth.y [m]"];
+    let estimate = ["r.x [m]", "r.y [m]", "zhat.x [m]", "zhat.y [m]"];
+    let (cols, what) = match read_csv_columns(&out.join("signals/iter_0.csv"), &truth) {
+        Ok(_) => (truth, "truth"),
+        Err(_) => (estimate, "estimate"),
+    };
     let first = read_csv_columns(&out.join("signals/iter_0.csv"), &cols)?;
     let end = read_csv_columns(&out.join(format!("signals/iter_{last}.csv")), &cols)?;
     let mm = |v: &[f64]| v.iter().map(|x| x * 1e3).collect::<Vec<f64>>();
@@ -826,7 +832,7 @@ pub fn plots_from(
     files.push(save(
         "xy_path.svg",
         line_plot(
-            &format!("{label}: tool path (truth)"),
+            &format!("{label}: tool path ({what})"),
             "X (mm)",
             "Y (mm)",
             &[

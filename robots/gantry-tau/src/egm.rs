@@ -3,9 +3,12 @@
 
 use crate::cases::Setup;
 use crate::{GantryTauSim, MOTOR_CHANNELS};
-use ilc_core::{ChannelSpec, InjectionPoint, Plant, PlantError, Signals};
+use ilc_core::{ChannelSpec, InjectionPoint, PlantError, Signals};
 use ilc_egm::units::AxisKind;
-use ilc_egm::{AxisLimits, ControllerModel, EgmConfig, EgmPlant, FeedbackMap, Limits, LoopLaw, SensorConfig};
+use ilc_egm::{
+    AxisLimits, ControllerModel, EgmConfig, EgmPlant, Faults, FeedbackMap, Limits, LoopLaw, SensorConfig, ServerConfig,
+    SimController, TrialTruth,
+};
 
 /// The external sensor channels: accelerometer (m/s²) and length gauges (m).
 pub const SENSOR_CHANNELS: [(&str, &str); 5] = [
@@ -125,16 +128,65 @@ pub fn start(setup: &Setup, injection: InjectionPoint) -> Result<Vec<f64>, Plant
     })
 }
 
-/// Checks that the plant on the other side measures what this robot's cases need.
-pub fn check_channels(plant: &dyn Plant) -> Result<(), PlantError> {
-    let info = plant.describe();
-    for need in MOTOR_CHANNELS.iter().chain(&["acc_x", "acc_y", "yc_x", "yc_y"]) {
-        if !info.measured.iter().any(|c| c.name == *need) {
-            return Err(PlantError::Failed(format!(
-                "the plant {} does not measure `{need}`",
-                info.name
-            )));
+/// The simulated controller around the simulated robot (seed `seed`), sending to `adapter`'s
+/// EGM and sensor addresses, one session per trial of `setup.path`'s length.
+pub fn simulated_controller(
+    setup: &Setup,
+    seed: u64,
+    adapter: &EgmPlant,
+    injection: InjectionPoint,
+    faults: Faults,
+) -> Result<SimController<GantryTauSim>, PlantError> {
+    let model = controller(setup, seed, LoopLaw::default())?;
+    let mut cfg = ServerConfig::new(
+        adapter.local_addr()?,
+        injection,
+        start(setup, injection)?,
+        setup.path.len(),
+    );
+    cfg.sensor_stream = adapter.sensor_addr();
+    cfg.faults = faults;
+    cfg.seed = seed;
+    SimController::new(model, cfg)
+}
+
+/// Fills each record's true tool error (`tool_error_norm`, eq. 18 `tool_error_percent`) from
+/// the simulated controller's truth: trial k is the session whose first message carries the
+/// time stamp the adapter logged for it ([`EgmPlant::sessions`]). Records without a matching
+/// finished session are left as they are; returns how many were filled.
+pub fn fill_tool_error(
+    records: &mut [ilc_core::IterationRecord],
+    reference: &Signals,
+    sessions: &[(usize, f64)],
+    truth: &[TrialTruth],
+    cycle_s: f64,
+) -> usize {
+    let mut filled = 0;
+    let mut first: Option<ilc_core::PerChannel> = None;
+    for rec in records.iter_mut() {
+        let Some(&(_, t0)) = sessions.iter().rev().find(|(k, _)| *k == rec.k) else {
+            continue;
+        };
+        // The adapter may have missed a session's first few messages: match within a few cycles.
+        let Some(z) = truth
+            .iter()
+            .filter(|t| t.completed && (t.start_time_s - t0).abs() <= 5.0 * cycle_s)
+            .find_map(|t| t.data.truth.as_ref())
+        else {
+            continue;
+        };
+        let mut norm = ilc_core::PerChannel::new();
+        for axis in ["x", "y"] {
+            let (Ok(r), Ok(z)) = (reference.get(axis), z.get(axis)) else {
+                continue;
+            };
+            let e: Vec<f64> = r.iter().zip(z).map(|(a, b)| a - b).collect();
+            norm.insert(axis.to_owned(), ilc_core::norm2(&e));
         }
+        let base = first.get_or_insert_with(|| norm.clone());
+        rec.tool_error_percent = norm.iter().map(|(a, v)| (a.clone(), 100.0 * v / base[a])).collect();
+        rec.tool_error_norm = norm;
+        filled += 1;
     }
-    Ok(())
+    filled
 }

@@ -1,0 +1,127 @@
+//! Paper case 2 over ABB EGM: the hardware adapter ([`ilc::egm::EgmPlant`]) drives the
+//! simulated EGM controller around the simulated Gantry-Tau through real UDP on 127.0.0.1 —
+//! one session per trial, 4 ms cycles, the controller's loop `speed = k (pos_ref − pos) +
+//! speed_ref`, the accelerometer and gauges on a second UDP stream aligned by time stamps.
+//!
+//! The law is designed on the same controller model in-process (identifying in real time over
+//! the link would take a minute; on hardware, pass the `EgmPlant` as the design plant too).
+//! The report's true tool error comes from the simulated controller's truth; the adapter never
+//! sees it. Each iteration's link statistics (lost, late, p50/p99 cycle) are in `report.json`.
+//!
+//! `cargo run --release --example egm_loopback -- --out out/egm --seed 1 [--loss 2] [--iterations 10]`
+
+use gantry_tau::cases::{Case, CaseSpec, Setup, run_case_on, write_plots};
+use gantry_tau::egm;
+use ilc::core::report::{Report, RunLabels};
+use ilc::core::{InjectionPoint, Plant};
+use ilc::egm::{Faults, LoopLaw};
+use std::path::PathBuf;
+
+fn main() {
+    if let Err(e) = run() {
+        eprintln!("error: {e}");
+        std::process::exit(1);
+    }
+}
+
+fn run() -> Result<(), Box<dyn std::error::Error>> {
+    let (mut out, mut seed, mut loss, mut iterations) = (PathBuf::from("out/egm"), 1, 0.0, 10);
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        let mut value = || args.next().ok_or(format!("{a} needs a value"));
+        match a.as_str() {
+            "--out" => out = PathBuf::from(value()?),
+            "--seed" => seed = value()?.parse()?,
+            "--loss" => loss = value()?.parse::<f64>()? / 100.0,
+            "--iterations" => iterations = value()?.parse()?,
+            other => {
+                return Err(format!("unknown argument `{other}` (--out DIR --seed N --loss % --iterations K)").into());
+            }
+        }
+    }
+    let setup = Setup::default();
+    let spec = CaseSpec {
+        iterations,
+        label: "case2-egm".into(),
+        ..CaseSpec::shipped(Case::Case2, seed)
+    };
+    let mut adapter = egm::adapter(&setup, "127.0.0.1:0", Some("127.0.0.1:0"))?;
+    let faults = Faults {
+        loss,
+        ..Faults::default()
+    };
+    let controller =
+        egm::simulated_controller(&setup, seed, &adapter, InjectionPoint::ToolReference, faults)?.spawn()?;
+    println!(
+        "adapter on {} (sensor stream {:?}), simulated controller on {}, {:.1} % loss each way",
+        adapter.local_addr()?,
+        adapter.sensor_addr(),
+        controller.addr(),
+        loss * 100.0
+    );
+    let mut design = egm::controller(&setup, seed + 10, LoopLaw::default())?;
+    let mut run = run_case_on(
+        &spec,
+        &setup,
+        &mut adapter,
+        Some(&mut design),
+        "gantry-tau (EGM)",
+        &out,
+        false,
+        &mut (),
+    )?;
+    let truth = controller.stop()?;
+
+    let cycle = adapter.describe().sample_time_s;
+    egm::fill_tool_error(
+        &mut run.result.records,
+        &run.problem.reference,
+        adapter.sessions(),
+        &truth,
+        cycle,
+    );
+    let labels = RunLabels {
+        robot: "gantry-tau (EGM)".into(),
+        case: spec.label.clone(),
+        estimator: run.design.estimator.clone(),
+        learning: run.design.learning.clone(),
+        seed,
+    };
+    run.report = Report::new(labels, &run.problem, &run.result, Some(run.design.stability));
+    run.report.write(&out)?;
+    ilc::core::report::write_iterations_csv(&out, &run.result.records)?;
+    let plots = write_plots(&run, &out)?;
+
+    println!(
+        "estimator: {}\nlearning:  {}",
+        run.design.estimator, run.design.learning
+    );
+    println!("  k   tool X %   tool Y %   est. X %   est. Y %   lost  late  period p50/p99 ms  reply p99 ms");
+    for r in &run.result.records {
+        let g = |m: &ilc::core::PerChannel, a: &str| m.get(a).copied().unwrap_or(f64::NAN);
+        let p = |k: &str| r.plant.get(k).copied().unwrap_or(f64::NAN);
+        println!(
+            "{:>3} {:>10.2} {:>10.2} {:>10.2} {:>10.2} {:>6} {:>5}      {:.3} / {:.3}        {:.3}",
+            r.k,
+            g(&r.tool_error_percent, "x"),
+            g(&r.tool_error_percent, "y"),
+            g(&r.control_error_percent, "x"),
+            g(&r.control_error_percent, "y"),
+            p("egm_lost"),
+            p("egm_late_or_duplicate"),
+            p("egm_period_p50_ms"),
+            p("egm_period_p99_ms"),
+            p("egm_reply_p99_ms"),
+        );
+    }
+    let t3 = &run.report.table3;
+    println!(
+        "Table 3 (mean of eq. 18 over iterations 5-10): X {:.1} %, Y {:.1} %; {} sessions on the controller; stop: {:?}",
+        t3.get("x").copied().unwrap_or(f64::NAN),
+        t3.get("y").copied().unwrap_or(f64::NAN),
+        truth.len(),
+        run.result.stop
+    );
+    println!("report: {}; plots: {}", out.join("report.json").display(), plots.len());
+    Ok(())
+}
