@@ -43,6 +43,9 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     let spec = CaseSpec {
         iterations,
         label: "case2-egm".into(),
+        // A trial hit by a descheduled thread (held references) costs a few points; the guard
+        // is for divergence, not for that.
+        divergence_factor: 4.0,
         ..CaseSpec::shipped(Case::Case2, seed)
     };
     let mut adapter = egm::adapter(&setup, "127.0.0.1:0", Some("127.0.0.1:0"))?;

@@ -185,3 +185,51 @@ fn a_disconnect_mid_trial_aborts_it_and_the_run_resumes_from_the_last_finished_i
         "the finished iterations were kept, not re-run"
     );
 }
+
+#[test]
+fn joint_mode_streams_motor_references_like_the_in_process_controller() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let setup = Setup::default();
+    let mut plant = egm::adapter(&setup, "127.0.0.1:0", Some("127.0.0.1:0")).unwrap();
+    let srv = egm::simulated_controller(&setup, 1, &plant, InjectionPoint::MotorReference, Faults::default())
+        .unwrap()
+        .with_between_sessions(0.05)
+        .spawn()
+        .unwrap();
+    let rm = setup.robot(1).unwrap().motor_reference(&setup.path).unwrap();
+    let n = rm.len();
+    // A learned-looking input: 0.05 rad (0.25 mm of cart) bumps on every motor.
+    let mut input = rm.zeros_like();
+    for c in 0..3 {
+        for (i, u) in input.values_mut(c).iter_mut().enumerate() {
+            *u = 0.05 * (i as f64 * 0.01 + c as f64).sin();
+        }
+    }
+    let cmd = TrialCommand {
+        iteration: 0,
+        reference: setup.path.clone(),
+        input,
+        injection: InjectionPoint::MotorReference,
+    };
+    let data = plant.run_trial(&cmd).unwrap();
+    let truth = srv.stop().unwrap();
+    let session = truth.iter().find(|t| t.completed).unwrap();
+    let mut local = egm::controller(&setup, 1, LoopLaw::default()).unwrap();
+    let expected = local
+        .run_trial(&TrialCommand {
+            iteration: session.session,
+            ..cmd
+        })
+        .unwrap();
+    assert_eq!(data.measured.len(), n);
+    for m in gantry_tau::MOTOR_CHANNELS {
+        let (a, b) = (data.measured.get(m).unwrap(), expected.measured.get(m).unwrap());
+        let d = a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+        // Held cycles (a descheduled thread) move the motors a little; otherwise the same.
+        assert!(
+            d < 0.02,
+            "{m}: {d} rad apart ({} cycles without a reply)",
+            session.missed_replies
+        );
+    }
+}

@@ -234,6 +234,7 @@ pub fn load(file: &Path) -> Result<Loaded, ConfigError> {
         force: false,
         label,
         complementary_cutoff_hz: exp.complementary_cutoff_hz,
+        ..CaseSpec::shipped(exp.case, exp.seed)
     };
     if let Some(c) = exp.complementary_cutoff_hz
         && !(c.is_finite() && c > 0.0 && c < 0.5 / config.sample_time_s)

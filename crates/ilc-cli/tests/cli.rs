@@ -288,3 +288,25 @@ fn a_run_killed_with_sigkill_resumes_to_the_same_report() {
     assert_eq!(a["iterations"], b["iterations"], "same numbers, bit for bit");
     assert_eq!(a["table3"], b["table3"]);
 }
+
+#[test]
+fn serve_binds_loopback_unless_remote_is_allowed() {
+    let out = ilc()
+        .args(["serve", "--egm", "--bind", "0.0.0.0:0", "--sessions", "1"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("loopback") && err.contains("0.0.0.0"), "{err}");
+    // Nobody answers: the one session ends on the controller's communication timeout.
+    let out = ilc()
+        .args(["serve", "--egm", "--to", "127.0.0.1:9", "--sessions", "1"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("session 0") && text.contains("ended early"), "{text}");
+    let out = ilc().args(["serve", "--egm", "--disconnect", "1:2"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("SESSION:CYCLE:SECONDS"));
+}

@@ -651,14 +651,13 @@ impl Plant for EgmPlant {
         };
         if let Err(e) = outcome {
             // Stop streaming: one last reply that holds the last commanded position, then
-            // silence (the controller ends EGM on its own timeout). Never a jump.
-            let hold = self.sensor_message(
-                cmd.injection,
-                &Reference::hold(last_sent.position.clone()),
-                &scale,
-                &orient,
-            );
-            let _ = self.socket.reply(peer, &hold);
+            // silence (the controller ends EGM on its own timeout). Never a jump: a trial
+            // refused at its first message was never answered and gets no reply at all.
+            if sent_wire.iter().any(Option::is_some) {
+                let hold = Reference::hold(last_sent.position.clone());
+                let hold = self.sensor_message(cmd.injection, &hold, &scale, &orient);
+                let _ = self.socket.reply(peer, &hold);
+            }
             return Err(e);
         }
         // The sensor stream lags the feedback by up to a cycle or two: collect its tail.
@@ -730,6 +729,10 @@ impl EgmPlant {
             ("egm_unanswered", log.unanswered as f64),
             ("egm_resynced", log.resynced as f64),
             ("egm_rejected_datagrams", rejected as f64),
+            (
+                "egm_slow_cycles",
+                log.periods.iter().filter(|&&p| p > 1.5 * ts).count() as f64,
+            ),
             ("egm_period_p50_ms", stats.period_p50_ms),
             ("egm_period_p99_ms", stats.period_p99_ms),
             ("egm_jitter_p99_ms", stats.jitter_p99_ms),

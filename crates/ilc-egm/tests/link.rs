@@ -229,6 +229,7 @@ fn lossy_duplicating_reordering_and_garbled_links_still_complete_and_say_so() {
     let mut plant = EgmPlant::new(config()).unwrap();
     let faults = Faults {
         loss: 0.02,
+        delay_ms: 1.0,
         duplicate: 0.03,
         reorder: 0.03,
         malformed: 0.03,
@@ -456,17 +457,11 @@ fn a_robot_away_from_the_start_is_refused_and_never_answered() {
         Err(PlantError::Refused { sample: 0, reason }) => assert!(reason.contains("jump"), "{reason}"),
         other => panic!("{other:?}"),
     }
-    assert!(replies.iter().all(|r| {
-        r.speed_ref
-            .as_ref()
-            .unwrap()
-            .cartesians
-            .as_ref()
-            .unwrap()
-            .value
-            .iter()
-            .all(|v| *v == 0.0)
-    }));
+    assert!(
+        replies.is_empty(),
+        "a refused start sends nothing, not even a hold: {} replies",
+        replies.len()
+    );
 }
 
 #[test]

@@ -102,6 +102,14 @@ pub struct CaseSpec {
     /// (needed where no truth exists: the file workflow, hardware).
     #[serde(default)]
     pub complementary_cutoff_hz: Option<f64>,
+    /// The engine's divergence guard: stop when the error exceeds this factor times the best so
+    /// far (2; more on a link with non-repeatable hiccups, such as EGM on a shared machine).
+    #[serde(default = "two")]
+    pub divergence_factor: f64,
+}
+
+fn two() -> f64 {
+    2.0
 }
 
 /// Q cutoff candidates (Hz) scanned from high to low: the paper learns up to ≈ 30 Hz.
@@ -145,6 +153,7 @@ impl CaseSpec {
             force: false,
             label: format!("{case:?}").to_lowercase(),
             complementary_cutoff_hz: None,
+            divergence_factor: two(),
         }
     }
 
@@ -722,6 +731,7 @@ pub fn run_case_on(
 
     let config = EngineConfig {
         iterations: spec.iterations,
+        divergence_factor: Some(spec.divergence_factor),
         ..EngineConfig::default()
     };
     // Refuse before anything is written.
