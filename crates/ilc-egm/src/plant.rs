@@ -135,6 +135,9 @@ impl std::fmt::Debug for EgmPlant {
     }
 }
 
+/// A seqno this far below the last one is a new session, not a reordered message.
+const RESTART_WINDOW: usize = 16;
+
 /// One sample's feedback: joints, pose (SI) and the controller's time stamp, s.
 type Row = (Vec<f64>, [f64; 3], f64);
 
@@ -542,6 +545,22 @@ impl Plant for EgmPlant {
                 continue;
             }
             let i = m.seqno() as usize;
+            if let Some(l) = log.last
+                && i + RESTART_WINDOW < l
+            {
+                // The seqno went back further than any reordering: the controller began a new
+                // session, so ours is over.
+                if n - 1 - l <= self.cfg.max_consecutive_lost {
+                    log.lost += n - 1 - l;
+                    break Ok(());
+                }
+                break Err(PlantError::Aborted {
+                    sample: l + 1,
+                    reason: format!(
+                        "the controller started a new EGM session (seqno {i}) after sample {l} of {n}: its session ended early"
+                    ),
+                });
+            }
             if log.last.is_some_and(|l| i <= l) {
                 // Duplicated or overtaken: its sample is already past, replying would queue lag.
                 log.late += 1;

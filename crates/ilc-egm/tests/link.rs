@@ -489,3 +489,11 @@ fn garbage_and_duplicates_are_skipped_and_lost_samples_interpolated() {
         t[13]
     );
 }
+
+#[test]
+fn a_session_that_ends_early_aborts_the_trial_instead_of_mixing_sessions() {
+    // Seqno 0..29, then the controller starts over (a RAPID program restarted mid-trial).
+    let (out, replies) = scripted(|i| Some(message(if i < 30 { i } else { i - 30 }, START, true)), 50);
+    assert_aborted(out, 30, "new EGM session");
+    assert_held(&replies);
+}
