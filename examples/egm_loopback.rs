@@ -3,14 +3,14 @@
 //! one session per trial, 4 ms cycles, the controller's loop `speed = k (pos_ref − pos) +
 //! speed_ref`, the accelerometer and gauges on a second UDP stream aligned by time stamps.
 //!
-//! The law is designed on the same controller model in-process (identifying in real time over
+//! The law (model inverse, Q 15 Hz: see below) is designed on the same controller model in-process (identifying in real time over
 //! the link would take a minute; on hardware, pass the `EgmPlant` as the design plant too).
 //! The report's true tool error comes from the simulated controller's truth; the adapter never
 //! sees it. Each iteration's link statistics (lost, late, p50/p99 cycle) are in `report.json`.
 //!
 //! `cargo run --release --example egm_loopback -- --out out/egm --seed 1 [--loss 2] [--iterations 10]`
 
-use gantry_tau::cases::{Case, CaseSpec, Setup, run_case_on, write_plots};
+use gantry_tau::cases::{Case, CaseSpec, LawChoice, Setup, run_case_on, write_plots};
 use gantry_tau::egm;
 use ilc::core::report::{Report, RunLabels};
 use ilc::core::{InjectionPoint, Plant};
@@ -43,8 +43,14 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     let spec = CaseSpec {
         iterations,
         label: "case2-egm".into(),
-        // A trial hit by a descheduled thread (held references) costs a few points; the guard
-        // is for divergence, not for that.
+        // Over a link that can hold the reference for a few cycles (a descheduled thread), a
+        // 30 Hz Q learns those hiccups into sharp inputs that the 200 m/s² limit then refuses:
+        // learn up to 15 Hz. A hiccup still costs a trial a few points; the guard is for
+        // divergence, not for that.
+        law: LawChoice::ModelInverse {
+            gamma: 0.9,
+            q_cutoff_hz: Some(15.0),
+        },
         divergence_factor: 4.0,
         ..CaseSpec::shipped(Case::Case2, seed)
     };
@@ -63,7 +69,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         loss * 100.0
     );
     let mut design = egm::controller(&setup, seed + 10, LoopLaw::default())?;
-    let mut run = run_case_on(
+    let run = run_case_on(
         &spec,
         &setup,
         &mut adapter,
@@ -72,8 +78,14 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         &out,
         false,
         &mut (),
-    )?;
-    let truth = controller.stop()?;
+    );
+    // On failure, say how the controller ended too (it may be the cause).
+    let (mut run, truth) = match (run, controller.stop()) {
+        (Ok(run), Ok(truth)) => (run, truth),
+        (Err(e), Err(c)) => return Err(format!("{e} (simulated controller: {c})").into()),
+        (Err(e), Ok(_)) => return Err(e.into()),
+        (Ok(_), Err(c)) => return Err(format!("simulated controller: {c}").into()),
+    };
 
     let cycle = adapter.describe().sample_time_s;
     egm::fill_tool_error(

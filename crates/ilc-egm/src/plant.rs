@@ -65,7 +65,7 @@ pub struct EgmConfig {
 
 impl EgmConfig {
     /// Defaults for a robot with these joints, pose and tool channels: listen on
-    /// 127.0.0.1:6510, 4 ms, start within 10 s, link lost after 100 ms of silence, at most
+    /// 127.0.0.1:6510, 4 ms, start within 10 s, link lost after 250 ms of silence, at most
     /// 2 % of a 1500-sample trial lost (30) and 4 in a row. No limits: set them.
     pub fn new(joints: Vec<(String, AxisKind)>, pose: [String; 3], tool: [String; 3]) -> Self {
         Self {
@@ -78,7 +78,7 @@ impl EgmConfig {
             tool_limits: None,
             sensor: None,
             start_timeout_s: 10.0,
-            link_timeout_s: 0.1,
+            link_timeout_s: 0.25,
             max_lost: 60,
             max_consecutive_lost: 4,
         }

@@ -445,7 +445,7 @@ fn too_many_lost_in_a_row_aborts() {
 
 #[test]
 fn a_silent_controller_aborts_the_trial_as_a_lost_link() {
-    let (out, replies) = scripted(|i| (i < 25).then(|| message(i, START, true)), 80);
+    let (out, replies) = scripted(|i| (i < 25).then(|| message(i, START, true)), 120);
     assert_aborted(out, 25, "link lost");
     assert_held(&replies);
 }

@@ -33,6 +33,8 @@ pub(crate) struct StreamState {
     /// Per played sample: tool position and its acceleration.
     z: Vec<Vector3<f64>>,
     measured: Vec<Vec<f64>>,
+    /// Why the trial stopped early, if it did.
+    stopped: Option<PlantError>,
 }
 
 fn no_trial() -> PlantError {
@@ -178,6 +180,7 @@ impl StreamingPlant for GantryTauSim {
             modes: vec![Vector2::zeros(); self.modes.len()],
             z: Vec::with_capacity(samples),
             measured: Vec::with_capacity(samples),
+            stopped: None,
         };
         self.advance_theta(&mut st, 0)?;
         self.stream = Some(Box::new(st));
@@ -186,10 +189,17 @@ impl StreamingPlant for GantryTauSim {
 
     fn step(&mut self, play: &[f64]) -> Result<Vec<f64>, PlantError> {
         let mut st = self.stream.take().ok_or_else(no_trial)?;
-        let out = self.step_state(&mut st, play);
-        if out.is_ok() {
+        if let Some(e) = &st.stopped {
+            let e = e.clone();
             self.stream = Some(st);
+            return Err(e);
         }
+        let out = self.step_state(&mut st, play);
+        if let Err(e) = &out {
+            // The robot stopped: no more samples, but what was played stays for `finish`.
+            st.stopped = Some(e.clone());
+        }
+        self.stream = Some(st);
         out
     }
 

@@ -92,8 +92,10 @@ fn a_streamed_sample_outside_the_stroke_aborts_that_sample() {
         }
         other => panic!("expected an abort at sample 1, got {other:?}"),
     }
-    // The aborted trial is over: stepping again is an error, not a panic.
+    // The aborted trial is over: stepping again is an error, not a panic, and what was played
+    // before the abort is still there.
     assert!(sim.step(&start).is_err());
+    assert_eq!(sim.finish().unwrap().measured.len(), 1);
     let nan = [f64::NAN, start[1], start[2]];
     sim.begin(0, InjectionPoint::ToolReference, &start, 10).unwrap();
     assert!(matches!(sim.step(&nan), Err(PlantError::Aborted { sample: 0, .. })));
