@@ -38,6 +38,37 @@ pub struct TrialCommand {
 }
 
 impl TrialCommand {
+    /// Checks what every plant needs of a command: reference and input on the same timing,
+    /// finite, sampled every `sample_time_s` (the plant's rate).
+    pub fn check_for(&self, sample_time_s: f64) -> Result<(), PlantError> {
+        self.reference.check_same_timing(&self.input)?;
+        self.reference.check_finite()?;
+        self.input.check_finite()?;
+        let ts = sample_time_s;
+        if (self.reference.sample_time_s() - ts).abs() > 1e-9 * ts {
+            return Err(PlantError::Failed(format!(
+                "the robot samples every {ts} s, the command every {} s",
+                self.reference.sample_time_s()
+            )));
+        }
+        Ok(())
+    }
+
+    /// Where the robot rests before the trial, in `channels`: sample 0 of the reference at the
+    /// injection point without the input (the tool reference `r`, or the motor references `rm`).
+    /// An input at sample 0 acts through the loops; it does not move the robot beforehand.
+    pub fn rest(&self, motor_reference: Option<&Signals>, channels: &[String]) -> Result<Vec<f64>, PlantError> {
+        let from = match self.injection {
+            InjectionPoint::ToolReference => &self.reference,
+            InjectionPoint::MotorReference => motor_reference
+                .ok_or_else(|| PlantError::Failed("motor-reference injection needs the motor references rm".into()))?,
+        };
+        Ok(channels
+            .iter()
+            .map(|n| from.get(n).map(|c| c[0]))
+            .collect::<Result<_, _>>()?)
+    }
+
     /// What the robot's controller follows: `r + u` at the tool reference, `rm + u` at the
     /// motor reference (`motor_reference` being the motor references `rm` of the task).
     /// Input channels are matched by name.

@@ -302,14 +302,7 @@ impl<P: StreamingPlant> Plant for ControllerModel<P> {
             .map(|c: ChannelSpec| c.name)
             .collect();
         let columns: Vec<&[f64]> = names.iter().map(|n| play.get(n)).collect::<Result<_, _>>()?;
-        let start_signals = match cmd.injection {
-            InjectionPoint::ToolReference => &cmd.reference,
-            InjectionPoint::MotorReference => self.motor_reference.as_ref().expect("play checked it"),
-        };
-        let start: Vec<f64> = names
-            .iter()
-            .map(|n| start_signals.get(n).map(|c| c[0]))
-            .collect::<Result<_, _>>()?;
+        let start = cmd.rest(self.motor_reference.as_ref(), &names)?;
         let n = play.len();
         let ts = self.sample_time_s();
         let scale = self.wire_scale(cmd.injection);

@@ -437,16 +437,8 @@ impl Plant for EgmPlant {
     fn run_trial(&mut self, cmd: &TrialCommand) -> Result<TrialData, PlantError> {
         // Before anything moves: the command is well formed, within the limits and the robot's
         // workspace.
-        cmd.reference.check_same_timing(&cmd.input)?;
-        cmd.reference.check_finite()?;
-        cmd.input.check_finite()?;
         let ts = self.cfg.sample_time_s;
-        if (cmd.reference.sample_time_s() - ts).abs() > 1e-9 * ts {
-            return Err(PlantError::Failed(format!(
-                "the controller cycles every {ts} s, the command samples every {} s",
-                cmd.reference.sample_time_s()
-            )));
-        }
+        cmd.check_for(ts)?;
         let play = cmd.play(self.motor_reference.as_ref())?;
         let (names, limits, scale) = self.mode(cmd.injection)?;
         let limits = limits.clone();
@@ -459,14 +451,7 @@ impl Plant for EgmPlant {
         // Where the robot must rest: the trial's reference at sample 0 without the input (the
         // input at sample 0 acts through the loops, as in simulation). The step from there to
         // the first command may not exceed the speed limit.
-        let rest_signals = match cmd.injection {
-            InjectionPoint::ToolReference => &cmd.reference,
-            InjectionPoint::MotorReference => self.motor_reference.as_ref().expect("play checked it"),
-        };
-        let rest: Vec<f64> = names
-            .iter()
-            .map(|n| rest_signals.get(n).map(|c| c[0]))
-            .collect::<Result<_, _>>()?;
+        let rest = cmd.rest(self.motor_reference.as_ref(), &names)?;
         for ((name, lim), (r, c)) in names.iter().zip(&limits.axes).zip(rest.iter().zip(&columns)) {
             let v = (c[0] - r) / ts;
             if v.abs() > lim.speed {

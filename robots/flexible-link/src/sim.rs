@@ -294,12 +294,7 @@ impl Plant for FlexibleLinkSim {
     fn run_trial(&mut self, cmd: &TrialCommand) -> Result<TrialData, PlantError> {
         let s = self.chain.settings.clone();
         let ts = s.sample_time_s;
-        if (cmd.reference.sample_time_s() - ts).abs() > 1e-9 * ts {
-            return Err(PlantError::Failed(format!(
-                "the robot samples every {ts} s, the command every {} s",
-                cmd.reference.sample_time_s()
-            )));
-        }
+        cmd.check_for(ts)?;
         let hub = self.hub_command(cmd)?;
         let n = hub.len();
         let start = cmd.reference.get("y")?[0].atan2(cmd.reference.get("x")?[0]);

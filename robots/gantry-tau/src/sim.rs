@@ -199,16 +199,7 @@ impl GantryTauSim {
     /// The commanded motion of a trial: tool path `r + u` (tool injection) and motor references
     /// `rm + u` (motor injection), both as the controller computes them.
     fn commanded(&self, cmd: &TrialCommand) -> Result<(Signals, Signals), PlantError> {
-        cmd.reference.check_same_timing(&cmd.input)?;
-        cmd.reference.check_finite()?;
-        cmd.input.check_finite()?;
-        let ts = self.cfg.sample_time_s;
-        if (cmd.reference.sample_time_s() - ts).abs() > 1e-9 * ts {
-            return Err(PlantError::Failed(format!(
-                "the robot samples every {ts} s, the command every {} s",
-                cmd.reference.sample_time_s()
-            )));
-        }
+        cmd.check_for(self.cfg.sample_time_s)?;
         let mut tool = cmd.reference.clone();
         if cmd.injection == InjectionPoint::ToolReference {
             for c in cmd.input.channels() {
