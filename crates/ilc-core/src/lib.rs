@@ -53,5 +53,5 @@ pub use kinematics::{Kinematics, KinematicsError};
 pub use learning::{LearnError, LearningFilter};
 pub use lti_plant::LtiPlant;
 pub use plant::{ChannelSpec, Plant, PlantError, PlantInfo, StreamingPlant, trial_seed};
-pub use signals::{Channel, SignalError, Signals, norm2};
+pub use signals::{Channel, SignalError, Signals, fill_gaps, norm2};
 pub use trial::{InjectionPoint, TrialCommand, TrialData};

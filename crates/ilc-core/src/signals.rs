@@ -371,3 +371,37 @@ impl Signals {
 pub fn norm2(x: &[f64]) -> f64 {
     x.iter().map(|v| v * v).sum::<f64>().sqrt()
 }
+
+/// Fills the samples of `values` that are not in `known` (sorted indices) by linear
+/// interpolation between the neighbouring known samples, holding the first and last known values
+/// at the ends. Does nothing when `known` is empty.
+pub fn fill_gaps(values: &mut [f64], known: &[usize]) {
+    let (Some(&first), Some(&last)) = (known.first(), known.last()) else {
+        return;
+    };
+    for w in known.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let (va, vb) = (values[a], values[b]);
+        for (i, slot) in values.iter_mut().enumerate().take(b).skip(a + 1) {
+            *slot = va + (vb - va) * (i - a) as f64 / (b - a) as f64;
+        }
+    }
+    let (v0, vn) = (values[first], values[last]);
+    values[..first].fill(v0);
+    values[last + 1..].fill(vn);
+}
+
+#[cfg(test)]
+mod gap_tests {
+    use super::fill_gaps;
+
+    #[test]
+    fn gaps_are_filled_linearly_and_edges_by_the_nearest() {
+        let mut c = vec![f64::NAN, 1.0, f64::NAN, f64::NAN, 4.0, f64::NAN];
+        fill_gaps(&mut c, &[1, 4]);
+        assert_eq!(c, vec![1.0, 1.0, 2.0, 3.0, 4.0, 4.0]);
+        let mut untouched = vec![f64::NAN; 3];
+        fill_gaps(&mut untouched, &[]);
+        assert!(untouched.iter().all(|v| v.is_nan()));
+    }
+}

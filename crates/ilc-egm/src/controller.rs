@@ -116,6 +116,10 @@ pub struct ControllerModel<P> {
     index: FeedbackIndex,
     motor_reference: Option<Signals>,
     running: Option<Running>,
+    /// The plant's sample time, s, and the low-pass pole `e^{−2π f_c Ts}` (fixed per plant:
+    /// computed once, not every cycle).
+    ts: f64,
+    lowpass_pole: f64,
 }
 
 struct FeedbackIndex {
@@ -134,7 +138,8 @@ impl<P: StreamingPlant> ControllerModel<P> {
                 "EGM loop: gain must be ≥ 0 and the low-pass cutoff positive, got {law:?}"
             )));
         }
-        let measured = plant.describe().measured;
+        let info = plant.describe();
+        let (measured, ts) = (info.measured, info.sample_time_s);
         let find = |name: &str| {
             measured
                 .iter()
@@ -153,6 +158,8 @@ impl<P: StreamingPlant> ControllerModel<P> {
             index,
             motor_reference: None,
             running: None,
+            ts,
+            lowpass_pole: (-2.0 * PI * law.lowpass_hz * ts).exp(),
         })
     }
 
@@ -175,7 +182,7 @@ impl<P: StreamingPlant> ControllerModel<P> {
 
     /// Sample time, s.
     pub fn sample_time_s(&self) -> f64 {
-        self.plant.describe().sample_time_s
+        self.ts
     }
 
     /// Wire units per SI unit of each played channel at `injection` (degrees or mm).
@@ -234,9 +241,7 @@ impl<P: StreamingPlant> ControllerModel<P> {
     /// Advances one cycle with the sensor's reference, or the last one when `None` (its reply
     /// was lost); returns the new cycle's feedback, `None` when the session is over.
     pub fn advance(&mut self, reference: Option<Reference>) -> Result<Option<Feedback>, PlantError> {
-        let ts = self.sample_time_s();
-        let a = (-2.0 * PI * self.law.lowpass_hz * ts).exp();
-        let k = self.law.gain_per_s;
+        let (ts, a, k) = (self.ts, self.lowpass_pole, self.law.gain_per_s);
         let run = self
             .running
             .as_mut()

@@ -12,7 +12,9 @@ use crate::socket::{EgmSocket, Received};
 use crate::timing::CycleStats;
 use crate::units::{AxisKind, MM_PER_M};
 use ilc_core::file_plant::CommandCheck;
-use ilc_core::{Channel, ChannelSpec, InjectionPoint, Plant, PlantError, PlantInfo, Signals, TrialCommand, TrialData};
+use ilc_core::{
+    Channel, ChannelSpec, InjectionPoint, Plant, PlantError, PlantInfo, Signals, TrialCommand, TrialData, fill_gaps,
+};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::net::{SocketAddr, UdpSocket};
@@ -376,7 +378,7 @@ impl EgmPlant {
     fn drain_sensor(&self, log: &mut Log) {
         let Some(sock) = &self.sensor else { return };
         let mut buf = [0u8; 2048];
-        let width = self.sensor_specs().len();
+        let width = self.cfg.sensor.as_ref().map_or(0, |s| s.channels.len());
         while let Ok((len, _)) = sock.recv_from(&mut buf) {
             match codec::decode_sample(&buf[..len]) {
                 Ok(s) if s.values.len() == width => log.sensor.push((s.time_s, s.values)),
@@ -447,24 +449,10 @@ impl Plant for EgmPlant {
         if n < 2 {
             return Err(PlantError::Failed("a trial needs at least 2 samples".into()));
         }
-        limits.check(&names, &columns, ts)?;
         // Where the robot must rest: the trial's reference at sample 0 without the input (the
-        // input at sample 0 acts through the loops, as in simulation). The step from there to
-        // the first command may not exceed the speed limit.
+        // input at sample 0 acts through the loops, as in simulation).
         let rest = cmd.rest(self.motor_reference.as_ref(), &names)?;
-        for ((name, lim), (r, c)) in names.iter().zip(&limits.axes).zip(rest.iter().zip(&columns)) {
-            let v = (c[0] - r) / ts;
-            if v.abs() > lim.speed {
-                return Err(PlantError::Refused {
-                    sample: 0,
-                    reason: format!(
-                        "{name}: the first command is {:.6} from the rest position, {v:.6}/s over one cycle (limit {}/s)",
-                        c[0] - r,
-                        lim.speed
-                    ),
-                });
-            }
-        }
+        limits.check(&names, &columns, &rest, ts)?;
         if let Some(check) = self.check.as_mut() {
             check(cmd)?;
         }
@@ -753,27 +741,6 @@ impl EgmPlant {
     }
 }
 
-/// Linear interpolation over the missing samples of `col` from the known ones (`known` sorted,
-/// non-empty); before the first and after the last, the nearest known value.
-fn fill_gaps(col: &mut [f64], known: &[usize]) {
-    let (Some(&first), Some(&last)) = (known.first(), known.last()) else {
-        return;
-    };
-    for i in 0..first {
-        col[i] = col[first];
-    }
-    for i in last + 1..col.len() {
-        col[i] = col[last];
-    }
-    for w in known.windows(2) {
-        let (a, b) = (w[0], w[1]);
-        for i in a + 1..b {
-            let f = (i - a) as f64 / (b - a) as f64;
-            col[i] = col[a] + f * (col[b] - col[a]);
-        }
-    }
-}
-
 /// The sensor samples bracketing time `t` (indices into `samples`, sorted by time), when they
 /// are at most `max_gap` apart.
 fn locate(samples: &[(f64, Vec<f64>)], t: f64, max_gap: f64) -> Option<(usize, usize)> {
@@ -806,13 +773,6 @@ fn align(samples: &[(f64, Vec<f64>)], t: f64, k: usize, max_gap: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn gaps_are_filled_linearly_and_edges_by_the_nearest() {
-        let mut c = vec![f64::NAN, 1.0, f64::NAN, f64::NAN, 4.0, f64::NAN];
-        fill_gaps(&mut c, &[1, 4]);
-        assert_eq!(c, vec![1.0, 1.0, 2.0, 3.0, 4.0, 4.0]);
-    }
 
     #[test]
     fn sensor_alignment_interpolates_within_the_gap_only() {

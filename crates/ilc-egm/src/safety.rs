@@ -32,11 +32,12 @@ pub struct Limits {
 }
 
 impl Limits {
-    /// Checks the played motion (one column per axis, sample time `ts` s): positions, speeds
-    /// (first differences) and accelerations (second differences). Refusals name the sample,
-    /// the axis and the limit.
-    pub fn check(&self, names: &[String], columns: &[&[f64]], ts: f64) -> Result<(), PlantError> {
-        if self.axes.len() != columns.len() {
+    /// Checks the played motion (one column per axis, sample time `ts` s) starting from the
+    /// robot at rest at `rest`: positions, speeds (first differences, the first one from the
+    /// rest position) and accelerations (second differences). Refusals name the sample, the
+    /// axis and the limit.
+    pub fn check(&self, names: &[String], columns: &[&[f64]], rest: &[f64], ts: f64) -> Result<(), PlantError> {
+        if self.axes.len() != columns.len() || rest.len() != columns.len() {
             return Err(PlantError::Failed(format!(
                 "limits give {} axes, the command plays {} ({})",
                 self.axes.len(),
@@ -45,7 +46,7 @@ impl Limits {
             )));
         }
         let refuse = |sample: usize, reason: String| Err(PlantError::Refused { sample, reason });
-        for ((lim, col), name) in self.axes.iter().zip(columns).zip(names) {
+        for (((lim, col), name), &r) in self.axes.iter().zip(columns).zip(names).zip(rest) {
             for (i, &p) in col.iter().enumerate() {
                 if !p.is_finite() {
                     return refuse(i, format!("{name} is {p}"));
@@ -53,11 +54,10 @@ impl Limits {
                 if !(lim.min..=lim.max).contains(&p) {
                     return refuse(i, format!("{name} = {p:.6} outside [{}, {}]", lim.min, lim.max));
                 }
-                if i >= 1 {
-                    let v = (p - col[i - 1]) / ts;
-                    if v.abs() > lim.speed {
-                        return refuse(i, format!("{name} speed {v:.6}/s exceeds {}/s", lim.speed));
-                    }
+                let v = (p - if i == 0 { r } else { col[i - 1] }) / ts;
+                if v.abs() > lim.speed {
+                    let from = if i == 0 { " from the rest position" } else { "" };
+                    return refuse(i, format!("{name} speed {v:.6}/s{from} exceeds {}/s", lim.speed));
                 }
                 if i >= 2 {
                     let a = (p - 2.0 * col[i - 1] + col[i - 2]) / (ts * ts);

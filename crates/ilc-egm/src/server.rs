@@ -398,14 +398,18 @@ impl<P: StreamingPlant + Send + 'static> SimController<P> {
     }
 
     fn flush_outbox(&mut self) {
-        let now = Instant::now();
-        let (due, keep): (Vec<_>, Vec<_>) = std::mem::take(&mut self.outbox)
-            .into_iter()
-            .partition(|(t, _)| *t <= now);
-        self.outbox = keep;
-        for (_, bytes) in due {
-            let _ = self.socket.send_to(&bytes, self.cfg.sensor);
+        // Called while waiting out every cycle: nothing to allocate or scan when nothing is held.
+        if self.outbox.is_empty() {
+            return;
         }
+        let now = Instant::now();
+        let (socket, to) = (&self.socket, self.cfg.sensor);
+        self.outbox.retain(|(t, bytes)| {
+            if *t <= now {
+                let _ = socket.send_to(bytes, to);
+            }
+            *t > now
+        });
     }
 
     /// The oldest queued valid reply, as a reference in SI units; a lost one (fault) or a

@@ -37,7 +37,7 @@ impl AxisChannels {
 pub fn filled(measured: &Signals, name: &str) -> Result<Vec<f64>, EstimateError> {
     let src = measured.get(name)?;
     let valid: Vec<usize> = (0..src.len()).filter(|&i| src[i].is_finite()).collect();
-    let (Some(&first), Some(&last)) = (valid.first(), valid.last()) else {
+    if valid.is_empty() {
         return Err(EstimateError::Signal(SignalError::NonFinite {
             channel: name.into(),
             sample: 0,
@@ -45,17 +45,6 @@ pub fn filled(measured: &Signals, name: &str) -> Result<Vec<f64>, EstimateError>
         }));
     };
     let mut out = src.to_vec();
-    for w in valid.windows(2) {
-        let (a, b) = (w[0], w[1]);
-        for (i, slot) in out.iter_mut().enumerate().take(b).skip(a + 1) {
-            *slot = src[a] + (src[b] - src[a]) * (i - a) as f64 / (b - a) as f64;
-        }
-    }
-    for slot in out.iter_mut().take(first) {
-        *slot = src[first];
-    }
-    for slot in out.iter_mut().skip(last + 1) {
-        *slot = src[last];
-    }
+    ilc_core::fill_gaps(&mut out, &valid);
     Ok(out)
 }
