@@ -17,4 +17,4 @@ mod sim;
 
 pub use kinematics::LinkKinematics;
 pub use model::{Accelerometer, Body, Camera, Chain, DEFAULT_TOML, DEFAULT_URDF, Flex, Motor, Settings};
-pub use sim::{FlexibleLinkSim, Hub, MEASURED};
+pub use sim::{FlexibleLinkSim, Hub, MEASURED, RingSample};

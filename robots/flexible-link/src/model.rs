@@ -12,7 +12,7 @@ pub struct Settings {
     pub urdf: PathBuf,
     /// Controller / sensor sample time, s.
     pub sample_time_s: f64,
-    /// Physics steps per sample (≥ 4 for ≥ 1 kHz at 250 Hz).
+    /// Physics substeps per sample (≥ 4 for ≥ 1 kHz at 250 Hz).
     pub internal_steps: usize,
     /// Gravity, m/s² (world frame; the joints turn about Z).
     pub gravity: [f64; 3],
@@ -75,7 +75,7 @@ pub struct Body {
     pub izz: f64,
     /// Distance from this body's joint to the next joint (or the tip), m.
     pub length: f64,
-    /// Joint damping from `<dynamics damping>`, N·m·s/rad (the hub's is unused: its loop damps).
+    /// Joint damping from `<dynamics damping>`, N·m·s/rad (on the hub, added to the loop's `kd`).
     pub damping: f64,
 }
 

@@ -22,6 +22,19 @@ pub const MEASURED: [(&str, &str); 7] = [
     ("cam_y", "m"),
 ];
 
+/// One sample of a [`FlexibleLinkSim::ring_down`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RingSample {
+    /// Tip position along world y, m.
+    pub tip_y_m: f64,
+    /// Sum of the flex joints' angles (the tip's bending angle), rad.
+    pub flex_rad: f64,
+    /// Mechanical energy: kinetic plus the flex springs' potential, J.
+    pub energy_j: f64,
+    /// Angular momentum about the hub axis, N·m·s.
+    pub angular_momentum_nms: f64,
+}
+
 /// How the hub is driven in a trial.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Hub {
@@ -74,23 +87,22 @@ impl World {
         mb.link(id).expect("link exists").joint().coords()[3]
     }
 
-    fn set_hub_target(&mut self, target: f64, kp: f64, kd: f64) {
+    /// Moves the rest angle of the hub's spring, the PD loop's reference (rad), to `target`.
+    fn set_hub_target(&mut self, target: f64, kp: f64) {
         let (mb, id) = self.multibody.get_mut(self.joints[0]).expect("joint exists");
-        mb.link_mut(id)
-            .expect("link exists")
-            .joint
-            .data
-            .set_motor_position(JointAxis::AngX, target, kp, kd);
+        mb.link_mut(id).expect("link exists").joint.set_spring(3, kp, target);
     }
 }
 
-/// A simulated flexible link: one [`Plant`] trial is a fresh rapier world run at
-/// `internal_steps` physics steps per sample, from rest with the hub at the first reference.
+/// A simulated flexible link: one [`Plant`] trial is a fresh rapier world stepped once per
+/// sample in `internal_steps` substeps (1 kHz by default), from rest with the hub at the first
+/// reference.
 ///
-/// Per sample the hub's motor target is the commanded hub angle (reference, plus the ILC input
-/// at the motor, or the tool reference plus the input turned into a hub angle by the rigid
-/// kinematics); the PD loop `kp (r − θ) − kd θ̇` drives the hub (rapier force-based motor), each
-/// flex joint is a spring `k` with the URDF's damping. Measured: the motor angle quantised to
+/// Per sample the hub's target is the commanded hub angle (reference, plus the ILC input at the
+/// motor, or the tool reference plus the input turned into a hub angle by the rigid
+/// kinematics), held over the sample; the PD loop `kp (r − θ) − kd θ̇` drives the hub and each
+/// flex joint is a spring `k` with the URDF's damping, all integrated implicitly by rapier's
+/// multibody. Measured: the motor angle quantised to
 /// the encoder, the tip acceleration (mean over the sample, world X/Y, with noise), the rigid
 /// estimate `yc = FK(θm)`, a camera's tip position with noise. Truth: tip `x, y`, tip angle,
 /// hub angle. Noise for trial k comes from `(seed, k)`; rapier is deterministic, so a trial is
@@ -137,39 +149,42 @@ impl FlexibleLinkSim {
                 .additional_mass_properties(MassProperties::new(Vector::new(b.com_x, 0.0, 0.0), b.mass, inertia))
                 .can_sleep(false);
             let h = bodies.insert(body);
-            let mut joint = RevoluteJointBuilder::new(Vector::Z)
+            let joint = RevoluteJointBuilder::new(Vector::Z)
                 .local_anchor1(Vector::new(parent_length, 0.0, 0.0))
-                .local_anchor2(Vector::ZERO)
-                .motor_model(MotorModel::ForceBased);
-            if i == 0 {
-                if hub == Hub::Controlled {
-                    joint = joint.motor_position(0.0, s.motor.kp_nm_per_rad, s.motor.kd_nms_per_rad);
-                }
-            } else if b.damping > 0.0 {
-                // The flex joint's damper, relative to the parent segment (the spring is below).
-                joint = joint.motor_velocity(0.0, b.damping);
-            }
+                .local_anchor2(Vector::ZERO);
             let jh = multibody.insert(parent, h, joint, true).expect("a chain has no loop");
-            if i > 0 {
-                // A passive spring integrated implicitly: the segments' own joint modes are far
-                // above what an explicit spring could take at this step (ω·dt > 2).
-                let (mb, id) = multibody.get_mut(jh).expect("just inserted");
-                mb.link_mut(id)
-                    .expect("link exists")
-                    .joint
-                    .set_spring(3, s.flex.stiffness_nm_per_rad, 0.0);
-            }
+            // Every joint law is a spring and a damper on the joint coordinate, integrated
+            // implicitly by the multibody (a `dt²k` and `dt·d` on the mass matrix): the flex
+            // joints' modes are far above what an explicit spring could take at this step
+            // (ω·dt > 2), and the hub's PD loop `kp (r − θ) − kd θ̇` is exactly a spring whose
+            // rest angle is the reference. No joint is a solver constraint, so the solver has
+            // nothing to iterate on.
+            let (stiffness, damping) = match (i, hub) {
+                (0, Hub::Controlled) => (s.motor.kp_nm_per_rad, s.motor.kd_nms_per_rad + b.damping),
+                (0, Hub::Free) => (0.0, b.damping),
+                _ => (s.flex.stiffness_nm_per_rad, b.damping),
+            };
+            let (mb, id) = multibody.get_mut(jh).expect("just inserted");
+            let link = mb.link_mut(id).expect("link exists");
+            link.joint.set_spring(3, stiffness, 0.0);
+            let dof = link.assembly_id();
+            // Replaces rapier's default of 0.1 N·m·s/rad on every angular joint: the damping is
+            // the URDF's (and the loop's), nothing hidden.
+            mb.damping_mut()[dof] = damping;
             handles.push(h);
             joints.push(jh);
             parent = h;
             parent_length = b.length;
             along += b.length;
         }
-        // No contacts: the joints are exact in reduced coordinates, only the motors are solved
-        // as constraints, for which one solver iteration is enough.
+        // No contacts and no constraints: the joints are exact in reduced coordinates.
         let params = IntegrationParameters {
-            dt: s.sample_time_s / s.internal_steps as f64,
-            num_solver_iterations: 1,
+            // One pipeline step per sample, split by the solver into `internal_steps` substeps
+            // of sample_time / internal_steps each, the multibody's dynamics refreshed at every
+            // substep: the physics runs at the internal rate while the pipeline's per-step
+            // bookkeeping (islands, broad and narrow phase) runs once per sample.
+            dt: s.sample_time_s,
+            num_solver_iterations: s.internal_steps,
             max_ccd_substeps: 0,
             ..IntegrationParameters::default()
         };
@@ -213,11 +228,26 @@ impl FlexibleLinkSim {
         kinetic + springs
     }
 
+    /// Angular momentum of the chain about the hub axis (world z), N·m·s: `Σ izz ω + m (c × v)`
+    /// over the segments and the hub, with `c, v` each body's centre of mass and its velocity.
+    fn angular_momentum(&self, w: &World) -> f64 {
+        w.handles
+            .iter()
+            .zip(&self.chain.bodies)
+            .map(|(h, b)| {
+                let body = &w.bodies[*h];
+                let (c, v) = (body.center_of_mass(), body.linvel());
+                b.izz * body.angvel().z + body.mass() * (c.x * v.y - c.y * v.x)
+            })
+            .sum()
+    }
+
     /// A free response: the robot at rest with the hub at 0, an impulse `impulse_ns` (N·s) on
-    /// the tip along y during the first sample, then `samples` samples. Returns per sample the tip y (m), the flex angle
-    /// sum (rad) and the mechanical energy (J). With [`Hub::Controlled`] the PD loop holds the
-    /// hub at 0. For the mode-frequency and energy checks.
-    pub fn ring_down(&self, hub: Hub, impulse_ns: f64, samples: usize, zero_damping: bool) -> Vec<(f64, f64, f64)> {
+    /// the tip along y during the first sample, then one [`RingSample`] per sample. With
+    /// [`Hub::Controlled`] the PD loop holds the hub at 0; with [`Hub::Free`] nothing acts on
+    /// the hub. `zero_damping` zeroes every joint's damping. For the mode-frequency, energy and
+    /// momentum checks.
+    pub fn ring_down(&self, hub: Hub, impulse_ns: f64, samples: usize, zero_damping: bool) -> Vec<RingSample> {
         let mut sim = self.clone();
         if zero_damping {
             for b in sim.chain.bodies.iter_mut() {
@@ -227,23 +257,29 @@ impl FlexibleLinkSim {
         let mut w = sim.build(hub, 0.0);
         let (tip, _) = sim.tip(&w);
         let last = *w.handles.last().expect("a segment");
-        let steps = sim.chain.settings.internal_steps;
         // Multibody links take forces, not velocity impulses: the impulse is a constant force
-        // over the first sample.
-        let force = impulse_ns / sim.chain.settings.sample_time_s;
-        w.bodies[last].add_force_at_point(Vector::new(0.0, force, 0.0), tip, true);
+        // over the first sample. Its moment about the segment's centre of mass is added here, not
+        // by `add_force_at_point`, because rapier knows a body's centre of mass only after its
+        // first step (before, it takes the world origin, and the push turns the arm twice as hard).
+        let force = Vector::new(0.0, impulse_ns / sim.chain.settings.sample_time_s, 0.0);
+        let com_x = sim.chain.bodies.last().expect("a segment").com_x;
+        let com = w.bodies[last].position() * Vector::new(com_x, 0.0, 0.0);
+        w.bodies[last].add_force(force, true);
+        w.bodies[last].add_torque((tip - com).cross(force), true);
         let mut out = Vec::with_capacity(samples);
         for k in 0..samples {
             if k == 1 {
                 w.bodies[last].reset_forces(true);
-                w.bodies[last].reset_torques(true); // add_force_at_point also adds a torque
+                w.bodies[last].reset_torques(true);
             }
-            for _ in 0..steps {
-                w.step();
-            }
+            w.step();
             let (p, _) = sim.tip(&w);
-            let flex: f64 = (1..w.joints.len()).map(|i| w.angle(i)).sum();
-            out.push((p.y, flex, sim.energy(&w)));
+            out.push(RingSample {
+                tip_y_m: p.y,
+                flex_rad: (1..w.joints.len()).map(|i| w.angle(i)).sum(),
+                energy_j: sim.energy(&w),
+                angular_momentum_nms: sim.angular_momentum(&w),
+            });
         }
         out
     }
@@ -309,10 +345,8 @@ impl Plant for FlexibleLinkSim {
         let mut v_prev = turn(self.tip(&w).1);
         for (i, target) in hub.iter().enumerate() {
             if i > 0 {
-                w.set_hub_target(*target - start, s.motor.kp_nm_per_rad, s.motor.kd_nms_per_rad);
-                for _ in 0..s.internal_steps {
-                    w.step();
-                }
+                w.set_hub_target(*target - start, s.motor.kp_nm_per_rad);
+                w.step();
             }
             let (p, v) = self.tip(&w);
             let (p, v) = (turn(p), turn(v));

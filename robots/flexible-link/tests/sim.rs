@@ -1,6 +1,7 @@
 //! The simulated flexible link: its first bending mode matches the lumped model's eigenvalue,
-//! it gains no energy with the motor off and no damping, the same seed gives the same trial,
-//! bad URDFs are refused with the field named, and the kinematics agree with finite differences.
+//! it gains no energy and keeps its angular momentum with the motor off and no damping, the hub
+//! loop answers a step as the PD law's closed form, the same seed gives the same trial, bad
+//! URDFs are refused with the field named, and the kinematics agree with finite differences.
 
 use flexible_link::*;
 use ilc_core::{InjectionPoint, Kinematics, Plant, TrialCommand};
@@ -50,7 +51,7 @@ fn first_bending_mode_matches_the_lumped_model_and_the_beam() {
     stiff.settings.motor.kp_nm_per_rad = 1e6;
     stiff.settings.motor.kd_nms_per_rad = 1e3;
     let ring = FlexibleLinkSim::new(stiff, 1).ring_down(Hub::Controlled, 0.01, 500, true);
-    let flex: Vec<f64> = ring.iter().map(|r| r.1).collect();
+    let flex: Vec<f64> = ring.iter().map(|r| r.flex_rad).collect();
     let f_sim = crossing_frequency(&flex, chain.settings.sample_time_s);
     let f_lumped = lumped_first_mode(&chain);
     // Euler–Bernoulli cantilever: f1 = 1.875² / (2π) √(EI / (m L³)), EI = k l.
@@ -75,16 +76,26 @@ fn no_energy_is_gained_with_the_motor_off_and_no_damping() {
     let ring = sim.ring_down(Hub::Free, 0.01, 1000, true);
     // After the push (sample 0) no sample holds more energy than right after it: the implicit
     // spring integration only dissipates (numerically, ≈ ω·dt/2 of damping per mode).
-    let e1 = ring[1].2;
+    let e1 = ring[1].energy_j;
     assert!(e1 > 0.0);
-    let max = ring[1..].iter().map(|r| r.2).fold(0.0, f64::max);
+    let max = ring[1..].iter().map(|r| r.energy_j).fold(0.0, f64::max);
     assert!(max <= e1 * (1.0 + 1e-3), "energy grew from {e1} to {max} J");
-    // The hub turns on freely after the push (angular momentum is kept, no motor holds it).
-    assert!(
-        ring.last().unwrap().0 > 10.0 * ring[1].0,
-        "tip y {} m",
-        ring.last().unwrap().0
-    );
+    // Nothing acts on the chain about the hub axis once the push is over, so its angular momentum
+    // stays what the push gave it (0.01 N·s at 1 m). A hidden joint damping would bleed it:
+    // rapier's default 0.1 N·m·s/rad on the hub would take ~75 % of it in these 4 s.
+    let l1 = ring[1].angular_momentum_nms;
+    assert!((l1 - 0.01).abs() < 1e-6, "momentum after the push {l1} N·m·s");
+    for (k, r) in ring.iter().enumerate().skip(1) {
+        let drift = (r.angular_momentum_nms - l1).abs() / l1;
+        assert!(
+            drift < 1e-5,
+            "sample {k}: momentum {} vs {l1} N·m·s",
+            r.angular_momentum_nms
+        );
+    }
+    // So the hub turns on: the tip keeps moving away.
+    let (y1, y_end) = (ring[1].tip_y_m, ring.last().unwrap().tip_y_m);
+    assert!(y_end > 10.0 * y1, "tip y {y1} m then {y_end} m");
 }
 
 fn trial(sim: &mut FlexibleLinkSim, k: usize) -> ilc_core::TrialData {
@@ -145,4 +156,55 @@ fn kinematics_match_finite_differences_and_invert() {
         assert!((k.inverse(&p).unwrap()[0] - q).abs() < 1e-12);
     }
     assert!(k.inverse(&Vector3::zeros()).is_err());
+}
+
+#[test]
+fn hub_loop_is_the_pd_law_a_rigid_arm_step_matches_the_second_order_response() {
+    // Flex joints stiff enough that the arm turns as one body of inertia I about the hub; then
+    // I θ̈ = kp (r − θ) − kd θ̇ and a step r gives the closed-form second-order response.
+    let mut chain = Chain::default_chain();
+    chain.settings.flex.stiffness_nm_per_rad = 1e7;
+    let (kp, kd) = (chain.settings.motor.kp_nm_per_rad, chain.settings.motor.kd_nms_per_rad);
+    let mut along = 0.0;
+    let mut inertia = 0.0;
+    for b in &chain.bodies {
+        inertia += b.izz + b.mass * (along + b.com_x).powi(2);
+        along += b.length;
+    }
+    let ts = chain.settings.sample_time_s;
+    let (n, step) = (500, 0.1);
+    let angle: Vec<f64> = (0..n).map(|i| if i == 0 { 0.0 } else { step }).collect();
+    let len = chain.length();
+    let reference = ilc_core::Signals::new(
+        ts,
+        vec![
+            ilc_core::Channel::new("x", "m", angle.iter().map(|a| len * a.cos()).collect()),
+            ilc_core::Channel::new("y", "m", angle.iter().map(|a| len * a.sin()).collect()),
+        ],
+    )
+    .unwrap();
+    let cmd = TrialCommand {
+        iteration: 0,
+        input: reference.select(&["y"]).unwrap().zeros_like(),
+        reference,
+        injection: InjectionPoint::ToolReference,
+    };
+    let data = FlexibleLinkSim::new(chain, 1).run_trial(&cmd).unwrap();
+    let hub = data.truth.as_ref().unwrap().get("hub_angle").unwrap();
+    let w = (kp / inertia).sqrt();
+    let zeta = kd / (2.0 * (kp * inertia).sqrt());
+    let wd = w * (1.0 - zeta * zeta).sqrt();
+    let worst = (0..n)
+        .map(|i| {
+            let t = i as f64 * ts;
+            let exact = step * (1.0 - (-zeta * w * t).exp() * ((wd * t).cos() + zeta * w / wd * (wd * t).sin()));
+            (hub[i] - exact).abs()
+        })
+        .fold(0.0, f64::max);
+    // Backward Euler at 1 kHz on a 3 Hz loop is off by O(ω·dt): 0.5 % of the step here.
+    assert!(
+        worst < 0.01 * step,
+        "hub off the PD response by {worst} rad of a {step} rad step"
+    );
+    assert!((hub[n - 1] - step).abs() < 1e-4 * step, "settles at {} rad", hub[n - 1]);
 }
