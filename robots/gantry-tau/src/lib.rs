@@ -19,7 +19,7 @@ pub mod egm;
 mod kinematics;
 pub mod path;
 mod sim;
-mod stream;
+mod trial;
 
 pub use check::{CollisionChecker, MotionCheck};
 pub use config::{

@@ -5,7 +5,6 @@ use crate::{CollisionChecker, ConfigError, GantryTauConfig, GantryTauKinematics,
 use ilc_core::{
     Channel, ChannelSpec, InjectionPoint, Plant, PlantError, PlantInfo, Signals, TrialCommand, TrialData, trial_seed,
 };
-use ilc_dsp::TransferOperator;
 use nalgebra::{Matrix2, Matrix3, Rotation3, Vector2, Vector3};
 use rand::SeedableRng;
 use rand::rngs::Xoshiro256PlusPlus;
@@ -40,13 +39,12 @@ pub struct GantryTauSim {
     pub(crate) cfg: GantryTauConfig,
     pub(crate) nominal: GantryTauKinematics,
     pub(crate) actual: GantryTauKinematics,
-    loops: Vec<TransferOperator>,
     pub(crate) modes: Vec<DiscreteMode>,
     pub(crate) accel_rotation: Matrix3<f64>,
     pub(crate) collision: CollisionChecker,
     pub(crate) seed: u64,
     /// The trial being played sample by sample ([`ilc_core::StreamingPlant`]).
-    pub(crate) stream: Option<Box<crate::stream::StreamState>>,
+    pub(crate) stream: Option<Box<crate::trial::TrialState>>,
 }
 
 impl GantryTauSim {
@@ -55,13 +53,6 @@ impl GantryTauSim {
         cfg.validate(std::path::Path::new("<in memory>"))?;
         let nominal = cfg.nominal_kinematics().expect("validated");
         let actual = cfg.true_kinematics().expect("validated");
-        let d = cfg.servo.delay_samples as i64;
-        let loops = cfg
-            .servo
-            .true_poles
-            .iter()
-            .map(|p| TransferOperator::new(&[1.0 - p], &[1.0, -p], -d).expect("validated pole"))
-            .collect();
         let ts = cfg.sample_time_s;
         let modes = cfg
             .modes
@@ -98,7 +89,6 @@ impl GantryTauSim {
             cfg,
             nominal,
             actual,
-            loops,
             modes,
             seed,
             stream: None,
@@ -320,142 +310,14 @@ impl Plant for GantryTauSim {
     fn run_trial(&mut self, cmd: &TrialCommand) -> Result<TrialData, PlantError> {
         let (tool, rm) = self.commanded(cmd)?;
         self.check_motion(&tool, &rm, cmd.injection)?;
-        let cfg = &self.cfg;
-        let ts = cfg.sample_time_s;
-        let n = cmd.reference.len();
-
-        let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(self.seed, cmd.iteration));
-        let mut gauss = move || -> f64 { StandardNormal.sample(&mut rng) };
-
-        // Servo loops from rest where the robot stands: the first sample of the reference path
-        // without the ILC input (an input at sample 0 acts through the loop, it cannot move the
-        // robot before the trial starts). Plus a slow non-repeatable disturbance:
-        // white noise through two first-order low-passes (a smooth drift whose acceleration is
-        // negligible next to the accelerometer noise), scaled to the configured σ and started
-        // in steady state by a warm-up.
-        let p = (-2.0 * PI * cfg.servo.disturbance_cutoff_hz * ts).exp();
-        let gain = cfg.servo.disturbance_std_rad / ((1.0 - p).powi(2) * (1.0 + p * p) / (1.0 - p * p).powi(3)).sqrt();
-        let warm_up = (5.0 / (1.0 - p)).ceil() as usize;
+        // The servo loops start from rest where the robot stands: the first sample of the
+        // reference path without the ILC input (an input at sample 0 acts through the loop, it
+        // cannot move the robot before the trial starts).
         let start = self.motor_reference(&cmd.reference.slice(0..1)?)?;
-        let mut theta = Vec::with_capacity(3);
-        for (c, op) in self.loops.iter().enumerate() {
-            let r = &rm.channels()[c].values;
-            let r0 = start.channels()[c].values[0];
-            let rel: Vec<f64> = r.iter().map(|v| v - r0).collect();
-            let mut th = op.apply(&rel);
-            let (mut d1, mut d2) = (0.0, 0.0);
-            for i in 0..warm_up + n {
-                d1 = p * d1 + gain * gauss();
-                d2 = p * d2 + (1.0 - p) * d1;
-                if i >= warm_up {
-                    th[i - warm_up] += r0 + d2;
-                }
-            }
-            theta.push(th);
-        }
-
-        // Rigid tool point from the true geometry, then the structural deflection.
-        let eta = cfg.gear_ratio_m_per_rad;
-        let mut rigid = Vec::with_capacity(n);
-        for (i, ((a, b), c)) in theta[0].iter().zip(&theta[1]).zip(&theta[2]).enumerate() {
-            let q = Vector3::new(*a, *b, *c) * eta;
-            let p = self.actual.forward3(&q).map_err(|e| PlantError::Aborted {
-                sample: i,
-                reason: e.to_string(),
-            })?;
-            rigid.push(p);
-        }
-        let rigid_acc: Vec<Vector3<f64>> = (0..n)
-            .map(|i| {
-                if i == 0 || i + 1 == n {
-                    Vector3::zeros()
-                } else {
-                    (rigid[i + 1] - 2.0 * rigid[i] + rigid[i - 1]) / (ts * ts)
-                }
-            })
-            .collect();
-        let mut z = rigid.clone();
-        let mut zdd = rigid_acc.clone();
-        for m in &self.modes {
-            let mut state = Vector2::zeros();
-            for i in 0..n {
-                let w = -m.gain * m.shape.dot(&rigid_acc[i]);
-                let eta_dd = w - 2.0 * m.zeta * m.omega * state.y - m.omega * m.omega * state.x;
-                z[i] += m.shape * state.x;
-                zdd[i] += m.shape * eta_dd;
-                state = m.phi * state + m.gamma * w;
-            }
-        }
-
-        // Sensors.
-        let quantum = 2.0 * PI / cfg.servo.encoder_counts_per_rev as f64;
-        let theta_meas: Vec<Vec<f64>> = theta
-            .iter()
-            .map(|th| th.iter().map(|v| (v / quantum).round() * quantum).collect())
-            .collect();
-        let acc = &cfg.accelerometer;
-        let (mut ax, mut ay, mut az) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
-        let g = &cfg.gauges;
-        let (mut gx, mut gy) = (Vec::with_capacity(n), Vec::with_capacity(n));
-        let (mut ycx, mut ycy, mut ycz) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
-        for i in 0..n {
-            let a = self.accel_rotation * (zdd[i] + Vector3::z() * acc.gravity) + Vector3::from(acc.bias);
-            ax.push(a.x + acc.noise_std * gauss());
-            ay.push(a.y + acc.noise_std * gauss());
-            az.push(a.z + acc.noise_std * gauss());
-            let half = g.range_m / 2.0;
-            let reading = |v: f64, c: f64, noise: f64| if (v - c).abs() <= half { v + noise } else { f64::NAN };
-            gx.push(reading(z[i].x, g.center[0], g.noise_std_m * gauss()));
-            gy.push(reading(z[i].y, g.center[1], g.noise_std_m * gauss()));
-            let qm = Vector3::new(theta_meas[0][i], theta_meas[1][i], theta_meas[2][i]) * eta;
-            let yc = self.nominal.forward3(&qm).map_err(|e| PlantError::Aborted {
-                sample: i,
-                reason: format!("kinematic estimate: {e}"),
-            })?;
-            ycx.push(yc.x);
-            ycy.push(yc.y);
-            ycz.push(yc.z);
-        }
-
-        let mut measured: Vec<Channel> = MOTOR_CHANNELS
-            .iter()
-            .zip(theta_meas)
-            .map(|(nm, v)| Channel::new(*nm, "rad", v))
-            .collect();
-        for (nm, v) in [("acc_x", ax), ("acc_y", ay), ("acc_z", az)] {
-            measured.push(Channel::new(nm, "m/s^2", v));
-        }
-        for (nm, v) in [
-            ("gauge_x", gx),
-            ("gauge_y", gy),
-            ("yc_x", ycx),
-            ("yc_y", ycy),
-            ("yc_z", ycz),
-        ] {
-            measured.push(Channel::new(nm, "m", v));
-        }
-        let mut truth: Vec<Channel> = ["x", "y", "z"]
-            .iter()
-            .enumerate()
-            .map(|(k, nm)| Channel::new(*nm, "m", z.iter().map(|p| p[k]).collect()))
-            .collect();
-        for (c, th) in theta.iter().enumerate() {
-            truth.push(Channel::new(
-                format!("q{}", c + 1),
-                "m",
-                th.iter().map(|v| v * eta).collect(),
-            ));
-        }
-        for (k, nm) in ["dx", "dy", "dz"].iter().enumerate() {
-            truth.push(Channel::new(
-                *nm,
-                "m",
-                z.iter().zip(&rigid).map(|(p, r)| p[k] - r[k]).collect(),
-            ));
-        }
-        Ok(TrialData::new(
-            Signals::new(ts, measured)?,
-            Some(Signals::new(ts, truth)?),
-        ))
+        let start = Vector3::from_fn(|c, _| start.channels()[c].values[0]);
+        let [a, b, c] = [0, 1, 2].map(|c| &rm.channels()[c].values);
+        let rm: Vec<Vector3<f64>> = (0..rm.len()).map(|i| Vector3::new(a[i], b[i], c[i])).collect();
+        // Checked as a whole above, so the per-sample check of a streamed trial is skipped.
+        self.play_checked(cmd.iteration, cmd.injection, start, &rm)
     }
 }

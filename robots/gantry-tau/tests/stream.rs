@@ -1,4 +1,5 @@
-//! Played sample by sample, the simulated Gantry-Tau gives the batch trial's samples.
+//! Played sample by sample (each sample checked on its own), the simulated Gantry-Tau gives the
+//! batch trial's samples (the whole path checked first), for both injection points.
 
 use gantry_tau::{GantryTauSim, MOTOR_CHANNELS, path};
 use ilc_core::*;
