@@ -1,10 +1,11 @@
 //! One 6 s trial (1500 samples, 6000 rapier substeps at 1 kHz) of the 10-segment flexible link
 //! on its default swing, and beside it the floor rapier itself sets: its forward kinematics and
 //! mass-matrix assembly for the same chain, 6000 times (once per substep, as its solver does).
+//! Then the same bar cut into 5 and 20 segments, for how the trial grows with the chain.
 //! Run: `cargo bench --bench flexible_link`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use flexible_link::{Chain, FlexibleLinkSim, path};
+use flexible_link::{Body, Chain, FlexibleLinkSim, path};
 use ilc::core::{InjectionPoint, Plant, TrialCommand};
 use rapier3d_f64::prelude::*;
 use std::hint::black_box;
@@ -49,15 +50,44 @@ fn multibody(chain: &Chain) -> (RigidBodySet, MultibodyJointSet, MultibodyJointH
     (bodies, joints, last.expect("a segment"))
 }
 
-fn bench(c: &mut Criterion) {
-    let mut sim = FlexibleLinkSim::default_robot(1);
+/// The shipped 1 m bar cut into `n` equal segments: each keeps the bar's mass per length and
+/// its section's inertia, and each flex joint the bar's bending stiffness, `EI / l`.
+fn cut(n: usize) -> Chain {
+    let mut chain = Chain::default_chain();
+    let segments = chain.segments();
+    let (mass, len) = (segments.iter().map(|b| b.mass).sum::<f64>(), chain.length());
+    let (l0, m0) = (segments[0].length, segments[0].mass);
+    // The section's own term of the segment inertia, izz − m l²/12, scales with the mass.
+    let section = (segments[0].izz - m0 * l0 * l0 / 12.0) / m0;
+    let ei = chain.settings.flex.stiffness_nm_per_rad * l0;
+    let template = segments[0].clone();
+    let (l, m) = (len / n as f64, mass / n as f64);
+    chain.bodies.truncate(1);
+    chain.bodies.extend((0..n).map(|i| Body {
+        name: format!("seg{}", i + 1),
+        mass: m,
+        com_x: l / 2.0,
+        izz: m * (l * l / 12.0 + section),
+        length: l,
+        ..template.clone()
+    }));
+    chain.settings.flex.stiffness_nm_per_rad = ei / l;
+    chain
+}
+
+fn trial(sim: &FlexibleLinkSim) -> TrialCommand {
     let r = path::default_path(sim.chain().length(), sim.chain().settings.sample_time_s);
-    let cmd = TrialCommand {
+    TrialCommand {
         iteration: 0,
         input: r.select(&["y"]).unwrap().zeros_like(),
         reference: r,
         injection: InjectionPoint::ToolReference,
-    };
+    }
+}
+
+fn bench(c: &mut Criterion) {
+    let mut sim = FlexibleLinkSim::default_robot(1);
+    let cmd = trial(&sim);
     let mut g = c.benchmark_group("flexible_link");
     g.sample_size(10);
     g.bench_function("trial_6s_10_segments", |b| {
@@ -75,6 +105,13 @@ fn bench(c: &mut Criterion) {
             }
         })
     });
+    for n in [5, 20] {
+        let mut sim = FlexibleLinkSim::new(cut(n), 1);
+        let cmd = trial(&sim);
+        g.bench_function(format!("trial_6s_{n}_segments"), |b| {
+            b.iter(|| black_box(sim.run_trial(&cmd).unwrap()))
+        });
+    }
     g.finish();
 }
 
