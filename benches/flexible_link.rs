@@ -50,28 +50,31 @@ fn multibody(chain: &Chain) -> (RigidBodySet, MultibodyJointSet, MultibodyJointH
     (bodies, joints, last.expect("a segment"))
 }
 
-/// The shipped 1 m bar cut into `n` equal segments: each keeps the bar's mass per length and
-/// its section's inertia, and each flex joint the bar's bending stiffness, `EI / l`.
+/// The shipped 1 m bar cut into `n` pieces with a hinge at the middle of each, laid out as the
+/// shipped URDF is (the root half piece on the hub, whose inertial is kept, then `n − 1` full
+/// segments and a half one); each piece keeps the bar's mass per length and section, and each
+/// hinge the bar's bending stiffness, `EI / l`.
 fn cut(n: usize) -> Chain {
     let mut chain = Chain::default_chain();
-    let segments = chain.segments();
-    let (mass, len) = (segments.iter().map(|b| b.mass).sum::<f64>(), chain.length());
-    let (l0, m0) = (segments[0].length, segments[0].mass);
-    // The section's own term of the segment inertia, izz − m l²/12, scales with the mass.
-    let section = (segments[0].izz - m0 * l0 * l0 / 12.0) / m0;
-    let ei = chain.settings.flex.stiffness_nm_per_rad * l0;
-    let template = segments[0].clone();
-    let (l, m) = (len / n as f64, mass / n as f64);
+    let full = chain.segments()[0].clone();
+    let ei = chain.settings.flex.stiffness_nm_per_rad * full.length;
+    // The section's own term of the segment inertia, izz − m l²/12, per mass.
+    let section = (full.izz - full.mass * full.length.powi(2) / 12.0) / full.mass;
+    let (mu, h) = (full.mass / full.length, chain.length() / n as f64);
     chain.bodies.truncate(1);
-    chain.bodies.extend((0..n).map(|i| Body {
-        name: format!("seg{}", i + 1),
-        mass: m,
-        com_x: l / 2.0,
-        izz: m * (l * l / 12.0 + section),
-        length: l,
-        ..template.clone()
+    chain.bodies[0].length = h / 2.0;
+    chain.bodies.extend((0..n).map(|i| {
+        let l = if i + 1 < n { h } else { h / 2.0 };
+        Body {
+            name: format!("seg{}", i + 1),
+            mass: mu * l,
+            com_x: l / 2.0,
+            izz: mu * l * (l * l / 12.0 + section),
+            length: l,
+            ..full.clone()
+        }
     }));
-    chain.settings.flex.stiffness_nm_per_rad = ei / l;
+    chain.settings.flex.stiffness_nm_per_rad = ei / h;
     chain
 }
 

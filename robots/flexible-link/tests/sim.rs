@@ -54,17 +54,20 @@ fn first_bending_mode_matches_the_lumped_model_and_the_beam() {
     let flex: Vec<f64> = ring.iter().map(|r| r.flex_rad).collect();
     let f_sim = crossing_frequency(&flex, chain.settings.sample_time_s);
     let f_lumped = lumped_first_mode(&chain);
-    // Euler–Bernoulli cantilever: f1 = 1.875² / (2π) √(EI / (m L³)), EI = k l.
+    // Euler–Bernoulli cantilever: f1 = 1.875² / (2π) √(EI / (μ L⁴)), EI = k l, μ the bar's mass
+    // per length (the segments'; the root piece clamped to the hub has the same).
     let l = chain.segments()[0].length;
-    let mass: f64 = chain.segments().iter().map(|b| b.mass).sum();
+    let mu =
+        chain.segments().iter().map(|b| b.mass).sum::<f64>() / chain.segments().iter().map(|b| b.length).sum::<f64>();
     let ei = chain.settings.flex.stiffness_nm_per_rad * l;
-    let f_beam = 1.875f64.powi(2) / (2.0 * std::f64::consts::PI) * (ei / (mass * chain.length().powi(3))).sqrt();
+    let f_beam = 1.875f64.powi(2) / (2.0 * std::f64::consts::PI) * (ei / (mu * chain.length().powi(4))).sqrt();
     assert!(
-        (f_sim - f_lumped).abs() < 0.1 * f_lumped,
+        (f_sim - f_lumped).abs() < 0.02 * f_lumped,
         "simulated {f_sim} Hz vs lumped {f_lumped} Hz"
     );
+    // Hinges at the middles of the bar's pieces: second order in the piece length.
     assert!(
-        (f_lumped - f_beam).abs() < 0.15 * f_beam,
+        (f_lumped - f_beam).abs() < 0.02 * f_beam,
         "lumped {f_lumped} Hz vs beam {f_beam} Hz"
     );
     assert!((5.0..15.0).contains(&f_sim), "first mode {f_sim} Hz");
@@ -207,4 +210,51 @@ fn hub_loop_is_the_pd_law_a_rigid_arm_step_matches_the_second_order_response() {
         "hub off the PD response by {worst} rad of a {step} rad step"
     );
     assert!((hub[n - 1] - step).abs() < 1e-4 * step, "settles at {} rad", hub[n - 1]);
+}
+
+#[test]
+fn gravity_in_the_plane_sags_the_arm_as_the_lumped_statics_and_the_cantilever_say() {
+    // The arm vertical-plane mounted (gravity along −y), the hub held stiffly at 0: once the
+    // ring settles, each flex joint carries the moment of the segments beyond it, θj = Mj / k,
+    // and the tip sags by Σ θj (L − xj). The Euler–Bernoulli cantilever under its own weight
+    // sags w L⁴ / (8 EI).
+    let mut chain = Chain::default_chain();
+    chain.settings.gravity = [0.0, -9.81, 0.0];
+    chain.settings.motor.kp_nm_per_rad = 1e6;
+    chain.settings.motor.kd_nms_per_rad = 1e3;
+    let (k, g) = (chain.settings.flex.stiffness_nm_per_rad, 9.81);
+    let segs = chain.segments().to_vec();
+    // Hinge positions along the bar: the first where the hub's clamped root piece ends.
+    let joints: Vec<f64> = segs
+        .iter()
+        .scan(chain.bodies[0].length, |x, b| {
+            let at = *x;
+            *x += b.length;
+            Some(at)
+        })
+        .collect();
+    let len = chain.length();
+    let lumped: f64 = (0..segs.len())
+        .map(|j| {
+            let moment: f64 = (j..segs.len())
+                .map(|i| segs[i].mass * g * (joints[i] + segs[i].com_x - joints[j]))
+                .sum();
+            moment / k * (len - joints[j])
+        })
+        .sum();
+    let mu = segs.iter().map(|b| b.mass).sum::<f64>() / segs.iter().map(|b| b.length).sum::<f64>();
+    let ei = k * segs[0].length;
+    let beam = mu * g * len.powi(4) / (8.0 * ei);
+    let ring = FlexibleLinkSim::new(chain, 1).ring_down(Hub::Controlled, 0.0, 2500, false);
+    // The mean over the last second averages out what is left of the first mode's ring.
+    let tail = &ring[2250..];
+    let sag = -tail.iter().map(|r| r.tip_y_m).sum::<f64>() / tail.len() as f64;
+    assert!(
+        (sag - lumped).abs() < 0.01 * lumped,
+        "sag {sag} m vs lumped statics {lumped} m"
+    );
+    assert!(
+        (lumped - beam).abs() < 0.02 * beam,
+        "lumped {lumped} m vs cantilever {beam} m"
+    );
 }
