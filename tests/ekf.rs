@@ -197,6 +197,12 @@ fn ekf_handles_nan_bursts_and_refuses_bad_setups() {
         ..EkfParams::default()
     };
     assert!(KinematicEkf::new(arm.clone(), ch(3), [None; 3], bad, true).is_err());
+    let bad = EkfParams {
+        constraint_std_m: 0.0,
+        ..EkfParams::default()
+    };
+    let e = KinematicEkf::new(arm.clone(), ch(3), [None; 3], bad, true).unwrap_err();
+    assert!(e.to_string().contains("constraint_std_m"), "{e}");
     // A missing channel is named.
     let e = arm_ekf(&arm, true).estimate(&c, &measured.select(&["q1", "q2", "acc_x"]).unwrap());
     assert!(e.unwrap_err().to_string().contains("q3"));

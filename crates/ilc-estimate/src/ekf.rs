@@ -44,6 +44,10 @@ pub struct EkfParams {
     /// Standard deviation of a joint measurement in joint units (m or rad). It mostly stands
     /// for what the rigid model does not explain (deflection, calibration): a tuning knob.
     pub joint_std: f64,
+    /// For a robot with fewer than 3 joints: how far (m) the tool may be off the set its rigid
+    /// chain can reach, along the directions no joint moves it (a 1-joint arm's tip stays on
+    /// its circle: the arm bends sideways, it hardly shortens). Unused with 3 or more joints.
+    pub constraint_std_m: f64,
 }
 
 impl Default for EkfParams {
@@ -51,6 +55,7 @@ impl Default for EkfParams {
         Self {
             axis: ToolKalmanParams::default(),
             joint_std: 1e-4,
+            constraint_std_m: 1e-4,
         }
     }
 }
@@ -63,7 +68,10 @@ impl Default for EkfParams {
 /// Measurements: the joints, `q = IK(p)` — nonlinear, linearised at the state after that
 /// sample's accelerometer update, with
 /// `∂IK/∂p = J⁻¹` from [`Kinematics::jacobian`] (central finite differences of `inverse` when
-/// the robot is not 3-jointed) — and the accelerometer, linear as in [`ToolKalman`]. The prior
+/// the robot is not 3-jointed) — and the accelerometer, linear as in [`ToolKalman`]. A robot
+/// with fewer than 3 joints cannot say where the tool is along the directions its joints do not
+/// move it; there the rigid chain's own constraint, `p − FK(IK(p)) = 0` with
+/// [`EkfParams::constraint_std_m`], is a pseudo-measurement at every sample. The prior
 /// starts at `FK(q₀)`. Updates are sequential scalar Joseph-form steps with the innovation of
 /// the linearised model, so the covariance stays symmetric PSD; NaN samples are skipped. The
 /// smoother is exact for the linear dynamics given the filter's linearisation points.
@@ -100,11 +108,15 @@ impl<K: Kinematics> KinematicEkf<K> {
                 "EKF: joint `{name}` scale {s} must be finite and non-zero"
             )));
         }
-        if !(params.joint_std.is_finite() && params.joint_std > 0.0) {
-            return Err(EstimateError::Failed(format!(
-                "EKF parameter `joint_std` = {} must be positive",
-                params.joint_std
-            )));
+        for (name, v) in [
+            ("joint_std", params.joint_std),
+            ("constraint_std_m", params.constraint_std_m),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(EstimateError::Failed(format!(
+                    "EKF parameter `{name}` = {v} must be positive"
+                )));
+            }
         }
         // Validates the axis parameters the same way as the linear estimator.
         ToolKalman::rigid(Vec::new(), params.axis)?;
@@ -217,6 +229,7 @@ impl<K: Kinematics> Estimator for KinematicEkf<K> {
         }
         let mut p = p0;
         let (r_joint, r_acc) = (self.params.joint_std.powi(2), self.params.axis.accel_std.powi(2));
+        let r_constraint = self.params.constraint_std_m.powi(2);
         let (mut priors, mut posts) = (Vec::with_capacity(len), Vec::with_capacity(len));
         for k in 0..len {
             if k > 0 {
@@ -234,13 +247,34 @@ impl<K: Kinematics> Estimator for KinematicEkf<K> {
                 }
             }
             let qk = q_at(k);
-            if qk.iter().any(|v| v.is_finite()) {
+            let underactuated = qk.len() < 3;
+            if underactuated || qk.iter().any(|v| v.is_finite()) {
                 // Linearise at the prior; each scalar step uses the linearised innovation, so the
                 // sequence equals one batch update.
                 let lin = x;
                 let pr = Vector3::new(lin[0], lin[6], lin[12]);
                 let q_pred = self.kinematics.inverse(&pr).map_err(|e| failed(k, e.to_string()))?;
                 let d = self.inverse_jacobian(&pr, &q_pred).map_err(|e| failed(k, e))?;
+                if underactuated {
+                    // c(p) = p − FK(IK(p)), ∂c/∂p = I − J ∂IK/∂p: a projector on the directions
+                    // the joints cannot move the tool along, whose rows together carry each
+                    // such direction once.
+                    let reach = self.kinematics.forward(&q_pred).map_err(|e| failed(k, e.to_string()))?;
+                    let j = self
+                        .kinematics
+                        .jacobian(&q_pred)
+                        .map_err(|e| failed(k, e.to_string()))?;
+                    let dc = Matrix3::identity() - Matrix3::from_fn(|r, c| (j.row(r) * d.column(c))[0]);
+                    let c = pr - reach;
+                    for row in 0..3 {
+                        let mut h = State::zeros();
+                        for a in 0..3 {
+                            h[6 * a] = dc[(row, a)];
+                        }
+                        let nu = -c[row] - h.dot(&(x - lin));
+                        scalar_update(&mut x, &mut p, &h, nu, r_constraint);
+                    }
+                }
                 for j in 0..qk.len() {
                     if !qk[j].is_finite() {
                         continue;
