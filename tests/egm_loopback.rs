@@ -37,6 +37,15 @@ fn over_egm(setup: &Setup, plant: &mut EgmPlant, out: &Path, resume: bool) -> Re
     run_case_on(&spec(), setup, plant, Some(&mut design), "egm", out, resume, &mut ())
 }
 
+/// The true tool error of each iteration of `run`, mean of X and Y, % of k = 0.
+fn true_error_per_iteration(run: &CaseRun) -> Vec<f64> {
+    run.result
+        .records
+        .iter()
+        .map(|r| mean_xy(&r.tool_error_percent))
+        .collect()
+}
+
 fn mean_xy(m: &PerChannel) -> f64 {
     (m["x"] + m["y"]) / 2.0
 }
@@ -72,18 +81,8 @@ fn ilc_over_egm_reaches_the_in_process_error_reduction() {
         0.004,
     );
     assert_eq!(filled, ITERATIONS + 1, "every trial matched to its controller session");
-    let local_true: Vec<f64> = reference
-        .result
-        .records
-        .iter()
-        .map(|r| mean_xy(&r.tool_error_percent))
-        .collect();
-    let net_true: Vec<f64> = over
-        .result
-        .records
-        .iter()
-        .map(|r| mean_xy(&r.tool_error_percent))
-        .collect();
+    let local_true = true_error_per_iteration(&reference);
+    let net_true = true_error_per_iteration(&over);
     println!("true tool error %: in-process {local_true:.2?}, over EGM {net_true:.2?}");
     for r in &over.result.records {
         println!("k {}: {:?}", r.k, r.plant);

@@ -122,50 +122,7 @@ enum Command {
     #[command(
         after_help = "Example:\n  ilc serve --egm --to 127.0.0.1:6510 --sensor-stream 127.0.0.1:6511 --loss 0.02\n\nIt binds 127.0.0.1 unless --bind names another address and --allow-remote is given."
     )]
-    Serve {
-        /// Serve EGM (the only protocol).
-        #[arg(long, required = true)]
-        egm: bool,
-        /// The adapter's EGM address.
-        #[arg(long, default_value = "127.0.0.1:6510")]
-        to: std::net::SocketAddr,
-        /// Where to stream the accelerometer and gauges.
-        #[arg(long)]
-        sensor_stream: Option<std::net::SocketAddr>,
-        /// Address to send from.
-        #[arg(long, default_value = "127.0.0.1:0")]
-        bind: std::net::SocketAddr,
-        /// Allow binding a non-loopback address.
-        #[arg(long)]
-        allow_remote: bool,
-        /// EGMRunJoint (motor references, case 1) instead of EGMRunPose.
-        #[arg(long)]
-        joint: bool,
-        /// Seed of the robot's noise and of the faults.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Stop after this many sessions.
-        #[arg(long)]
-        sessions: Option<usize>,
-        /// Probability of losing a message, each way.
-        #[arg(long, default_value_t = 0.0)]
-        loss: f64,
-        /// Extra latency of every controller message, ms.
-        #[arg(long, default_value_t = 0.0)]
-        delay_ms: f64,
-        /// Probability of sending a message twice.
-        #[arg(long, default_value_t = 0.0)]
-        duplicate: f64,
-        /// Probability of a message overtaken by the next.
-        #[arg(long, default_value_t = 0.0)]
-        reorder: f64,
-        /// Probability of a garbage datagram next to a message.
-        #[arg(long, default_value_t = 0.0)]
-        malformed: f64,
-        /// Drop the link: SESSION:CYCLE:SECONDS.
-        #[arg(long, value_parser = serve::parse_disconnect)]
-        disconnect: Option<ilc_egm::Disconnect>,
-    },
+    Serve(serve::Serve),
     /// Re-render the plots (SVG, PNG) and the summary of a finished run.
     #[command(after_help = "Example:\n  ilc report /tmp/case2")]
     Report {
@@ -234,38 +191,7 @@ fn dispatch(command: Command) -> Result<ExitCode, Failure> {
             out,
         } => ident(&case, &estimator, seed, &out),
         Command::Report { dir } => report(&dir),
-        Command::Serve {
-            egm: _,
-            to,
-            sensor_stream,
-            bind,
-            allow_remote,
-            joint,
-            seed,
-            sessions,
-            loss,
-            delay_ms,
-            duplicate,
-            reorder,
-            malformed,
-            disconnect,
-        } => serve::serve(serve::Serve {
-            to,
-            sensor_stream,
-            bind,
-            allow_remote,
-            joint,
-            seed,
-            sessions,
-            faults: ilc_egm::Faults {
-                loss,
-                delay_ms,
-                duplicate,
-                reorder,
-                malformed,
-                disconnect,
-            },
-        }),
+        Command::Serve(args) => serve::serve(args),
         Command::Step {
             experiment,
             state,

@@ -11,15 +11,50 @@ use std::sync::Mutex;
 use std::sync::atomic::AtomicBool;
 
 /// What `ilc serve` was asked for.
+#[derive(clap::Args)]
 pub struct Serve {
+    /// Serve EGM (the only protocol).
+    #[arg(long, required = true)]
+    pub egm: bool,
+    /// The adapter's EGM address.
+    #[arg(long, default_value = "127.0.0.1:6510")]
     pub to: SocketAddr,
+    /// Where to stream the accelerometer and gauges.
+    #[arg(long)]
     pub sensor_stream: Option<SocketAddr>,
+    /// Address to send from.
+    #[arg(long, default_value = "127.0.0.1:0")]
     pub bind: SocketAddr,
+    /// Allow binding a non-loopback address.
+    #[arg(long)]
     pub allow_remote: bool,
+    /// EGMRunJoint (motor references, case 1) instead of EGMRunPose.
+    #[arg(long)]
     pub joint: bool,
+    /// Seed of the robot's noise and of the faults.
+    #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Stop after this many sessions.
+    #[arg(long)]
     pub sessions: Option<usize>,
-    pub faults: Faults,
+    /// Probability of losing a message, each way.
+    #[arg(long, default_value_t = 0.0)]
+    pub loss: f64,
+    /// Extra latency of every controller message, ms.
+    #[arg(long, default_value_t = 0.0)]
+    pub delay_ms: f64,
+    /// Probability of sending a message twice.
+    #[arg(long, default_value_t = 0.0)]
+    pub duplicate: f64,
+    /// Probability of a message overtaken by the next.
+    #[arg(long, default_value_t = 0.0)]
+    pub reorder: f64,
+    /// Probability of a garbage datagram next to a message.
+    #[arg(long, default_value_t = 0.0)]
+    pub malformed: f64,
+    /// Drop the link: SESSION:CYCLE:SECONDS.
+    #[arg(long, value_parser = parse_disconnect)]
+    pub disconnect: Option<Disconnect>,
 }
 
 /// Parses `SESSION:CYCLE:SECONDS`.
@@ -49,7 +84,14 @@ pub fn serve(s: Serve) -> Result<ExitCode, Box<dyn std::error::Error>> {
     cfg.allow_remote = s.allow_remote;
     cfg.sensor_stream = s.sensor_stream;
     cfg.max_sessions = s.sessions;
-    cfg.faults = s.faults;
+    cfg.faults = Faults {
+        loss: s.loss,
+        delay_ms: s.delay_ms,
+        duplicate: s.duplicate,
+        reorder: s.reorder,
+        malformed: s.malformed,
+        disconnect: s.disconnect,
+    };
     cfg.seed = s.seed;
     let controller = SimController::new(model, cfg)?;
     println!(
@@ -66,7 +108,8 @@ pub fn serve(s: Serve) -> Result<ExitCode, Box<dyn std::error::Error>> {
         let mut shown = 0;
         while !server.is_finished() {
             std::thread::sleep(std::time::Duration::from_millis(100));
-            let t = truth.lock().map(|t| t.clone()).unwrap_or_default();
+            // Printed under the lock: the controller takes it only once per session.
+            let Ok(t) = truth.lock() else { break };
             for session in &t[shown..] {
                 println!(
                     "session {}: {} cycles, {}, {} cycles without a reply",

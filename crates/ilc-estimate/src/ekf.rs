@@ -130,11 +130,25 @@ impl<K: Kinematics> KinematicEkf<K> {
         })
     }
 
+    /// The rigid chain's Jacobian at `q`, checked to be 3 × joints.
+    fn jacobian(&self, q: &DVector<f64>) -> Result<nalgebra::DMatrix<f64>, String> {
+        let j = self.kinematics.jacobian(q).map_err(|e| e.to_string())?;
+        if j.shape() != (3, q.len()) {
+            return Err(format!(
+                "the Jacobian is {} x {}, not 3 x {} (joints)",
+                j.nrows(),
+                j.ncols(),
+                q.len()
+            ));
+        }
+        Ok(j)
+    }
+
     /// `∂q/∂p` at the tool point `p` (joints × 3).
     fn inverse_jacobian(&self, p: &Vector3<f64>, q: &DVector<f64>) -> Result<nalgebra::DMatrix<f64>, String> {
         let n = q.len();
         if n == 3 {
-            let j = self.kinematics.jacobian(q).map_err(|e| e.to_string())?;
+            let j = self.jacobian(q)?;
             let j3 = Matrix3::from_fn(|r, c| j[(r, c)]);
             let inv = j3.try_inverse().ok_or("singular Jacobian")?;
             return Ok(nalgebra::DMatrix::from_fn(3, 3, |r, c| inv[(r, c)]));
@@ -260,11 +274,8 @@ impl<K: Kinematics> Estimator for KinematicEkf<K> {
                     // the joints cannot move the tool along, whose rows together carry each
                     // such direction once.
                     let reach = self.kinematics.forward(&q_pred).map_err(|e| failed(k, e.to_string()))?;
-                    let j = self
-                        .kinematics
-                        .jacobian(&q_pred)
-                        .map_err(|e| failed(k, e.to_string()))?;
-                    let dc = Matrix3::identity() - Matrix3::from_fn(|r, c| (j.row(r) * d.column(c))[0]);
+                    let jd = self.jacobian(&q_pred).map_err(|e| failed(k, e))? * &d;
+                    let dc = Matrix3::identity() - Matrix3::from_fn(|r, c| jd[(r, c)]);
                     let c = pr - reach;
                     for row in 0..3 {
                         let mut h = State::zeros();
