@@ -77,6 +77,9 @@ pub struct Body {
     pub length: f64,
     /// Joint damping from `<dynamics damping>`, N·m·s/rad (on the hub, added to the loop's `kd`).
     pub damping: f64,
+    /// Joint range `(lower, upper)` from `<limit>`, rad; unbounded for a continuous joint. The
+    /// hub's bounds its commands, a flex joint's how far a segment may bend.
+    pub limits_rad: (f64, f64),
 }
 
 /// The validated chain: hub, then the flexible segments, all turning about z, straight along x.
@@ -232,6 +235,16 @@ impl Chain {
                     format!("segment length {length} m (the next joint's origin x) must be positive"),
                 ));
             }
+            let limits_rad = match j.joint_type {
+                urdf_rs::JointType::Continuous => (f64::NEG_INFINITY, f64::INFINITY),
+                _ => (j.limit.lower, j.limit.upper),
+            };
+            if limits_rad.0.is_nan() || limits_rad.1.is_nan() || limits_rad.0 >= limits_rad.1 {
+                return Err(bad(
+                    format!("joint {}.limit", j.name),
+                    format!("lower {} must be below upper {} (rad)", limits_rad.0, limits_rad.1),
+                ));
+            }
             bodies.push(Body {
                 name: l.name.clone(),
                 mass,
@@ -239,6 +252,7 @@ impl Chain {
                 izz,
                 length,
                 damping: j.dynamics.as_ref().map_or(0.0, |d| d.damping),
+                limits_rad,
             });
         }
         Ok(Self { bodies, settings: s })

@@ -302,7 +302,17 @@ impl FlexibleLinkSim {
             let u = cmd.input.get("theta_m")?;
             hub.iter_mut().zip(u).for_each(|(h, u)| *h += u);
         }
-        // The joint limit of the motor in the URDF is ±π; refuse commands that jump.
+        let motor = &self.chain.bodies[0];
+        let (lower, upper) = motor.limits_rad;
+        if let Some(i) = hub.iter().position(|h| !(lower..=upper).contains(h)) {
+            return Err(PlantError::Refused {
+                sample: i,
+                reason: format!(
+                    "hub command {:.3} rad outside the motor joint's limits [{lower}, {upper}] rad (URDF, link {})",
+                    hub[i], motor.name
+                ),
+            });
+        }
         if let Some(i) = (1..hub.len()).find(|&i| (hub[i] - hub[i - 1]).abs() > 0.5) {
             return Err(PlantError::Refused {
                 sample: i,
@@ -358,6 +368,21 @@ impl Plant for FlexibleLinkSim {
                 return Err(PlantError::Aborted {
                     sample: i,
                     reason: "the simulation became non-finite".into(),
+                });
+            }
+            if let Some((j, b)) = self.chain.segments().iter().enumerate().find(|(j, b)| {
+                let bend = w.angle(j + 1);
+                !(b.limits_rad.0..=b.limits_rad.1).contains(&bend)
+            }) {
+                return Err(PlantError::Aborted {
+                    sample: i,
+                    reason: format!(
+                        "segment {} bent {:.3} rad, past its joint's limits [{}, {}] rad (URDF)",
+                        b.name,
+                        w.angle(j + 1),
+                        b.limits_rad.0,
+                        b.limits_rad.1
+                    ),
                 });
             }
             let theta_m = (theta / quantum).round() * quantum;

@@ -1,10 +1,12 @@
 //! The simulated flexible link: its first bending mode matches the lumped model's eigenvalue,
 //! it gains no energy and keeps its angular momentum with the motor off and no damping, the hub
 //! loop answers a step as the PD law's closed form, the same seed gives the same trial, bad
-//! URDFs are refused with the field named, and the kinematics agree with finite differences.
+//! URDFs are refused with the field named, commands past the URDF's limits are refused and a
+//! segment bent past its limits aborts the trial, and the kinematics agree with finite
+//! differences.
 
 use flexible_link::*;
-use ilc_core::{InjectionPoint, Kinematics, Plant, TrialCommand};
+use ilc_core::{InjectionPoint, Kinematics, Plant, PlantError, TrialCommand};
 use nalgebra::{DMatrix, DVector, Vector3};
 use std::path::Path;
 
@@ -142,7 +144,61 @@ fn bad_urdfs_are_refused_naming_the_field() {
         "<axis xyz=\"1 0 0\"/>\n    <limit lower=\"-0.5\"",
     ));
     assert!(e.contains("axis"), "{e}");
+    let e = err(DEFAULT_URDF.replacen("lower=\"-3.14\" upper=\"3.14\"", "lower=\"1\" upper=\"-1\"", 1));
+    assert!(e.contains("motor.limit") && e.contains("below"), "{e}");
     assert!(err("<robot name=\"x\"><link".into()).contains("syntax"));
+}
+
+/// The default swing as a command with a zero input, its hub angle scaled by `gain` at sample
+/// `from` on (a jump there when `gain` is not 1).
+fn swing_command(sim: &FlexibleLinkSim, gain: f64, from: usize) -> TrialCommand {
+    let mut r = path::swing(sim.chain().length(), 0.3, 0.6, 6.0, sim.chain().settings.sample_time_s).unwrap();
+    let (x, y) = (r.get("x").unwrap().to_vec(), r.get("y").unwrap().to_vec());
+    let l = sim.chain().length();
+    for (i, (x, y)) in x.iter().zip(&y).enumerate().skip(from) {
+        let a = gain * y.atan2(*x);
+        r.get_mut("x").unwrap()[i] = l * a.cos();
+        r.get_mut("y").unwrap()[i] = l * a.sin();
+    }
+    TrialCommand {
+        iteration: 0,
+        input: r.select(&["y"]).unwrap().zeros_like(),
+        reference: r,
+        injection: InjectionPoint::ToolReference,
+    }
+}
+
+#[test]
+fn commands_past_the_urdf_limits_or_jumping_are_refused_and_overbending_aborts() {
+    let mut narrow = Chain::default_chain();
+    narrow.bodies[0].limits_rad = (-0.2, 0.2);
+    let mut sim = FlexibleLinkSim::new(narrow, 1);
+    match sim.run_trial(&swing_command(&sim, 1.0, 0)) {
+        Err(PlantError::Refused { sample, reason }) => {
+            assert!(reason.contains("limits") && reason.contains("hub"), "{reason}");
+            assert!(sample > 0, "the path starts inside the limits");
+        }
+        other => panic!("expected a refusal, got {other:?}"),
+    }
+
+    let mut sim = FlexibleLinkSim::default_robot(1);
+    // At 1 s the hub is at 0.28 rad: mirroring the path from there jumps it by 0.56 rad, more
+    // than the 0.5 rad one sample may move it.
+    match sim.run_trial(&swing_command(&sim, -1.0, 250)) {
+        Err(PlantError::Refused { sample, reason }) => {
+            assert_eq!(sample, 250, "{reason}");
+            assert!(reason.contains("jumps"), "{reason}");
+        }
+        other => panic!("expected a refusal, got {other:?}"),
+    }
+
+    let mut stiff_limits = Chain::default_chain();
+    stiff_limits.bodies[3].limits_rad = (-1e-4, 1e-4);
+    let mut sim = FlexibleLinkSim::new(stiff_limits, 1);
+    match sim.run_trial(&swing_command(&sim, 1.0, 0)) {
+        Err(PlantError::Aborted { reason, .. }) => assert!(reason.contains("seg3 bent"), "{reason}"),
+        other => panic!("expected an abort, got {other:?}"),
+    }
 }
 
 #[test]
