@@ -284,24 +284,24 @@ impl FlexibleLinkSim {
         out
     }
 
-    /// The hub angle commanded at each sample (rad).
+    /// The hub angle commanded at each sample (rad), of a command [`TrialCommand::check_for`]
+    /// has passed.
     fn hub_command(&self, cmd: &TrialCommand) -> Result<Vec<f64>, PlantError> {
-        cmd.reference.check_same_timing(&cmd.input)?;
-        cmd.reference.check_finite()?;
-        cmd.input.check_finite()?;
-        let mut tool = cmd.reference.clone();
-        if cmd.injection == InjectionPoint::ToolReference {
-            for c in cmd.input.channels() {
-                let dst = tool.get_mut(&c.name)?;
-                dst.iter_mut().zip(&c.values).for_each(|(d, u)| *d += u);
+        let hub_of = |tool: &Signals| -> Result<Vec<f64>, PlantError> {
+            let (x, y) = (tool.get("x")?, tool.get("y")?);
+            Ok(x.iter().zip(y).map(|(x, y)| y.atan2(*x)).collect())
+        };
+        let hub = match cmd.injection {
+            InjectionPoint::ToolReference => hub_of(&cmd.play(None)?)?,
+            // The motor reference rm is the rigid inverse of the tool reference.
+            InjectionPoint::MotorReference => {
+                let rm = Signals::new(
+                    cmd.reference.sample_time_s(),
+                    vec![Channel::new("theta_m", "rad", hub_of(&cmd.reference)?)],
+                )?;
+                cmd.play(Some(&rm))?.get("theta_m")?.to_vec()
             }
-        }
-        let (x, y) = (tool.get("x")?, tool.get("y")?);
-        let mut hub: Vec<f64> = x.iter().zip(y).map(|(x, y)| y.atan2(*x)).collect();
-        if cmd.injection == InjectionPoint::MotorReference {
-            let u = cmd.input.get("theta_m")?;
-            hub.iter_mut().zip(u).for_each(|(h, u)| *h += u);
-        }
+        };
         let motor = &self.chain.bodies[0];
         let (lower, upper) = motor.limits_rad;
         if let Some(i) = hub.iter().position(|h| !(lower..=upper).contains(h)) {
