@@ -1,6 +1,6 @@
 //! Zero-phase filtering cost: the paper's Q (2nd-order Butterworth, 10 Hz, 250 Hz sampling)
 //! over one 1500-sample trial, for 1 and 6 channels. Compare with SciPy's `filtfilt`
-//! (`../shared/bench/peers.py`). Run: `cargo bench --bench dsp`.
+//! (`benches/peers.py`). Run: `cargo bench --bench dsp`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use ilc::dsp::{BandType, Padding, TransferOperator, ZeroPhase};

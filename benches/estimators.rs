@@ -2,7 +2,7 @@
 //! (3 states, 2 measurements), the complementary filter over 2 axes, and on a simulated
 //! Gantry-Tau default-path trial the tool RTS smoother (2 axes × 6 states) and the extended
 //! Kalman filter / smoother through the kinematics (18 states). Compare with filterpy and
-//! pykalman (`../shared/bench/peers.py`). Run: `cargo bench --bench estimators`.
+//! pykalman (`benches/peers.py`). Run: `cargo bench --bench estimators`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use ilc::core::{Channel, Estimator, InjectionPoint, Signals, TrialCommand};

@@ -1,6 +1,6 @@
 //! Norm-optimal ILC over N = 1500 and 3000 samples: the one-time cost (lifted model, `TᵀT`,
 //! Cholesky) and the Cholesky alone (compare with LAPACK's `cho_factor` timed by
-//! `../shared/bench/peers.py`), one O(N²) update, and the whole paper case 2 on the simulated
+//! `benches/peers.py`), one O(N²) update, and the whole paper case 2 on the simulated
 //! Gantry-Tau (PRBS identification, design, 11 trials with estimation and learning).
 //! Run: `cargo bench --bench learning`.
 

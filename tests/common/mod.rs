@@ -4,13 +4,13 @@
 use serde_json::Value;
 use std::path::PathBuf;
 
-/// Directory of the reference vectors: `$ILC_TESTDATA`, else `../shared/testdata` beside the
-/// repository (where CI and every developer machine have it).
+/// Directory of the reference vectors: `$ILC_TESTDATA`, else the repository's own `testdata/`
+/// (see its README for how each file was computed).
 pub fn testdata_dir() -> PathBuf {
     if let Ok(dir) = std::env::var("ILC_TESTDATA") {
         return PathBuf::from(dir);
     }
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/testdata")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("testdata")
 }
 
 /// Parses one reference file; panics with the path if it is missing (a test must not skip).
