@@ -69,9 +69,10 @@ fn bench(c: &mut Criterion) {
 }
 
 fn bench_gantry(c: &mut Criterion) {
-    use gantry_tau::{GantryTauSim, cases, path};
+    use gantry_tau::{GantryTauSim, path};
     use ilc::core::Plant;
     let robot = GantryTauSim::default_robot(1);
+    let model = gantry_tau::GantryTau::shipped();
     let r = path::default_path();
     let cmd = TrialCommand {
         iteration: 0,
@@ -82,15 +83,15 @@ fn bench_gantry(c: &mut Criterion) {
     let data = robot.clone().run_trial(&cmd).unwrap();
     let mut g = c.benchmark_group("gantry_tau_trial");
     g.sample_size(20);
-    let mut rts = ilc::estimate::ToolKalman::new(cases::rts_axes(), Default::default()).unwrap();
+    let mut rts = ilc::experiment::tool_kalman(&model, true).unwrap();
     g.bench_function("tool_rts_2x6", |b| {
         b.iter(|| rts.estimate(&cmd, black_box(&data.measured)).unwrap())
     });
-    let mut ekf = cases::ekf(&robot, false).unwrap();
+    let mut ekf = ilc::experiment::ekf(&model, false).unwrap();
     g.bench_function("ekf_18", |b| {
         b.iter(|| ekf.estimate(&cmd, black_box(&data.measured)).unwrap())
     });
-    let mut eks = cases::ekf(&robot, true).unwrap();
+    let mut eks = ilc::experiment::ekf(&model, true).unwrap();
     g.bench_function("eks_18", |b| {
         b.iter(|| eks.estimate(&cmd, black_box(&data.measured)).unwrap())
     });

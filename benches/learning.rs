@@ -6,7 +6,7 @@
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use faer::{Mat, Side};
-use gantry_tau::cases::{Case, CaseSpec, run_case};
+use gantry_tau::cases::{CASE2, run_case, shipped};
 use ilc::core::{Channel, LearningFilter, Signals};
 use ilc::dsp::{TransferOperator, lifted_matrix};
 use ilc::learn::{NormOptimal, NormOptimalWeights};
@@ -55,11 +55,11 @@ fn bench_norm_optimal(c: &mut Criterion) {
 
 fn bench_case2(c: &mut Criterion) {
     let dir = tempfile::tempdir().unwrap();
-    let spec = CaseSpec::shipped(Case::Case2, 1);
+    let spec = shipped(CASE2, 1);
     let mut g = c.benchmark_group("gantry_tau_case2");
     g.sample_size(10);
     g.bench_function("full_run", |b| {
-        b.iter(|| black_box(run_case(&spec, dir.path(), false).unwrap()))
+        b.iter(|| black_box(run_case(&spec, dir.path(), Default::default()).unwrap()))
     });
     g.finish();
 }

@@ -2,12 +2,12 @@
 //! `yc` alone, the complementary filter (eq. 10, cutoff tuned on a separate trial), the Kalman
 //! filter and RTS smoother, and the EKF / EKS through the kinematics — RMS and max error per axis
 //! against the truth over seeds N, N+1, N+2, and runtime per trial. Same code path as
-//! `ilc compare-estimators` (`gantry_tau::compare`).
+//! `ilc compare-estimators` (`ilc::experiment::compare_estimators`, for any robot).
 //!
 //! `cargo run --release --example compare_estimators -- --out out/estimators --seed 1`
 
-use gantry_tau::cases::Setup;
-use gantry_tau::compare::{compare_estimators, table};
+use gantry_tau::GantryTau;
+use ilc::experiment::{Robot, compare_estimators, compare_table as table};
 
 mod common;
 
@@ -20,7 +20,8 @@ fn main() {
 
 fn run() -> Result<(), Box<dyn std::error::Error>> {
     let (out, seed) = common::parse_args("out/estimators")?;
-    let summary = compare_estimators(&Setup::default(), &[seed, seed + 1, seed + 2], &out)?;
+    let robot = GantryTau::shipped();
+    let summary = compare_estimators(&robot, &robot.default_path(), &[seed, seed + 1, seed + 2], &out)?;
     print!("{}", table(&summary));
     println!(
         "wrote {} (+ estimation_error.csv, estimation_error_x/y.svg)",

@@ -10,11 +10,13 @@
 //!
 //! `cargo run --release --example egm_loopback -- --out out/egm --seed 1 [--loss 2] [--iterations 10]`
 
-use gantry_tau::cases::{Case, CaseSpec, LawChoice, Setup, run_case_on, write_plots};
+use gantry_tau::cases::{CASE2, Setup, shipped};
 use gantry_tau::egm;
 use ilc::core::report::{Report, RunLabels};
 use ilc::core::{InjectionPoint, Plant};
 use ilc::egm::{Faults, LoopLaw};
+use ilc::experiment::plots::write_plots;
+use ilc::experiment::{LawChoice, RunOptions};
 use std::path::PathBuf;
 
 fn main() {
@@ -40,8 +42,10 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     let setup = Setup::default();
-    let spec = CaseSpec {
-        iterations,
+    let mut spec = shipped(CASE2, seed);
+    spec.engine.iterations = iterations;
+    spec.engine.divergence_factor = 4.0;
+    let spec = ilc::experiment::ExperimentSpec {
         label: "case2-egm".into(),
         // Over a link that can hold the reference for a few cycles (a descheduled thread), a
         // 30 Hz Q learns those hiccups into sharp inputs that the 200 m/s² limit then refuses:
@@ -51,8 +55,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             gamma: 0.9,
             q_cutoff_hz: Some(15.0),
         },
-        divergence_factor: 4.0,
-        ..CaseSpec::shipped(Case::Case2, seed)
+        ..spec
     };
     let mut adapter = egm::adapter(&setup, "127.0.0.1:0", Some("127.0.0.1:0"))?;
     let faults = Faults {
@@ -69,14 +72,14 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         loss * 100.0
     );
     let mut design = egm::controller(&setup, seed + 10, LoopLaw::default())?;
-    let run = run_case_on(
+    let run = ilc::experiment::run_on(
         &spec,
-        &setup,
+        &setup.robot()?,
+        &setup.path,
         &mut adapter,
         Some(&mut design),
-        "gantry-tau (EGM)",
         &out,
-        false,
+        RunOptions::default(),
         &mut (),
     );
     // On failure, say how the controller ended too (it may be the cause).

@@ -9,15 +9,13 @@
 //!
 //! Each identifies its loop from PRBS trials (output-error, order by cross-validation), uses
 //! L = 0.9 Ĝ⁻¹ and the highest Q cutoff whose eq. 8 stays below 0.95 on an independent
-//! identification, and writes the usual `report.json`, CSV and an error-reduction plot.
+//! identification, and writes the usual `report.json`, `design.json`, CSV and plots.
 //!
 //! `cargo run --release --example flexible_link -- --out out/flexible_link --seed 1`
 
 use flexible_link::cases::run_cases;
-use ilc::core::IterationRecord;
 use ilc::core::report::table3;
-use ilc::core::svg::{Series, line_plot};
-use std::path::Path;
+use ilc::experiment::plots::write_plots;
 
 mod common;
 
@@ -30,57 +28,32 @@ fn main() {
 
 fn run() -> Result<(), Box<dyn std::error::Error>> {
     let (out, seed) = common::parse_args("out/flexible_link")?;
-    let (cutoff, outcomes) = run_cases(&out, seed)?;
+    let outcomes = run_cases(&out, seed)?;
     let chain = flexible_link::Chain::default_chain();
     println!(
-        "flexible link: {} segments, {:.3} m; complementary cutoff {cutoff} Hz (tuned on a separate trial)",
+        "flexible link: {} segments, {:.3} m",
         chain.segments().len(),
         chain.length()
     );
-    println!("case    identified (order, delay, fit %)   Q (Hz)  eq. 8   tip Y % at k = 10  mean 5-10");
+    println!("case    identified (order, delay, fit %)   Q (Hz)  eq. 8   tip Y % at k = 10  mean 5-10  estimator");
     for c in &outcomes {
+        let name = c.spec.controlled.case();
         let last = c.result.records.last().ok_or("no iteration")?;
+        let (m, fit) = (&c.design.identified.models[0], c.design.identified.fit_percent[0]);
         println!(
-            "{:<7} ({}, {}, {:.1})                 {:>6} {:>6.3} {:>12.2} {:>10.2}",
-            c.name,
-            c.model.a().len() - 1,
-            -c.model.shift(),
-            c.fit_percent,
-            c.q_cutoff_hz,
-            c.eq8,
+            "{:<7} ({}, {}, {:.1})                 {:>6} {:>6.3} {:>12.2} {:>10.2}  {}",
+            name,
+            m.a().len() - 1,
+            -m.shift(),
+            fit,
+            c.design.q_cutoff_hz.map_or("-".into(), |q| q.to_string()),
+            c.design.stability.max_magnitude,
             last.tool_error_percent["y"],
-            table3(&c.result.records)["y"]
+            table3(&c.result.records)["y"],
+            c.design.estimator
         );
-        plot(&out.join(&c.name), &c.name, &c.result.records)?;
+        write_plots(c, &out.join(name))?;
     }
     println!("reports in {}/case{{1,2,3}}/report.json", out.display());
-    Ok(())
-}
-
-fn plot(dir: &Path, name: &str, records: &[IterationRecord]) -> Result<(), Box<dyn std::error::Error>> {
-    let k: Vec<f64> = records.iter().map(|r| r.k as f64).collect();
-    let tip: Vec<f64> = records.iter().map(|r| r.tool_error_percent["y"]).collect();
-    let motor: Vec<f64> = records
-        .iter()
-        .map(|r| r.motor_error_percent.first().copied().unwrap_or(f64::NAN))
-        .collect();
-    let svg = line_plot(
-        &format!("flexible link {name}: error in % of iteration 0"),
-        "iteration k",
-        "error 2-norm (% of k = 0)",
-        &[
-            Series {
-                label: "tip Y (eq. 18)",
-                x: &k,
-                y: &tip,
-            },
-            Series {
-                label: "motor angle (eq. 17)",
-                x: &k,
-                y: &motor,
-            },
-        ],
-    );
-    std::fs::write(dir.join("error_reduction.svg"), svg)?;
     Ok(())
 }

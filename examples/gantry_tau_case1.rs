@@ -12,7 +12,7 @@
 //!
 //! `cargo run --release --example gantry_tau_case1 -- --out out/case1 --seed 1`
 
-use gantry_tau::cases::{Case, CaseSpec};
+use gantry_tau::cases::{CASE1, paper_p_type, shipped};
 
 mod common;
 
@@ -25,9 +25,9 @@ fn main() {
 
 fn run() -> Result<(), Box<dyn std::error::Error>> {
     let (out, seed) = common::parse_args("out/case1")?;
-    let shipped = common::run_gantry_case(&CaseSpec::shipped(Case::Case1, seed), &out)?;
-    let paper = common::run_gantry_case(&CaseSpec::paper_p_type(Case::Case1, seed), &out.join("paper-p-type"))?;
-    let k5 = |r: &gantry_tau::cases::CaseRun| r.result.records.get(5).map(|r| r.motor_error_percent.clone());
+    let shipped = common::run_gantry_case(&shipped(CASE1, seed), &out)?;
+    let paper = common::run_gantry_case(&paper_p_type(CASE1, seed), &out.join("paper-p-type"))?;
+    let k5 = |r: &ilc::experiment::RunOutcome| r.result.records.get(5).map(|r| r.motor_error_percent.clone());
     println!(
         "\nmotor error (eq. 17) at k = 5: model inverse {:.2?} %, paper's P-type {:.2?} % (paper: ≈ 2 %)",
         k5(&shipped).unwrap_or_default(),

@@ -12,7 +12,8 @@
 //!
 //! `cargo run --release --example gantry_tau_case2 -- --out out/case2 --seed 1`
 
-use gantry_tau::cases::{Case, CaseSpec, EstimatorChoice, LawChoice};
+use gantry_tau::cases::{CASE2, shipped};
+use ilc::experiment::{Controlled, EstimatorChoice, ExperimentSpec, LawChoice};
 use ilc::learn::NormOptimalWeights;
 
 mod common;
@@ -27,22 +28,26 @@ fn main() {
 fn run() -> Result<(), Box<dyn std::error::Error>> {
     let (out, seed) = common::parse_args("out/case2")?;
     let t0 = std::time::Instant::now();
-    let plain = CaseSpec::shipped(Case::Case2, seed);
+    let plain = shipped(CASE2, seed);
     common::run_gantry_case(&plain, &out)?;
     let plain_s = t0.elapsed().as_secs_f64();
-    let rts = CaseSpec {
-        estimator: EstimatorChoice::Rts,
+    let rts = ExperimentSpec {
+        controlled: Controlled::Estimate {
+            estimator: EstimatorChoice::Rts,
+        },
         label: "case2-rts".into(),
         ..plain.clone()
     };
     common::run_gantry_case(&rts, &out.join("rts"))?;
-    let eks = CaseSpec {
-        estimator: EstimatorChoice::Eks,
+    let eks = ExperimentSpec {
+        controlled: Controlled::Estimate {
+            estimator: EstimatorChoice::Eks,
+        },
         label: "case2-eks".into(),
         ..plain.clone()
     };
     common::run_gantry_case(&eks, &out.join("eks"))?;
-    let norm_optimal = CaseSpec {
+    let norm_optimal = ExperimentSpec {
         law: LawChoice::NormOptimal {
             weights: NormOptimalWeights {
                 error: 1.0,

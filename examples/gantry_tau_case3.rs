@@ -6,7 +6,7 @@
 //!
 //! `cargo run --release --example gantry_tau_case3 -- --out out/case3 --seed 1`
 
-use gantry_tau::cases::{Case, CaseSpec};
+use gantry_tau::cases::{CASE3, shipped};
 
 mod common;
 
@@ -19,7 +19,7 @@ fn main() {
 
 fn run() -> Result<(), Box<dyn std::error::Error>> {
     let (out, seed) = common::parse_args("out/case3")?;
-    common::run_gantry_case(&CaseSpec::shipped(Case::Case3, seed), &out)?;
+    common::run_gantry_case(&shipped(CASE3, seed), &out)?;
     println!("\npaper Table 3, case 3: X 10.3 %, Y 24.9 %");
     Ok(())
 }

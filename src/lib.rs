@@ -12,5 +12,6 @@ pub use ilc_core as core;
 pub use ilc_dsp as dsp;
 pub use ilc_egm as egm;
 pub use ilc_estimate as estimate;
+pub use ilc_experiment as experiment;
 pub use ilc_ident as ident;
 pub use ilc_learn as learn;

@@ -4,10 +4,11 @@
 //!
 //! The tests share the machine's cores with real-time threads, so they run one at a time.
 
-use gantry_tau::cases::{Case, CaseError, CaseRun, CaseSpec, Setup, run_case_on};
+use gantry_tau::cases::{CASE2, Setup, shipped};
 use gantry_tau::egm;
 use ilc::core::*;
 use ilc::egm::*;
+use ilc::experiment::{ExperimentError as CaseError, ExperimentSpec, RunOptions, RunOutcome as CaseRun, run_on};
 use std::path::Path;
 use std::sync::Mutex;
 
@@ -15,10 +16,16 @@ static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 const ITERATIONS: usize = 4;
 
-fn spec() -> CaseSpec {
-    CaseSpec {
-        iterations: ITERATIONS,
-        ..CaseSpec::shipped(Case::Case2, 1)
+fn spec() -> ExperimentSpec {
+    let mut spec = shipped(CASE2, 1);
+    spec.engine.iterations = ITERATIONS;
+    spec
+}
+
+fn resuming(resume: bool) -> RunOptions {
+    RunOptions {
+        resume,
+        ..RunOptions::default()
     }
 }
 
@@ -34,7 +41,17 @@ fn controller(setup: &Setup, plant: &EgmPlant, faults: Faults) -> ServerHandle {
 /// would take a minute).
 fn over_egm(setup: &Setup, plant: &mut EgmPlant, out: &Path, resume: bool) -> Result<CaseRun, CaseError> {
     let mut design = egm::controller(setup, 11, LoopLaw::default()).unwrap();
-    run_case_on(&spec(), setup, plant, Some(&mut design), "egm", out, resume, &mut ())
+    let robot = setup.robot().unwrap();
+    run_on(
+        &spec(),
+        &robot,
+        &setup.path,
+        plant,
+        Some(&mut design),
+        out,
+        resuming(resume),
+        &mut (),
+    )
 }
 
 /// The true tool error of each iteration of `run`, mean of X and Y, % of k = 0.
@@ -57,14 +74,14 @@ fn ilc_over_egm_reaches_the_in_process_error_reduction() {
     let dir = tempfile::tempdir().unwrap();
     let mut design = egm::controller(&setup, 11, LoopLaw::default()).unwrap();
     let mut local = egm::controller(&setup, 1, LoopLaw::default()).unwrap();
-    let reference = run_case_on(
+    let reference = run_on(
         &spec(),
-        &setup,
+        &setup.robot().unwrap(),
+        &setup.path,
         &mut local,
         Some(&mut design),
-        "model",
         &dir.path().join("local"),
-        false,
+        RunOptions::default(),
         &mut (),
     )
     .unwrap();
@@ -195,7 +212,7 @@ fn joint_mode_streams_motor_references_like_the_in_process_controller() {
         .with_between_sessions(0.05)
         .spawn()
         .unwrap();
-    let rm = setup.robot(1).unwrap().motor_reference(&setup.path).unwrap();
+    let rm = setup.sim(1).unwrap().motor_reference(&setup.path).unwrap();
     let n = rm.len();
     // A learned-looking input: 0.05 rad (0.25 mm of cart) bumps on every motor.
     let mut input = rm.zeros_like();

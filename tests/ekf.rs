@@ -231,7 +231,7 @@ fn eks_beats_the_kinematic_estimate_on_the_gantry_tau_by_40_percent_in_y() {
         let d = robot.clone().run_trial(&c).unwrap();
         let truth = d.truth.as_ref().unwrap().get("y").unwrap();
         let yc = d.measured.get("yc_y").unwrap();
-        let mut eks = gantry_tau::cases::ekf(&robot, true).unwrap();
+        let mut eks = ilc::experiment::ekf(&gantry_tau::GantryTau::shipped(), true).unwrap();
         let z = eks.estimate(&c, &d.measured).unwrap();
         let zy = z.get("y").unwrap();
         for i in 0..truth.len() {

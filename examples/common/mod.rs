@@ -21,11 +21,11 @@ pub fn parse_args(default_out: &str) -> Result<(PathBuf, u64), String> {
 /// Runs one Gantry-Tau case into `dir`, prints its design and table, writes its plots.
 #[allow(dead_code)] // not every example runs a case
 pub fn run_gantry_case(
-    spec: &gantry_tau::cases::CaseSpec,
+    spec: &ilc::experiment::ExperimentSpec,
     dir: &std::path::Path,
-) -> Result<gantry_tau::cases::CaseRun, Box<dyn std::error::Error>> {
-    use gantry_tau::cases::{run_case, table, write_plots};
-    let run = run_case(spec, dir, false)?;
+) -> Result<ilc::experiment::RunOutcome, Box<dyn std::error::Error>> {
+    use ilc::experiment::plots::{table, write_plots};
+    let run = gantry_tau::cases::run_case(spec, dir, Default::default())?;
     let d = &run.design;
     println!("\n== {} ==", spec.label);
     println!("estimator: {}\nlearning:  {}", d.estimator, d.learning);
@@ -42,7 +42,7 @@ pub fn run_gantry_case(
         "eq. 8 on independent data: max |Q(1 - L T)| = {:.3} at {:.1} Hz (< {}: {})",
         d.stability.max_magnitude, d.stability.argmax_hz, d.stability.threshold, d.stability.satisfied
     );
-    print!("{}", table(&run));
+    print!("{}", table(&run.result.records, run.result.stop));
     let plots = write_plots(&run, dir)?;
     println!("report: {}; plots: {}", dir.join("report.json").display(), plots.len());
     Ok(run)

@@ -28,10 +28,6 @@ impl Progress {
     }
 }
 
-fn percent(m: &ilc_core::PerChannel, a: &str) -> f64 {
-    m.get(a).copied().unwrap_or(f64::NAN)
-}
-
 impl Observer for Progress {
     fn on_start(&mut self, s: &RunStart<'_>) -> Result<(), ObserverError> {
         if self.mode == Mode::Bar {
@@ -57,12 +53,12 @@ impl Observer for Progress {
             Mode::Bar => {
                 if let Some(bar) = &self.bar {
                     bar.set_position((r.k + 1) as u64);
-                    bar.set_message(format!(
-                        "k = {}: tool X {:.2} %, Y {:.2} %",
-                        r.k,
-                        percent(&r.tool_error_percent, "x"),
-                        percent(&r.tool_error_percent, "y")
-                    ));
+                    let errors: Vec<String> = r
+                        .tool_error_percent
+                        .iter()
+                        .map(|(a, v)| format!("{} {v:.2} %", a.to_uppercase()))
+                        .collect();
+                    bar.set_message(format!("k = {}: tool {}", r.k, errors.join(", ")));
                 }
             }
             Mode::Json => {

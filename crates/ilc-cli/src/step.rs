@@ -1,14 +1,25 @@
 //! `ilc step`: the file workflow, one trial at a time, all state in one folder.
 
-use crate::experiment;
-use gantry_tau::cases;
+use crate::{Failure, Registry};
 use ilc_core::file_plant::FilePlant;
 use ilc_core::report::{Report, RunLabels, SignalCsvWriter, write_iterations_csv};
-use ilc_core::{Checkpoint, Engine, EngineConfig, EngineError, Plant, PlantError};
+use ilc_core::{Checkpoint, Engine, EngineConfig, EngineError, PlantError};
+use ilc_experiment::{Controlled, EstimatorChoice, ExperimentError, load};
+use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::ExitCode;
 
-type Failure = Box<dyn std::error::Error>;
+/// What one `ilc step` was asked for.
+pub struct StepOptions<'a> {
+    /// The lab's log of the trial the last command asked for.
+    pub trial: Option<&'a Path>,
+    /// Write the first command.
+    pub init: bool,
+    /// With `init`: start over in a folder that holds a run.
+    pub restart: bool,
+    /// Run a design that fails eq. 8.
+    pub allow_failing_design: bool,
+}
 
 /// FNV-1a of a file's bytes: recognises a log handed in twice.
 fn fingerprint(bytes: &[u8]) -> u64 {
@@ -18,44 +29,46 @@ fn fingerprint(bytes: &[u8]) -> u64 {
 }
 
 /// Runs one step (module docs); errors name the file and what is wrong.
-pub fn step(file: &Path, state: &Path, trial: Option<&Path>, init: bool, force: bool) -> Result<ExitCode, Failure> {
-    let loaded = experiment::load(file)?;
-    let spec = cases::CaseSpec {
-        force,
-        ..loaded.spec.clone()
-    };
-    let model = loaded.model.clone().ok_or_else(|| {
-        format!(
+pub fn step(registry: &Registry, file: &Path, state: &Path, o: StepOptions<'_>) -> Result<ExitCode, Failure> {
+    let loaded = load(file, registry)?;
+    let (spec, robot) = (&loaded.spec, loaded.robot.as_ref());
+    let explain = |e: ExperimentError| loaded.explain(&e);
+    if spec.model.is_none() {
+        return Err(format!(
             "{}: law.model: required by `ilc step` (it runs no identification trials)",
             file.display()
         )
-    })?;
-    if spec.estimator == cases::EstimatorChoice::Complementary && spec.complementary_cutoff_hz.is_none() {
+        .into());
+    }
+    if let Controlled::Estimate {
+        estimator: EstimatorChoice::Complementary { cutoff_hz: None },
+    } = spec.controlled
+    {
         return Err(format!(
             "{}: complementary_cutoff_hz: required by `ilc step` (no truth to tune it on)",
             file.display()
         )
         .into());
     }
-    let robot = loaded.setup.robot(spec.seed)?;
-    let problem = cases::problem(spec.case, &loaded.setup.path, &robot)?;
-    let channels = problem.target.channels().len();
-    let ((mut law, _, _), stability) = cases::design_on_models(
-        spec.law,
-        spec.case,
-        vec![model; channels],
-        problem.reference.len(),
-        spec.threshold,
-    )?;
-    let mut estimator = cases::build_estimator(&spec, &loaded.setup)?;
+    let problem = ilc_experiment::problem(robot, spec.controlled, &loaded.path).map_err(explain)?;
+    let fs = 1.0 / robot.sample_time_s();
+    let channels = ilc_experiment::learning_channels(robot, spec.controlled);
+    let models = vec![spec.model.clone().unwrap_or_else(|| unreachable!("checked above")); channels.len()];
+    let designed =
+        ilc_experiment::design_on_models(spec.law, channels, models, problem.reference.len(), &spec.design, fs)
+            .map_err(explain)?;
+    let stability = designed.stability(spec.design.threshold);
+    let mut law = designed.law;
+    let mut estimator =
+        ilc_experiment::build_estimator(robot, spec.controlled, spec.seed, &loaded.path).map_err(explain)?;
 
     let checkpoint = state.join("checkpoint.json");
     let started = checkpoint.exists() || state.join("command_0.csv").exists();
-    if init {
-        if started && !force {
-            return Err(format!("{} already holds a run: --force starts over", state.display()).into());
+    if o.init {
+        if started && !o.restart {
+            return Err(format!("{} already holds a run: --restart starts over", state.display()).into());
         }
-        if state.exists() && force {
+        if state.exists() && o.restart {
             std::fs::remove_dir_all(state).map_err(|e| format!("{}: {e}", state.display()))?;
         }
     } else if !started {
@@ -71,18 +84,20 @@ pub fn step(file: &Path, state: &Path, trial: Option<&Path>, init: bool, force: 
         0
     };
 
-    let check_robot = robot.clone();
-    let info = robot.describe();
-    let mut plant = FilePlant::new(state, info.clone())
-        .with_check(Box::new(move |cmd| check_robot.check_command(cmd).map(|_| ())))
-        .with_missing_allowed("gauge_x")
-        .with_missing_allowed("gauge_y");
+    let info = robot.plant_info();
+    let mut plant = FilePlant::new(state, info.clone()).with_check(robot.command_check());
+    for axis in robot.sensors().tool.iter() {
+        if let Some(m) = &axis.measured {
+            // A tool sensor reads NaN out of its range; the estimator says if that matters.
+            plant = plant.with_missing_allowed(m.clone());
+        }
+    }
     if let Some(rm) = &problem.motor_reference {
         plant = plant.with_motor_reference(rm.clone());
     }
     let logs = state.join("logs");
     let mut bytes = Vec::new();
-    if let Some(log) = trial {
+    if let Some(log) = o.trial {
         bytes = std::fs::read(log).map_err(|e| format!("{}: {e}", log.display()))?;
         let fp = fingerprint(&bytes);
         if let Ok(entries) = std::fs::read_dir(&logs) {
@@ -101,12 +116,19 @@ pub fn step(file: &Path, state: &Path, trial: Option<&Path>, init: bool, force: 
     }
 
     let config = EngineConfig {
-        iterations: spec.iterations,
+        iterations: spec.engine.iterations,
         ..EngineConfig::default()
     };
+    let identity = BTreeMap::from([
+        ("seed".to_string(), spec.seed.to_string()),
+        ("robot".to_string(), robot.name().to_string()),
+        ("law".to_string(), law.name()),
+        ("estimator".to_string(), estimator.name()),
+    ]);
     let engine = Engine::new(problem.clone(), config)?
-        .with_design_check(stability, spec.force)
+        .with_design_check(stability, o.allow_failing_design)
         .map_err(|e| format!("{}: law: {e}", file.display()))?
+        .with_identity(identity)
         .with_checkpoint(&checkpoint)
         .resuming(checkpoint.exists());
     let outcome = engine.run(
@@ -123,7 +145,7 @@ pub fn step(file: &Path, state: &Path, trial: Option<&Path>, init: bool, force: 
         Ok(_) => None,
         Err(e) => return Err(e.into()),
     };
-    if trial.is_some() {
+    if o.trial.is_some() {
         let kept = logs.join(format!("log_{next_k}.csv"));
         std::fs::create_dir_all(&logs).map_err(|e| format!("{}: {e}", logs.display()))?;
         std::fs::write(&kept, &bytes).map_err(|e| format!("{}: {e}", kept.display()))?;
@@ -140,13 +162,12 @@ pub fn step(file: &Path, state: &Path, trial: Option<&Path>, init: bool, force: 
         Report::new(labels, &problem, &result, Some(stability)).write(state)?;
         write_iterations_csv(state, &result.records)?;
         if let Some(r) = result.records.last() {
-            let g = |a: &str| r.tool_error_percent.get(a).copied().unwrap_or(f64::NAN);
-            println!(
-                "iteration {} recorded: tool X {:.2} %, Y {:.2} % of iteration 0",
-                r.k,
-                g("x"),
-                g("y")
-            );
+            let errors: Vec<String> = r
+                .tool_error_percent
+                .iter()
+                .map(|(a, v)| format!("tool {} {v:.2} %", a.to_uppercase()))
+                .collect();
+            println!("iteration {} recorded: {} of iteration 0", r.k, errors.join(", "));
         }
     }
     match next_command {

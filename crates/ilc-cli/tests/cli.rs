@@ -1,6 +1,7 @@
 //! The `ilc` binary end to end: every subcommand runs; bad experiment files give one line
 //! naming file, key and reason, a non-zero exit and no panic, and touch nothing; a finished run
-//! is not overwritten without --force; a run killed with SIGKILL resumes to the same report.
+//! is not overwritten without --replace; a run killed with SIGKILL resumes to the same report,
+//! and a resume of a different run (another seed, other robot parameters) is refused.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -81,10 +82,10 @@ fn run_writes_the_report_plots_and_json_progress() {
     }
     assert!(out.join("signals/iter_10.csv").exists() && out.join("iterations.csv").exists());
 
-    // A finished run is not replaced without --force, and stays as it was.
+    // A finished run is not replaced without --replace, and stays as it was.
     let before = std::fs::read(out.join("report.json")).unwrap();
     let again = run(&["run", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
-    assert_clean_failure(&again, out.to_str().unwrap(), "--force");
+    assert_clean_failure(&again, out.to_str().unwrap(), "--replace");
     assert_eq!(std::fs::read(out.join("report.json")).unwrap(), before);
 
     // `report` re-renders the plots from the folder alone.
@@ -157,7 +158,7 @@ fn bad_experiment_files_fail_with_one_line_naming_file_and_key() {
         "--quiet",
     ]);
     assert_clean_failure(&o, "far.toml", "path");
-    // An unstable design: refused unless forced; nothing written.
+    // An unstable design: refused unless allowed; nothing written.
     let f = write(
         d,
         "unstable.toml",
@@ -166,7 +167,7 @@ fn bad_experiment_files_fail_with_one_line_naming_file_and_key() {
     let out = d.join("out_unstable");
     let o = run(&["run", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
     assert_clean_failure(&o, "unstable.toml", "law");
-    assert!(stderr(&o).contains("force"));
+    assert!(stderr(&o).contains("--allow-failing-design"), "{}", stderr(&o));
     assert!(!out.join("report.json").exists());
     assert!(!run(&["check", f.to_str().unwrap()]).status.success());
     let forced = run(&[
@@ -175,7 +176,7 @@ fn bad_experiment_files_fail_with_one_line_naming_file_and_key() {
         "--out",
         out.to_str().unwrap(),
         "--quiet",
-        "--force",
+        "--allow-failing-design",
     ]);
     assert!(forced.status.success(), "{}", stderr(&forced));
 }
@@ -191,11 +192,17 @@ fn check_ident_and_compare_estimators_run() {
         "{text}"
     );
     let out = tmp.path().join("ident");
-    let i = run(&["ident", "--case", "case1", "--out", out.to_str().unwrap()]);
+    let case1 = experiments().join("case1.toml");
+    let i = run(&["ident", case1.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     assert!(i.status.success(), "{}", stderr(&i));
     assert!(out.join("ident.json").exists());
-    let bad = run(&["ident", "--case", "case9"]);
-    assert!(!bad.status.success() && stderr(&bad).contains("case9"));
+    let f = write(
+        tmp.path(),
+        "case9.toml",
+        &format!("robot = \"gantry-tau\"\ncase = \"case9\"\n{LAW}"),
+    );
+    let bad = run(&["ident", f.to_str().unwrap()]);
+    assert_clean_failure(&bad, "case9.toml", "case9");
     let out = tmp.path().join("est");
     let e = run(&["compare-estimators", "--out", out.to_str().unwrap(), "--seeds", "1"]);
     assert!(e.status.success(), "{}", stderr(&e));
@@ -229,10 +236,11 @@ fn the_flexible_link_runs_from_its_experiment_file() {
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     assert_eq!(report["robot"], "flexible-link");
     assert!(out.join("error_reduction.png").exists());
+    // A key the robot cannot honour is refused naming the key and the robot.
     let f = write(
         tmp.path(),
         "fl_bad.toml",
-        "robot = \"flexible-link\"\ncase = \"case2\"\nestimator = \"rts\"\n",
+        &format!("robot = \"flexible-link\"\ncase = \"case2\"\nestimator = \"rts\"\npath = \"p.csv\"\n{LAW}"),
     );
     let o = run(&[
         "run",
@@ -241,7 +249,8 @@ fn the_flexible_link_runs_from_its_experiment_file() {
         tmp.path().join("x").to_str().unwrap(),
         "--quiet",
     ]);
-    assert_clean_failure(&o, "fl_bad.toml", "estimator");
+    assert_clean_failure(&o, "fl_bad.toml", "path");
+    assert!(stderr(&o).contains("flexible-link"), "{}", stderr(&o));
 }
 
 #[test]
@@ -309,4 +318,138 @@ fn serve_binds_loopback_unless_remote_is_allowed() {
     let out = ilc().args(["serve", "--egm", "--disconnect", "1:2"]).output().unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("SESSION:CYCLE:SECONDS"));
+}
+
+/// `iterations`, `estimator`, `law`, `threshold` and `label` are honoured on every robot.
+#[test]
+fn every_key_is_honoured_for_both_robots() {
+    let tmp = tempfile::tempdir().unwrap();
+    let fl = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/flexible-link/experiments");
+    let text = std::fs::read_to_string(fl.join("case2.toml")).unwrap();
+    let text = text
+        .replace("iterations = 10", "iterations = 3")
+        .replace("threshold = 0.95", "threshold = 0.97\nlabel = \"fl-three\"")
+        .replace(
+            "kind = \"model-inverse\"\ngamma = 0.9",
+            "kind = \"p-type\"\ngamma = 0.5\nq_cutoff_hz = 8.0",
+        );
+    let f = write(tmp.path(), "fl_case2.toml", &text);
+    let out = tmp.path().join("fl2");
+    let o = run(&["run", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let read = |name: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(out.join(name)).unwrap()).unwrap()
+    };
+    let (report, design) = (read("report.json"), read("design.json"));
+    assert_eq!(
+        report["iterations"].as_array().unwrap().len(),
+        4,
+        "iterations = 3: k = 0..=3"
+    );
+    assert_eq!(report["case"], "fl-three");
+    assert_eq!(report["stability"]["threshold"], 0.97);
+    assert!(
+        report["learning"].as_str().unwrap().contains("0.5"),
+        "{}",
+        report["learning"]
+    );
+    assert_eq!(design["q_cutoff_hz"], 8.0);
+    assert!(report["estimator"].as_str().unwrap().contains("complementary"));
+    // The same keys on the Gantry-Tau, with another estimator.
+    let g = write(
+        tmp.path(),
+        "g.toml",
+        "robot = \"gantry-tau\"\ncase = \"case2\"\nestimator = \"rts\"\niterations = 2\nthreshold = 0.97\nlabel = \"g-rts\"\n[law]\nkind = \"model-inverse\"\ngamma = 0.8\nq_cutoff_hz = 12.0\n",
+    );
+    let out = tmp.path().join("g");
+    let o = run(&["run", g.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["iterations"].as_array().unwrap().len(), 3);
+    assert_eq!(
+        (report["case"].as_str(), report["estimator"].as_str()),
+        (Some("g-rts"), Some("rts"))
+    );
+    assert_eq!(report["stability"]["threshold"], 0.97);
+    assert!(
+        report["learning"].as_str().unwrap().contains("0.8"),
+        "{}",
+        report["learning"]
+    );
+}
+
+/// A resume must continue the same run: another seed or other robot parameters are refused,
+/// naming what differs, and the folder is left as it was.
+#[test]
+fn a_resume_of_a_different_run_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let cfg = write(d, "robot.toml", gantry_tau::DEFAULT_TOML);
+    let exp = |name: &str, config: &str| {
+        write(
+            d,
+            name,
+            &format!(
+                "robot = \"gantry-tau\"\n{config}case = \"case1\"\niterations = 1\n[law]\nkind = \"model-inverse\"\ngamma = 0.9\nq_cutoff_hz = 10.0\n"
+            ),
+        )
+    };
+    let plain = exp("plain.toml", "robot_config = \"robot.toml\"\n");
+    let out = d.join("run");
+    let o = run(&[
+        "run",
+        plain.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let before = std::fs::read(out.join("checkpoint.json")).unwrap();
+    let o = run(&[
+        "run",
+        plain.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--resume",
+        "--seed",
+        "2",
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("seed is 1 in the checkpoint, 2 now"),
+        "{}",
+        stderr(&o)
+    );
+    // Other robot parameters: a servo pole moved.
+    let text = gantry_tau::DEFAULT_TOML.replacen("0.965", "0.960", 1);
+    assert_ne!(text, gantry_tau::DEFAULT_TOML);
+    std::fs::write(&cfg, text).unwrap();
+    let o = run(&[
+        "run",
+        plain.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--resume",
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("robot_config"), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read(out.join("checkpoint.json")).unwrap(),
+        before,
+        "nothing changed"
+    );
+    // The same run resumes (it is finished: nothing to do, the report stays).
+    std::fs::write(&cfg, gantry_tau::DEFAULT_TOML).unwrap();
+    let o = run(&[
+        "run",
+        plain.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--resume",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
 }

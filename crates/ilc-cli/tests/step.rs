@@ -3,9 +3,10 @@
 //! in-process run of the same seed to 1e-12 in every number. Bad logs are refused with file,
 //! line and column, and leave the state folder as it was.
 
-use gantry_tau::cases::{self, CaseSpec, Setup};
+use gantry_tau::cases::Setup;
 use ilc_core::file_plant::{read_command, write_log};
 use ilc_core::{Engine, EngineConfig, Plant};
+use ilc_experiment::{Controlled, EstimatorChoice, ExperimentSpec, LawChoice, Robot};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -34,7 +35,7 @@ model = { b = [0.03], a = [1.0, -0.97], shift = -5 }
 fn lab(state: &Path, k: usize, out: &Path) -> PathBuf {
     let cmd = read_command(&state.join(format!("command_{k}.csv"))).unwrap();
     assert_eq!(cmd.iteration, k);
-    let mut robot = Setup::default().robot(3).unwrap();
+    let mut robot = Setup::default().sim(3).unwrap();
     let data = robot.run_trial(&cmd).unwrap();
     let log = out.join(format!("log_{k}.csv"));
     write_log(&log, k, &data).unwrap();
@@ -88,24 +89,30 @@ fn the_file_loop_equals_the_in_process_loop() {
     assert!(String::from_utf8_lossy(&step(&exp, &state, Some(&lab_missing(&logs))).stderr).contains("error"));
 
     // The same run in process.
-    let spec = CaseSpec {
-        estimator: cases::EstimatorChoice::Complementary,
-        complementary_cutoff_hz: Some(4.5),
-        seed: 3,
-        iterations: 4,
-        law: cases::LawChoice::PType {
+    let spec = ExperimentSpec {
+        law: LawChoice::PType {
             gamma: 0.9,
             delta: Some(5),
             q_cutoff_hz: Some(10.0),
         },
-        ..CaseSpec::shipped(cases::Case::Case2, 3)
+        ..ExperimentSpec::new(
+            Controlled::Estimate {
+                estimator: EstimatorChoice::Complementary { cutoff_hz: Some(4.5) },
+            },
+            3,
+        )
     };
     let setup = Setup::default();
-    let mut robot = setup.robot(3).unwrap();
-    let problem = cases::problem(spec.case, &setup.path, &robot).unwrap();
+    let model = setup.robot().unwrap();
+    let mut robot = setup.sim(3).unwrap();
+    let problem = ilc_experiment::problem(&model, spec.controlled, &setup.path).unwrap();
     let gm = ilc_dsp_model();
-    let ((mut law, _, _), _) = cases::design_on_models(spec.law, spec.case, vec![gm.clone(), gm], 1500, 0.95).unwrap();
-    let mut est = cases::build_estimator(&spec, &setup).unwrap();
+    let channels = vec!["x".to_string(), "y".to_string()];
+    let fs = 1.0 / model.sample_time_s();
+    let mut law = ilc_experiment::design_on_models(spec.law, channels, vec![gm.clone(), gm], 1500, &spec.design, fs)
+        .unwrap()
+        .law;
+    let mut est = ilc_experiment::build_estimator(&model, spec.controlled, 3, &setup.path).unwrap();
     let config = EngineConfig {
         iterations: 4,
         ..EngineConfig::default()
@@ -252,6 +259,6 @@ fn bad_logs_are_refused_with_file_line_and_column_and_leave_the_state_alone() {
     assert!(step(&exp, &state, Some(&good)).status.success());
     let again = step(&exp, &state, Some(&good));
     assert!(!again.status.success() && String::from_utf8_lossy(&again.stderr).contains("already used"));
-    // --init on a running state needs --force.
+    // --init on a running state needs --restart.
     assert!(!step(&exp, &state, None).status.success());
 }

@@ -64,3 +64,19 @@ pub trait Kinematics {
     /// `∂p/∂q`, 3 × [`Kinematics::joint_count`].
     fn jacobian(&self, joints: &DVector<f64>) -> Result<DMatrix<f64>, KinematicsError>;
 }
+
+impl<K: Kinematics + ?Sized> Kinematics for Box<K> {
+    /// A boxed robot's kinematics (what a robot plugin hands out) are its kinematics.
+    fn joint_count(&self) -> usize {
+        (**self).joint_count()
+    }
+    fn inverse(&self, tool: &Vector3<f64>) -> Result<DVector<f64>, KinematicsError> {
+        (**self).inverse(tool)
+    }
+    fn forward(&self, joints: &DVector<f64>) -> Result<Vector3<f64>, KinematicsError> {
+        (**self).forward(joints)
+    }
+    fn jacobian(&self, joints: &DVector<f64>) -> Result<DMatrix<f64>, KinematicsError> {
+        (**self).jacobian(joints)
+    }
+}

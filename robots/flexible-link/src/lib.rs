@@ -7,14 +7,17 @@
 //! - [`LinkKinematics`]: the rigid chain's forward / inverse kinematics and Jacobian, an
 //!   [`ilc_core::Kinematics`].
 //! - [`path`]: the default swing motion of the tip.
-//! - [`cases`]: the paper's three cases on this robot.
+//! - [`FlexibleLinkPlugin`] / [`FlexibleLink`]: the robot as a plugin of the whole workbench.
+//! - [`cases`]: the paper's three cases on this robot as shipped designs.
 
 pub mod cases;
 mod kinematics;
 mod model;
 pub mod path;
+mod plugin;
 mod sim;
 
 pub use kinematics::LinkKinematics;
 pub use model::{Accelerometer, Body, Camera, Chain, DEFAULT_TOML, DEFAULT_URDF, Flex, Motor, Settings};
+pub use plugin::{FlexibleLink, FlexibleLinkPlugin};
 pub use sim::{FlexibleLinkSim, Hub, MEASURED, RingSample};

@@ -1,11 +1,11 @@
 //! The flexible link's description: a URDF chain (hub + N segments) and the TOML beside it.
 
 use ilc_core::config::{ConfigError, parse_toml};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// Parameters the URDF cannot hold (`flexible_link.toml`).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Settings {
     /// The URDF, relative to this file.
@@ -27,7 +27,7 @@ pub struct Settings {
 }
 
 /// Flex-joint stiffness.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Flex {
     /// Rotational stiffness of every flex joint, N·m/rad.
@@ -35,7 +35,7 @@ pub struct Flex {
 }
 
 /// The hub's PD position loop.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Motor {
     /// Proportional gain, N·m/rad.
@@ -47,7 +47,7 @@ pub struct Motor {
 }
 
 /// Tip accelerometer.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Accelerometer {
     /// White noise, m/s².
@@ -55,7 +55,7 @@ pub struct Accelerometer {
 }
 
 /// Tip camera.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Camera {
     /// White noise on each coordinate, m.
@@ -63,7 +63,7 @@ pub struct Camera {
 }
 
 /// One rigid body of the chain.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Body {
     /// URDF link name.
     pub name: String,
@@ -83,7 +83,7 @@ pub struct Body {
 }
 
 /// The validated chain: hub, then the flexible segments, all turning about z, straight along x.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Chain {
     /// Hub first, then the segments from hub to tip.
     pub bodies: Vec<Body>,

@@ -284,6 +284,13 @@ impl FlexibleLinkSim {
         out
     }
 
+    /// The safety check a trial runs before anything moves: the command's timing and values,
+    /// the hub within the URDF's motor limits, no jump of the hub command.
+    pub fn check_command(&self, cmd: &TrialCommand) -> Result<(), PlantError> {
+        cmd.check_for(self.chain.settings.sample_time_s)?;
+        self.hub_command(cmd).map(|_| ())
+    }
+
     /// The hub angle commanded at each sample (rad), of a command [`TrialCommand::check_for`]
     /// has passed.
     fn hub_command(&self, cmd: &TrialCommand) -> Result<Vec<f64>, PlantError> {

@@ -9,12 +9,18 @@ use ilc_core::report::table3;
 #[test]
 fn estimated_tip_beats_motor_angle_ilc() {
     let dir = tempfile::tempdir().unwrap();
-    let (_, outcomes) = run_cases(dir.path(), 1).unwrap();
+    let outcomes = run_cases(dir.path(), 1).unwrap();
     let t3: Vec<f64> = outcomes.iter().map(|c| table3(&c.result.records)["y"]).collect();
     for c in &outcomes {
-        assert_eq!(c.result.stop, StopReason::Completed, "{}", c.name);
-        assert!(c.eq8 < 0.95, "{}: eq. 8 {}", c.name, c.eq8);
-        assert!(dir.path().join(&c.name).join("report.json").exists());
+        let name = c.spec.controlled.case();
+        assert_eq!(c.result.stop, StopReason::Completed, "{name}");
+        let s = c.design.stability;
+        assert!(
+            s.satisfied && s.max_magnitude < 0.95,
+            "{name}: eq. 8 {}",
+            s.max_magnitude
+        );
+        assert!(dir.path().join(name).join("report.json").exists());
     }
     assert!(
         t3[1] < 0.7 * t3[0],

@@ -6,18 +6,18 @@
 //! - [`GantryTauSim`]: the simulated flexible robot, a [`ilc_core::Plant`] that can also be
 //!   played sample by sample ([`ilc_core::StreamingPlant`], for the simulated EGM controller).
 //! - [`path`]: the paper's test path, a circle, paths from CSV.
-//! - [`cases`]: the paper's three experiments and their variants, one code path for examples
-//!   and the command line.
-//! - [`compare`]: the estimator comparison of Fig. 8.
+//! - [`GantryTauPlugin`] / [`GantryTau`]: the robot as a plugin of the whole workbench
+//!   ([`ilc_experiment`]: every experiment, estimator and `ilc` subcommand).
+//! - [`cases`]: the paper's three experiments as shipped designs.
 //! - [`egm`]: the robot behind ABB EGM (channel map, limits, the simulated controller).
 
 pub mod cases;
 mod check;
-pub mod compare;
 mod config;
 pub mod egm;
 mod kinematics;
 pub mod path;
+mod plugin;
 mod sim;
 mod trial;
 
@@ -27,4 +27,5 @@ pub use config::{
     Limits, Mode, Servo,
 };
 pub use kinematics::{Cluster, GantryTauKinematics, SingularityMargins};
+pub use plugin::{DOMINANT_MODES, GantryTau, GantryTauPlugin};
 pub use sim::{GantryTauSim, MOTOR_CHANNELS};

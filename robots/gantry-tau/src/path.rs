@@ -215,9 +215,19 @@ pub fn rectangle(
     sample(&pieces, z, profile)
 }
 
-/// The default test path: [`rectangle`] with the paper's corners, z = 0.55 m, 2 loops, 6 s.
+/// The default test path: [`rectangle`] with the paper's corners, z = 0.55 m, 2 loops, 6 s,
+/// sampled at 250 Hz (the paper's controller).
 pub fn default_path() -> Signals {
-    rectangle([1.362, -0.884], [1.372, -0.872], 0.55, 2, &Profile::default()).expect("the default path fits")
+    default_path_at(Profile::default().sample_time_s)
+}
+
+/// [`default_path`] sampled every `sample_time_s` s (a robot configured at another rate).
+pub fn default_path_at(sample_time_s: f64) -> Signals {
+    let profile = Profile {
+        sample_time_s,
+        ..Profile::default()
+    };
+    rectangle([1.362, -0.884], [1.372, -0.872], 0.55, 2, &profile).expect("the default path fits")
 }
 
 /// A circle of `radius` m about `center`, counter-clockwise from its +X point, `loops` times,

@@ -1,14 +1,18 @@
 //! The paper's three cases through the one engine: case 1 reaches the paper's motor error,
 //! Table 3 has the paper's shape (the estimate helps in Y, the measurement in X), the variants
-//! beyond the paper are at least as good, and a design failing eq. 8 is refused unless forced.
+//! beyond the paper are at least as good, and a design failing eq. 8 is refused unless allowed.
 
 use gantry_tau::cases::*;
 use ilc_core::{EngineError, StopReason};
+use ilc_experiment::plots::write_plots;
+use ilc_experiment::{
+    Controlled, EstimatorChoice, ExperimentError, ExperimentSpec, LawChoice, RunOptions, RunOutcome as CaseRun,
+};
 use ilc_learn::NormOptimalWeights;
 
-fn run(spec: &CaseSpec) -> CaseRun {
+fn run(spec: &ExperimentSpec) -> CaseRun {
     let dir = tempfile::tempdir().unwrap();
-    let r = run_case(spec, dir.path(), false).unwrap();
+    let r = run_case(spec, dir.path(), RunOptions::default()).unwrap();
     assert!(dir.path().join("report.json").exists() && dir.path().join("design.json").exists());
     assert_eq!(write_plots(&r, dir.path()).unwrap().len(), 3);
     r
@@ -20,7 +24,7 @@ fn t3(r: &CaseRun, axis: &str) -> f64 {
 
 #[test]
 fn case1_motor_error_is_below_5_percent_by_iteration_5_for_every_cart() {
-    let r = run(&CaseSpec::shipped(Case::Case1, 1));
+    let r = run(&shipped(CASE1, 1));
     assert_eq!(r.result.stop, StopReason::Completed);
     for (c, m) in r.result.records[5].motor_error_percent.iter().enumerate() {
         assert!(*m <= 5.0, "cart {}: {m} %", c + 1);
@@ -34,7 +38,7 @@ fn case1_motor_error_is_below_5_percent_by_iteration_5_for_every_cart() {
 
 #[test]
 fn the_papers_p_type_law_converges_slowly_as_its_criterion_predicts() {
-    let r = run(&CaseSpec::paper_p_type(Case::Case1, 1));
+    let r = run(&paper_p_type(CASE1, 1));
     assert!(r.design.stability.satisfied && r.design.stability.max_magnitude > 0.9);
     let m = &r.result.records;
     // Monotone and slow: every cart falls every iteration, by less than |Q(1 − L T)| ≈ 0.94.
@@ -48,9 +52,9 @@ fn the_papers_p_type_law_converges_slowly_as_its_criterion_predicts() {
 
 #[test]
 fn table3_has_the_papers_shape() {
-    let c1 = run(&CaseSpec::shipped(Case::Case1, 1));
-    let c2 = run(&CaseSpec::shipped(Case::Case2, 1));
-    let c3 = run(&CaseSpec::shipped(Case::Case3, 1));
+    let c1 = run(&shipped(CASE1, 1));
+    let c2 = run(&shipped(CASE2, 1));
+    let c3 = run(&shipped(CASE3, 1));
     for (name, r) in [("case1", &c1), ("case2", &c2), ("case3", &c3)] {
         assert_eq!(r.result.stop, StopReason::Completed, "{name}");
         for a in ["x", "y"] {
@@ -72,13 +76,15 @@ fn table3_has_the_papers_shape() {
 
 #[test]
 fn rts_and_norm_optimal_variants_are_at_least_as_good_as_plain_case2() {
-    let plain = run(&CaseSpec::shipped(Case::Case2, 1));
-    let rts = run(&CaseSpec {
-        estimator: EstimatorChoice::Rts,
+    let plain = run(&shipped(CASE2, 1));
+    let rts = run(&ExperimentSpec {
+        controlled: Controlled::Estimate {
+            estimator: EstimatorChoice::Rts,
+        },
         label: "case2-rts".into(),
-        ..CaseSpec::shipped(Case::Case2, 1)
+        ..shipped(CASE2, 1)
     });
-    let no = run(&CaseSpec {
+    let no = run(&ExperimentSpec {
         law: LawChoice::NormOptimal {
             weights: NormOptimalWeights {
                 error: 1.0,
@@ -87,7 +93,7 @@ fn rts_and_norm_optimal_variants_are_at_least_as_good_as_plain_case2() {
             },
         },
         label: "case2-norm-optimal".into(),
-        ..CaseSpec::shipped(Case::Case2, 1)
+        ..shipped(CASE2, 1)
     });
     let total = |r: &CaseRun| t3(r, "x") + t3(r, "y");
     for (name, r) in [("rts", &rts), ("norm-optimal", &no)] {
@@ -111,32 +117,28 @@ fn rts_and_norm_optimal_variants_are_at_least_as_good_as_plain_case2() {
 #[test]
 fn a_design_that_fails_eq8_is_refused_unless_forced() {
     // P-type with Q at 30 Hz meets the resonances with no model behind it: eq. 8 fails.
-    let bad = CaseSpec {
+    let mut bad = ExperimentSpec {
         law: LawChoice::PType {
             gamma: 0.9,
             delta: None,
             q_cutoff_hz: Some(30.0),
         },
-        iterations: 2,
         label: "case2-unstable".into(),
-        ..CaseSpec::shipped(Case::Case2, 1)
+        ..shipped(CASE2, 1)
     };
+    bad.engine.iterations = 2;
     let dir = tempfile::tempdir().unwrap();
-    match run_case(&bad, dir.path(), false) {
-        Err(CaseError::Engine(EngineError::UnstableDesign { max_magnitude, .. })) => assert!(max_magnitude >= 0.95),
+    match run_case(&bad, dir.path(), RunOptions::default()) {
+        Err(ExperimentError::Engine(EngineError::UnstableDesign { max_magnitude, .. })) => {
+            assert!(max_magnitude >= 0.95)
+        }
         other => panic!("expected a refusal, got {:?}", other.map(|r| r.design.stability)),
     }
     assert!(!dir.path().join("report.json").exists(), "nothing ran");
-    let forced = run_case(&CaseSpec { force: true, ..bad }, dir.path(), false).unwrap();
-    assert!(!forced.design.stability.satisfied);
-}
-
-#[test]
-fn a_case_with_the_wrong_estimator_is_refused() {
-    let dir = tempfile::tempdir().unwrap();
-    let spec = CaseSpec {
-        estimator: EstimatorChoice::Gauges,
-        ..CaseSpec::shipped(Case::Case1, 1)
+    let forced = RunOptions {
+        allow_failing_design: true,
+        ..RunOptions::default()
     };
-    assert!(matches!(run_case(&spec, dir.path(), false), Err(CaseError::Spec(_))));
+    let forced = run_case(&bad, dir.path(), forced).unwrap();
+    assert!(!forced.design.stability.satisfied);
 }

@@ -6,8 +6,8 @@ use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::Path;
 
-/// Format version written into every checkpoint.
-pub const CHECKPOINT_FORMAT: u32 = 1;
+/// Format version written into every checkpoint (2: the run identity).
+pub const CHECKPOINT_FORMAT: u32 = 2;
 
 /// Everything needed to continue a run at iteration `next_k` exactly as if it never stopped.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -18,6 +18,11 @@ pub struct Checkpoint {
     /// Hash of the problem, plant, estimator, learning law and limits: a checkpoint of another
     /// run is refused.
     pub fingerprint: String,
+    /// What defines the run beyond the engine's own inputs, key by key (the experiment's seed,
+    /// the robot's parameters, the law's coefficients, the estimator's parameters…; see
+    /// [`crate::Engine::with_identity`]): a resume that differs in any is refused naming it.
+    #[serde(default)]
+    pub identity: std::collections::BTreeMap<String, String>,
     /// The next iteration to run.
     pub next_k: usize,
     /// `u_{next_k}`.

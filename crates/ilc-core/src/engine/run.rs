@@ -7,6 +7,7 @@ use crate::{
     EngineConfig, Estimator, InputLimits, IterationRecord, LearningFilter, LimitAction, PerChannel, Plant, PlantError,
     Problem, RunResult, Signals, StopReason, TrialCommand, TrialData,
 };
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 /// Runs ILC iterations of a [`Problem`] on any [`Plant`], with any [`Estimator`] and
@@ -23,6 +24,7 @@ pub struct Engine {
     checkpoint: Option<PathBuf>,
     resume: bool,
     stability: Option<Stability>,
+    identity: BTreeMap<String, String>,
 }
 
 impl Engine {
@@ -47,6 +49,7 @@ impl Engine {
             checkpoint: None,
             resume: false,
             stability: None,
+            identity: BTreeMap::new(),
         })
     }
 
@@ -89,6 +92,15 @@ impl Engine {
     /// Continues from the checkpoint instead of starting over (it must exist and match).
     pub fn resuming(mut self, resume: bool) -> Self {
         self.resume = resume;
+        self
+    }
+
+    /// What defines this run beyond the problem, plant, estimator and law names the engine
+    /// fingerprints itself: `key → value` (e.g. `seed → 1`, `robot_config → <hash>`). Saved in
+    /// the checkpoint; resuming with any key added, missing or different is refused with a
+    /// message naming each (a resume must continue the same run bit for bit).
+    pub fn with_identity(mut self, identity: BTreeMap<String, String>) -> Self {
+        self.identity = identity;
         self
     }
 
@@ -253,6 +265,13 @@ impl Engine {
                 reason: "resuming needs a checkpoint file".into(),
             })?;
             let c = Checkpoint::load(path)?;
+            let differs = identity_differences(&c.identity, &self.identity);
+            if !differs.is_empty() {
+                return Err(EngineError::Checkpoint {
+                    path: path.clone(),
+                    reason: format!("it belongs to a different run: {}", differs.join("; ")),
+                });
+            }
             if c.fingerprint != fingerprint {
                 return Err(EngineError::Checkpoint {
                     path: path.clone(),
@@ -269,6 +288,7 @@ impl Engine {
         Ok(Checkpoint {
             format: CHECKPOINT_FORMAT,
             fingerprint: fingerprint.to_owned(),
+            identity: self.identity.clone(),
             next_k: 0,
             best_input: u0.clone(),
             next_input: u0,
@@ -293,6 +313,20 @@ impl Engine {
         h.str(plant).str(estimator).str(learning);
         format!("{:016x}", h.finish())
     }
+}
+
+/// Each key whose value differs between a checkpoint's identity and this run's, in words.
+fn identity_differences(saved: &BTreeMap<String, String>, now: &BTreeMap<String, String>) -> Vec<String> {
+    let keys: std::collections::BTreeSet<&String> = saved.keys().chain(now.keys()).collect();
+    keys.into_iter()
+        .filter_map(|k| match (saved.get(k), now.get(k)) {
+            (Some(a), Some(b)) if a == b => None,
+            (Some(a), Some(b)) => Some(format!("{k} is {a} in the checkpoint, {b} now")),
+            (Some(a), None) => Some(format!("{k} is {a} in the checkpoint, not set now")),
+            (None, Some(b)) => Some(format!("{k} is not set in the checkpoint, {b} now")),
+            (None, None) => None,
+        })
+        .collect()
 }
 
 fn finish(state: &Checkpoint, stop: StopReason) -> RunResult {

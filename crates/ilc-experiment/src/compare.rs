@@ -1,15 +1,16 @@
-//! The estimator comparison of the paper's Fig. 8 on the simulated Gantry-Tau: the kinematic
+//! The estimator comparison of the paper's Fig. 8 on any simulated robot: the rigid-body
 //! estimate `yc` alone, the complementary filter (eq. 10, cutoff tuned on a separate trial as
 //! the paper did), the Kalman filter and RTS smoother on `yc`, and the extended Kalman filter /
-//! smoother on the motor angles through the nominal kinematics. RMS and max estimation error
-//! per axis against the ground truth over several seeds, and runtime per trial. One code path
-//! for the `compare_estimators` example and `ilc compare-estimators`.
+//! smoother on the motor angles through the nominal kinematics — each where the robot has the
+//! sensors it needs. RMS and max estimation error per learned axis against the ground truth
+//! over several seeds, and runtime per trial.
 
-use crate::cases::{CaseError, Setup, ekf, rts_axes};
+use crate::pipeline::{ekf, tool_kalman, tune_complementary};
+use crate::{ExperimentError, Robot};
 use ilc_core::report::{ReportError, write_json, write_signals_csv};
 use ilc_core::svg;
 use ilc_core::*;
-use ilc_estimate::{AxisChannels, ComplementaryFilter, ToolKalman, ToolKalmanParams, tune_cutoff};
+use ilc_estimate::{AxisChannels, ComplementaryFilter};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -43,67 +44,78 @@ pub struct Summary {
     pub estimators: Vec<Row>,
 }
 
-fn trial(setup: &Setup, seed: u64) -> Result<(TrialCommand, TrialData), CaseError> {
-    let r = setup.path.clone();
+fn trial(robot: &dyn Robot, path: &Signals, seed: u64) -> Result<(TrialCommand, TrialData), ExperimentError> {
     let cmd = TrialCommand {
         iteration: 0,
-        input: r.select(&["x", "y"])?.zeros_like(),
-        reference: r,
+        input: path.select(&robot.sensors().learned_axes)?.zeros_like(),
+        reference: path.clone(),
         injection: InjectionPoint::ToolReference,
     };
-    let data = setup.robot(seed)?.run_trial(&cmd)?;
+    let data = robot.plant(seed)?.run_trial(&cmd)?;
     Ok((cmd, data))
 }
 
-/// Runs the comparison on `seeds` (tuning on `seed[0] + 1000`), writes `estimators.json`,
-/// `estimation_error.csv` (first seed) and `estimation_error_{x,y}.svg` (Fig. 8) into `out`.
-pub fn compare_estimators(setup: &Setup, seeds: &[u64], out: &Path) -> Result<Summary, CaseError> {
-    let first_seed = *seeds
-        .first()
-        .ok_or_else(|| CaseError::Spec("no seeds to compare on".into()))?;
+/// The estimators the robot's sensors allow, with their names.
+fn estimators(robot: &dyn Robot, cutoff: f64) -> Result<Vec<(&'static str, Box<dyn Estimator>)>, ExperimentError> {
+    let s = robot.sensors();
+    let axes: Vec<AxisChannels> = s
+        .learned_axes
+        .iter()
+        .filter_map(|a| {
+            let x = s.axis(a)?;
+            Some(AxisChannels::new(a, x.rigid.as_deref()?, x.accel.as_deref()?))
+        })
+        .collect();
+    let mut out: Vec<(&'static str, Box<dyn Estimator>)> = Vec::new();
+    if axes.len() == s.learned_axes.len() {
+        let rigid = MeasuredChannels::new(axes.iter().map(|a| (a.output.clone(), a.position.clone())));
+        out.push(("kinematics", Box::new(rigid)));
+        let fs = 1.0 / robot.sample_time_s();
+        out.push((
+            "complementary",
+            Box::new(ComplementaryFilter::new(axes, 2, cutoff, fs)?),
+        ));
+        out.push(("kalman", Box::new(tool_kalman(robot, false)?)));
+        out.push(("rts", Box::new(tool_kalman(robot, true)?)));
+    }
+    if !s.motors.is_empty() {
+        out.push(("ekf", Box::new(ekf(robot, false)?)));
+        out.push(("eks", Box::new(ekf(robot, true)?)));
+    }
+    Ok(out)
+}
+
+/// Runs the comparison on `seeds` (tuning on `seeds[0] + 1000`), writes `estimators.json`,
+/// `estimation_error.csv` (first seed) and `estimation_error_{axis}.svg` (Fig. 8) into `out`.
+pub fn compare_estimators(
+    robot: &dyn Robot,
+    path: &Signals,
+    seeds: &[u64],
+    out: &Path,
+) -> Result<Summary, ExperimentError> {
+    let first_seed = *seeds.first().ok_or_else(|| ExperimentError::Unsupported {
+        key: "seeds",
+        reason: "no seeds to compare on".into(),
+    })?;
     let tuning_seed = first_seed.wrapping_add(1000);
-    let axes = AxisChannels::xy();
-    let fs = 1.0 / setup.config.sample_time_s;
-
-    let (tcmd, tdata) = trial(setup, tuning_seed)?;
-    let candidates: Vec<f64> = (1..=60).map(|i| 0.5 * i as f64).collect();
-    let truth = tdata
-        .truth
-        .as_ref()
-        .ok_or_else(|| CaseError::Spec("the simulation has no truth".into()))?;
-    let (cutoff, _) = tune_cutoff(&axes, 2, &candidates, &tcmd, &tdata.measured, truth)?;
-
-    let robot = setup.robot(first_seed)?;
-    let mut estimators: Vec<Box<dyn Estimator>> = vec![
-        Box::new(MeasuredChannels::new([("x", "yc_x"), ("y", "yc_y")])),
-        Box::new(ComplementaryFilter::new(axes.clone(), 2, cutoff, fs)?),
-        Box::new(ToolKalman::new(
-            rts_axes(),
-            ToolKalmanParams {
-                smooth: false,
-                ..Default::default()
-            },
-        )?),
-        Box::new(ToolKalman::new(rts_axes(), ToolKalmanParams::default())?),
-        Box::new(ekf(&robot, false)?),
-        Box::new(ekf(&robot, true)?),
-    ];
-    let labels = ["kinematics", "complementary", "kalman", "rts", "ekf", "eks"];
+    let cutoff = tune_complementary(robot, first_seed, path)?;
+    let axes = robot.sensors().learned_axes;
+    let no_truth = || ExperimentError::Unsupported {
+        key: "robot",
+        reason: format!("{}: its plant has no truth to compare estimates with", robot.name()),
+    };
     let mut rows = Vec::new();
     let mut first_errors: Vec<(String, Signals)> = Vec::new();
-    let trials: Vec<_> = seeds.iter().map(|s| trial(setup, *s)).collect::<Result<_, _>>()?;
-    for (label, est) in labels.iter().zip(estimators.iter_mut()) {
+    let trials: Vec<_> = seeds.iter().map(|s| trial(robot, path, *s)).collect::<Result<_, _>>()?;
+    for (label, mut est) in estimators(robot, cutoff)? {
         let (mut sq, mut mx, mut count) = (BTreeMap::new(), BTreeMap::<String, f64>::new(), 0usize);
         let mut elapsed = 0.0;
         for (i, (cmd, data)) in trials.iter().enumerate() {
             let t0 = Instant::now();
             let z = est.estimate(cmd, &data.measured)?;
             elapsed += t0.elapsed().as_secs_f64();
-            let truth = data
-                .truth
-                .as_ref()
-                .ok_or_else(|| CaseError::Spec("the simulation has no truth".into()))?;
-            let err = z.minus(truth)?.select(&["x", "y"])?;
+            let truth = data.truth.as_ref().ok_or_else(no_truth)?;
+            let err = z.minus(truth)?.select(&axes)?;
             for c in err.channels() {
                 *sq.entry(c.name.clone()).or_insert(0.0) += c.values.iter().map(|v| v * v).sum::<f64>();
                 let m = mx.entry(c.name.clone()).or_insert(0.0);
@@ -125,7 +137,7 @@ pub fn compare_estimators(setup: &Setup, seeds: &[u64], out: &Path) -> Result<Su
 
     std::fs::create_dir_all(out).map_err(|e| ReportError::at(out, e))?;
     let summary = Summary {
-        robot: "gantry-tau".into(),
+        robot: robot.name().into(),
         seeds: seeds.to_vec(),
         tuning_seed,
         complementary_cutoff_hz: cutoff,
@@ -135,9 +147,9 @@ pub fn compare_estimators(setup: &Setup, seeds: &[u64], out: &Path) -> Result<Su
     let groups: Vec<(&str, &Signals)> = first_errors.iter().map(|(n, s)| (n.as_str(), s)).collect();
     write_signals_csv(&out.join("estimation_error.csv"), &groups)?;
     // Paper Fig. 8: the estimation error over time, first seed, per axis.
-    let ts = setup.config.sample_time_s;
-    let t: Vec<f64> = (0..setup.path.len()).map(|i| i as f64 * ts).collect();
-    for axis in ["x", "y"] {
+    let ts = robot.sample_time_s();
+    let t: Vec<f64> = (0..path.len()).map(|i| i as f64 * ts).collect();
+    for axis in &axes {
         let um: Vec<(String, Vec<f64>)> = first_errors
             .iter()
             .map(|(n, e)| {
@@ -172,25 +184,29 @@ pub fn table(summary: &Summary) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "Estimation error on the path, seeds {:?} (complementary cutoff {} Hz, tuned on seed {})",
-        summary.seeds, summary.complementary_cutoff_hz, summary.tuning_seed
+        "Estimation error on the path of {}, seeds {:?} (complementary cutoff {} Hz, tuned on seed {})",
+        summary.robot, summary.seeds, summary.complementary_cutoff_hz, summary.tuning_seed
     );
-    let _ = writeln!(
-        s,
-        "{:<14} {:>10} {:>10} {:>10} {:>10} {:>12}",
-        "estimator", "rms X um", "rms Y um", "max X um", "max Y um", "runtime us"
-    );
+    let axes: Vec<String> = summary
+        .estimators
+        .first()
+        .map(|r| r.rms_error.keys().cloned().collect())
+        .unwrap_or_default();
+    let _ = write!(s, "{:<14}", "estimator");
+    for what in ["rms", "max"] {
+        for a in &axes {
+            let _ = write!(s, " {:>10}", format!("{what} {} um", a.to_uppercase()));
+        }
+    }
+    let _ = writeln!(s, " {:>12}", "runtime us");
     for r in &summary.estimators {
-        let _ = writeln!(
-            s,
-            "{:<14} {:>10.1} {:>10.1} {:>10.1} {:>10.1} {:>12.1}",
-            r.name,
-            r.rms_error["x"] * 1e6,
-            r.rms_error["y"] * 1e6,
-            r.max_error["x"] * 1e6,
-            r.max_error["y"] * 1e6,
-            r.runtime_us
-        );
+        let _ = write!(s, "{:<14}", r.name);
+        for m in [&r.rms_error, &r.max_error] {
+            for a in &axes {
+                let _ = write!(s, " {:>10.1}", m.get(a).copied().unwrap_or(f64::NAN) * 1e6);
+            }
+        }
+        let _ = writeln!(s, " {:>12.1}", r.runtime_us);
     }
     s
 }

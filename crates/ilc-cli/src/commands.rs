@@ -1,0 +1,317 @@
+//! The subcommands, generic over the registered robots.
+
+use crate::{Command, Failure, Registry, png, progress, step};
+use ilc_core::report::{Report, write_json};
+use ilc_experiment::{Design, ExperimentError, Loaded, RunOptions, compare_estimators, compare_table, load, plots};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+pub(crate) fn dispatch(registry: &Registry, command: Command) -> Result<ExitCode, Failure> {
+    match command {
+        Command::Run {
+            experiment,
+            out,
+            seed,
+            resume,
+            replace,
+            allow_failing_design,
+            quiet,
+            json,
+        } => {
+            let mode = if json {
+                progress::Mode::Json
+            } else if quiet {
+                progress::Mode::Quiet
+            } else {
+                progress::Mode::Bar
+            };
+            let options = RunOptions {
+                resume,
+                allow_failing_design,
+            };
+            run(registry, &experiment, out, seed, options, replace, mode)
+        }
+        Command::Check { experiment, seed } => check(registry, &experiment, seed),
+        Command::CompareEstimators {
+            robot,
+            robot_config,
+            out,
+            seed,
+            seeds,
+        } => compare(registry, robot.as_deref(), robot_config.as_deref(), &out, seed, seeds),
+        Command::Ident { experiment, seed, out } => ident(registry, &experiment, seed, &out),
+        Command::Report { dir } => report(&dir),
+        Command::Step {
+            experiment,
+            state,
+            trial,
+            init,
+            restart,
+            allow_failing_design,
+        } => step::step(
+            registry,
+            &experiment,
+            &state,
+            step::StepOptions {
+                trial: trial.as_deref(),
+                init,
+                restart,
+                allow_failing_design,
+            },
+        ),
+        Command::Robots => {
+            for p in registry.plugins() {
+                println!("{:<16} {}", p.name(), p.description());
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+/// Reads an experiment file with the seed overridden.
+fn load_with_seed(registry: &Registry, file: &Path, seed: Option<u64>) -> Result<Loaded, Failure> {
+    let mut loaded = load(file, registry)?;
+    if let Some(s) = seed {
+        loaded.spec.seed = s;
+    }
+    Ok(loaded)
+}
+
+/// Files a run writes into its folder (a replaced run loses these and `signals/`, nothing else).
+const RUN_FILES: [&str; 12] = [
+    "report.json",
+    "checkpoint.json",
+    "iterations.csv",
+    "design.json",
+    "checkpoint.json.tmp",
+    "report.json.tmp",
+    "error_reduction.svg",
+    "error_reduction.png",
+    "xy_path.svg",
+    "xy_path.png",
+    "criterion.svg",
+    "criterion.png",
+];
+
+fn run(
+    registry: &Registry,
+    file: &Path,
+    out: Option<PathBuf>,
+    seed: Option<u64>,
+    options: RunOptions,
+    replace: bool,
+    mode: progress::Mode,
+) -> Result<ExitCode, Failure> {
+    let loaded = load_with_seed(registry, file, seed)?;
+    if loaded.spec.model.is_some() {
+        return Err(format!(
+            "{}: law.model: used by `ilc step` only (`ilc run` identifies its own model)",
+            file.display()
+        )
+        .into());
+    }
+    let out = out.unwrap_or(loaded.output.clone());
+    let has_run = RUN_FILES[..2].iter().any(|f| out.join(f).exists());
+    if options.resume && !out.join("checkpoint.json").exists() {
+        return Err(format!("{}: no checkpoint.json to resume from", out.display()).into());
+    }
+    if has_run && !options.resume {
+        if !replace {
+            return Err(format!(
+                "{} already holds a run: --resume continues it, --replace replaces it",
+                out.display()
+            )
+            .into());
+        }
+        for f in RUN_FILES {
+            let p = out.join(f);
+            if p.exists() {
+                std::fs::remove_file(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+            }
+        }
+        let signals = out.join("signals");
+        if signals.exists() {
+            std::fs::remove_dir_all(&signals).map_err(|e| format!("{}: {e}", signals.display()))?;
+        }
+    }
+    let mut progress = progress::Progress::new(mode);
+    let explain = |e: ExperimentError| match e {
+        ExperimentError::Engine(ilc_core::EngineError::UnstableDesign { .. }) | ExperimentError::NoStableQ { .. } => {
+            format!("{} (--allow-failing-design runs it anyway)", loaded.explain(&e))
+        }
+        e => loaded.explain(&e),
+    };
+    let run = ilc_experiment::run(
+        &loaded.spec,
+        loaded.robot.as_ref(),
+        &loaded.path,
+        &out,
+        options,
+        &mut progress,
+    )
+    .map_err(explain)?;
+    for p in plots::write_plots(&run, &out)? {
+        png::render(&p)?;
+    }
+    if mode != progress::Mode::Json {
+        if mode == progress::Mode::Bar {
+            println!(
+                "{} on {}: {}",
+                loaded.spec.label,
+                loaded.robot.name(),
+                run.design.learning
+            );
+            print!("{}", plots::table(&run.result.records, run.result.stop));
+        }
+        println!("report: {}", out.join("report.json").display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn print_design(design: &Design) {
+    println!("estimator: {}\nlearning:  {}", design.estimator, design.learning);
+    let id = &design.identified;
+    for (i, ch) in id.channels.iter().enumerate() {
+        let m = &id.models[i];
+        println!(
+            "  {ch}: identified order {} delay {} (cross-validated fit {:.1} %)",
+            m.a().len() - 1,
+            -m.shift(),
+            id.fit_percent[i]
+        );
+    }
+    let s = &design.stability;
+    println!(
+        "eq. 8 on independent data: max |Q(1 - L T)| = {:.3} at {:.1} Hz (threshold {}): {}",
+        s.max_magnitude,
+        s.argmax_hz,
+        s.threshold,
+        if s.satisfied { "passes" } else { "FAILS" }
+    );
+}
+
+fn check(registry: &Registry, file: &Path, seed: Option<u64>) -> Result<ExitCode, Failure> {
+    let loaded = load_with_seed(registry, file, seed)?;
+    let robot = loaded.robot.as_ref();
+    let (design, summary) = ilc_experiment::check(&loaded.spec, robot, &loaded.path).map_err(|e| loaded.explain(&e))?;
+    println!(
+        "{}: {} {}: {summary}",
+        file.display(),
+        robot.name(),
+        loaded.spec.controlled.case()
+    );
+    print_design(&design);
+    let n = loaded.path.len().min(500);
+    let fs = 1.0 / robot.sample_time_s();
+    match ilc_experiment::lifted_check(loaded.spec.law, &design, n, fs)? {
+        Some(lifted) => {
+            for (ch, c) in lifted {
+                println!(
+                    "  {ch}: lifted ‖Q(I - L T)‖₂ over {n} samples = {:.3} ({})",
+                    c.spectral_norm,
+                    if c.monotone() {
+                        "monotone"
+                    } else {
+                        "not monotone from every start: a padded zero-phase Q is no contraction"
+                    }
+                );
+            }
+        }
+        None => println!("  norm-optimal ILC: monotone on its model by construction"),
+    }
+    if design.stability.satisfied {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        eprintln!(
+            "error: {}: the design fails eq. 8 on independent data; `ilc run --allow-failing-design` runs it anyway",
+            file.display()
+        );
+        Ok(ExitCode::FAILURE)
+    }
+}
+
+fn ident(registry: &Registry, file: &Path, seed: Option<u64>, out: &Path) -> Result<ExitCode, Failure> {
+    let loaded = load_with_seed(registry, file, seed)?;
+    let robot = loaded.robot.as_ref();
+    let spec = &loaded.spec;
+    let explain = |e: ExperimentError| loaded.explain(&e);
+    let mut est = ilc_experiment::build_estimator(robot, spec.controlled, spec.seed, &loaded.path).map_err(explain)?;
+    let mut plant = robot.plant(spec.seed)?;
+    let id = ilc_experiment::identify(plant.as_mut(), robot, spec, est.as_mut()).map_err(explain)?;
+    for (i, ch) in id.channels.iter().enumerate() {
+        let m = &id.models[i];
+        println!(
+            "{ch}: q^-{} B/A, B = {:?}, A = {:?} (cross-validated fit {:.1} %)",
+            -m.shift(),
+            m.b(),
+            m.a(),
+            id.fit_percent[i]
+        );
+    }
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let file = out.join("ident.json");
+    write_json(&file, &id)?;
+    println!("wrote {}", file.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn compare(
+    registry: &Registry,
+    robot: Option<&str>,
+    config: Option<&Path>,
+    out: &Path,
+    seed: u64,
+    seeds: u64,
+) -> Result<ExitCode, Failure> {
+    let plugin = match robot {
+        Some(name) => registry.get(name).ok_or_else(|| {
+            format!(
+                "--robot: unknown robot `{name}` (registered: {})",
+                registry.names().join(", ")
+            )
+        })?,
+        None => registry.plugins().next().ok_or("no robot registered")?,
+    };
+    let robot = plugin.load(config)?;
+    let path = robot.default_path();
+    let seeds: Vec<u64> = (0..seeds.max(1)).map(|i| seed + i).collect();
+    let summary = compare_estimators(robot.as_ref(), &path, &seeds, out)?;
+    print!("{}", compare_table(&summary));
+    for axis in robot.sensors().learned_axes {
+        png::render(&out.join(format!("estimation_error_{axis}.svg")))?;
+    }
+    println!("wrote {}", out.join("estimators.json").display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn report(dir: &Path) -> Result<ExitCode, Failure> {
+    let read = |name: &str| -> Result<String, Failure> {
+        let p = dir.join(name);
+        std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()).into())
+    };
+    let report: Report = serde_json::from_str(&read("report.json")?)
+        .map_err(|e| format!("{}: {e}", dir.join("report.json").display()))?;
+    let design: Design = serde_json::from_str(&read("design.json")?)
+        .map_err(|e| format!("{}: {e}", dir.join("design.json").display()))?;
+    let files = plots::plots_from(&report.case, &report.iterations, &design, dir)?;
+    for p in &files {
+        png::render(p)?;
+    }
+    println!(
+        "{} ({}): {} iterations, stop {:?}, best k = {}",
+        report.case,
+        report.robot,
+        report.iterations.len(),
+        report.stop,
+        report.best_k
+    );
+    println!("estimator: {}\nlearning:  {}", report.estimator, report.learning);
+    let t3: Vec<String> = report
+        .table3
+        .iter()
+        .map(|(a, v)| format!("{} {v:.2} %", a.to_uppercase()))
+        .collect();
+    println!("Table 3 (mean of eq. 18 over iterations 5-10): {}", t3.join(", "));
+    println!("plots: {} SVG + PNG in {}", files.len(), dir.display());
+    Ok(ExitCode::SUCCESS)
+}

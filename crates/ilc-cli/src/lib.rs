@@ -1,0 +1,173 @@
+//! The `ilc` command line as a library: the subcommands for every robot of a [`Registry`].
+//!
+//! A researcher's own crate gets the whole command line for its robot with a `main.rs` of a
+//! few lines (see the README, "Adding a robot"):
+//!
+//! ```no_run
+//! # use ilc_experiment::Registry;
+//! # fn my_registry() -> Registry { Registry::new() }
+//! fn main() -> std::process::ExitCode {
+//!     ilc_cli::main(my_registry()) // Registry::new().with(MyRobotPlugin)
+//! }
+//! ```
+
+mod commands;
+mod png;
+mod progress;
+mod step;
+
+pub use ilc_experiment::Registry;
+pub use png::render as render_png;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Any failure of a subcommand, said in words (one line on stderr, exit code 1).
+pub type Failure = Box<dyn std::error::Error>;
+
+/// The subcommands every registered robot gets.
+#[derive(Subcommand)]
+pub enum Command {
+    /// Run an experiment: identification, design check (eq. 8), ILC iterations, report, plots.
+    #[command(
+        after_help = "Examples:\n  ilc run robots/gantry-tau/experiments/case2.toml --out /tmp/x\n  ilc run case1.toml --out out/c1 --resume        # continue after a crash\n  ilc run case2.toml --json | jq .               # one JSON line per iteration"
+    )]
+    Run {
+        /// The experiment file (TOML).
+        experiment: PathBuf,
+        /// Output folder (default: the file's `output`, or out/<label>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Seed of the simulation (overrides the file's).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Continue the run from the checkpoint in the output folder (the same run only).
+        #[arg(long, conflicts_with = "replace")]
+        resume: bool,
+        /// Replace a run in the output folder (its files only).
+        #[arg(long)]
+        replace: bool,
+        /// Run a design that fails eq. 8 on independent data.
+        #[arg(long)]
+        allow_failing_design: bool,
+        /// No progress output.
+        #[arg(long, conflicts_with = "json")]
+        quiet: bool,
+        /// Progress as JSON lines on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Check an experiment without running its iterations: the file, the path (the robot's
+    /// checks: reach, strokes, collisions, sensor range), the identification, eq. 8 and the
+    /// lifted check of the design.
+    #[command(after_help = "Example:\n  ilc check robots/gantry-tau/experiments/case3.toml")]
+    Check {
+        /// The experiment file (TOML).
+        experiment: PathBuf,
+        /// Seed (overrides the file's).
+        #[arg(long)]
+        seed: Option<u64>,
+    },
+    /// Compare the estimators on a simulated robot (paper Fig. 8).
+    #[command(
+        after_help = "Example:\n  ilc compare-estimators --robot gantry-tau --out out/estimators --seed 1 --seeds 3"
+    )]
+    CompareEstimators {
+        /// Robot (default: the first registered; `ilc robots` lists them).
+        #[arg(long)]
+        robot: Option<String>,
+        /// The robot's parameter file (default: the shipped one).
+        #[arg(long)]
+        robot_config: Option<PathBuf>,
+        /// Output folder.
+        #[arg(long, default_value = "out/estimators")]
+        out: PathBuf,
+        /// First seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// How many seeds, from --seed on.
+        #[arg(long, default_value_t = 3)]
+        seeds: u64,
+    },
+    /// Identify the loops of an experiment from PRBS trials (output-error models,
+    /// cross-validated), through its estimator; writes ident.json.
+    #[command(after_help = "Example:\n  ilc ident robots/gantry-tau/experiments/case1.toml --out out/ident")]
+    Ident {
+        /// The experiment file (TOML).
+        experiment: PathBuf,
+        /// Seed of the simulation (overrides the file's).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Output folder for ident.json.
+        #[arg(long, default_value = "out/ident")]
+        out: PathBuf,
+    },
+    /// One ILC step between trials run elsewhere: read the lab's log of trial k, compute
+    /// u_{k+1}, run the robot's safety checks and write STATE/command_{k+1}.csv.
+    #[command(
+        after_help = "Examples:\n  ilc step case2_lab.toml --state lab/ --init              # writes lab/command_0.csv\n  ilc step case2_lab.toml --state lab/ --trial log_0.csv   # reads it, writes lab/command_1.csv\n\nThe experiment must give `[law] model` (no identification trials are run) and, for the\ncomplementary filter, `complementary_cutoff_hz`."
+    )]
+    Step {
+        /// The experiment file (TOML).
+        experiment: PathBuf,
+        /// Folder holding the whole state of the run (commands, logs, checkpoint, report).
+        #[arg(long)]
+        state: PathBuf,
+        /// The log of the trial the last command asked for.
+        #[arg(long, required_unless_present = "init", conflicts_with = "init")]
+        trial: Option<PathBuf>,
+        /// Start: write command_0.csv from the reference.
+        #[arg(long)]
+        init: bool,
+        /// With --init: start over in a folder that holds a run.
+        #[arg(long, requires = "init")]
+        restart: bool,
+        /// Run a design that fails eq. 8.
+        #[arg(long)]
+        allow_failing_design: bool,
+    },
+    /// Re-render the plots (SVG, PNG) and the summary of a finished run.
+    #[command(after_help = "Example:\n  ilc report /tmp/case2")]
+    Report {
+        /// The run's output folder.
+        dir: PathBuf,
+    },
+    /// List the registered robots.
+    Robots,
+}
+
+#[derive(Parser)]
+#[command(
+    name = "ilc",
+    version,
+    about = "Estimation-based iterative learning control for robots",
+    after_help = "Examples:\n  ilc run robots/gantry-tau/experiments/case2.toml --out /tmp/case2\n  ilc check robots/gantry-tau/experiments/case1.toml\n  ilc report /tmp/case2\n  ilc compare-estimators --out /tmp/estimators"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+/// Parses the command line and runs it on `registry`'s robots: what a robot crate's `main`
+/// calls. Errors are one line on stderr and exit code 1.
+pub fn main(registry: Registry) -> ExitCode {
+    let cli = Cli::parse();
+    finish(run(&registry, cli.command))
+}
+
+/// Prints a failure as one line and turns it into the exit code.
+pub fn finish(result: Result<ExitCode, Failure>) -> ExitCode {
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Runs one subcommand on `registry`'s robots.
+pub fn run(registry: &Registry, command: Command) -> Result<ExitCode, Failure> {
+    commands::dispatch(registry, command)
+}

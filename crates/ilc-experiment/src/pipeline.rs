@@ -1,0 +1,731 @@
+//! The one pipeline every robot runs: problem → estimator → PRBS identification through the
+//! estimator → design of L and Q → eq. 8 on *independent* data → the engine's iterations with a
+//! checkpoint after each → `report.json`, `design.json`, CSV.
+
+use crate::robot::{AXES, Robot};
+use crate::{
+    Controlled, DesignPlan, EstimatorChoice, ExperimentError, ExperimentSpec, IdentPlan, LawChoice, RunOptions,
+};
+use ilc_core::report::{Report, ReportError, RunLabels, SignalCsvWriter, Stability, write_iterations_csv, write_json};
+use ilc_core::*;
+use ilc_dsp::{Complex, TransferOperator, frequency_grid};
+use ilc_estimate::{
+    AxisChannels, ComplementaryFilter, EkfChannels, KalmanAxis, KinematicEkf, ToolKalman, ToolKalmanParams, tune_cutoff,
+};
+use ilc_ident::{Experiment, FrequencyResponse, Structure, output_error, record, select_model, welch_response};
+use ilc_learn::{Criterion, NormOptimal, QLearning};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// The identified models of one experiment, per learning channel.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Identified {
+    /// Learning channel names.
+    pub channels: Vec<String>,
+    /// Design model per channel (fitted on the first PRBS trial pair).
+    pub models: Vec<TransferOperator>,
+    /// Validation model per channel (independent trial pair, other PRBS seed).
+    pub validation: Vec<TransferOperator>,
+    /// Cross-validated simulation fit of each design model, %.
+    pub fit_percent: Vec<f64>,
+    /// Non-parametric response (Welch H1) of the validation trials, on the design grid.
+    pub measured: Vec<FrequencyResponse>,
+}
+
+/// The design that ran: the law's name, its eq. 8 curve per channel, the check summary.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Design {
+    /// The law as reported.
+    pub learning: String,
+    /// The estimator as reported.
+    pub estimator: String,
+    /// eq. 8 on the validation data, per channel.
+    pub criteria: Vec<(String, Criterion)>,
+    /// The worst channel's summary.
+    pub stability: Stability,
+    /// The Q cutoff used, Hz (None: no Q).
+    pub q_cutoff_hz: Option<f64>,
+    /// The identification behind the design.
+    pub identified: Identified,
+}
+
+/// A law designed on identified models.
+pub struct DesignedLaw {
+    /// The law, ready for the engine.
+    pub law: Box<dyn LearningFilter>,
+    /// eq. 8 per learning channel.
+    pub criteria: Vec<(String, Criterion)>,
+    /// The Q cutoff it uses, Hz.
+    pub q_cutoff_hz: Option<f64>,
+}
+
+impl DesignedLaw {
+    /// The worst channel's eq. 8 summary.
+    pub fn stability(&self, threshold: f64) -> Stability {
+        worst(&self.criteria, threshold)
+    }
+}
+
+/// A finished run.
+#[derive(Debug, Clone)]
+pub struct RunOutcome {
+    /// The experiment that ran.
+    pub spec: ExperimentSpec,
+    /// The design.
+    pub design: Design,
+    /// The problem (reference, target).
+    pub problem: Problem,
+    /// Engine records.
+    pub result: RunResult,
+    /// The report (also written to `report.json`).
+    pub report: Report,
+}
+
+/// The channels ILC learns on: the motor channels (case 1) or the learned task axes.
+pub fn learning_channels(robot: &dyn Robot, controlled: Controlled) -> Vec<String> {
+    let s = robot.sensors();
+    match controlled {
+        Controlled::MotorAngles => s.motors.iter().map(|m| m.channel.clone()).collect(),
+        _ => s.learned_axes.iter().map(|a| a.to_string()).collect(),
+    }
+}
+
+/// The learning problem on `path`: injection point, target (motor references for case 1, the
+/// learned tool axes otherwise) and the references eqs. 17/18 are measured on.
+pub fn problem(robot: &dyn Robot, controlled: Controlled, path: &Signals) -> Result<Problem, ExperimentError> {
+    let rm = robot.motor_reference(path)?;
+    let axes = robot.sensors().learned_axes;
+    let tool = path.select(&axes)?;
+    Ok(Problem {
+        reference: path.clone(),
+        injection: controlled.injection(),
+        target: match controlled {
+            Controlled::MotorAngles => rm.clone(),
+            _ => tool.clone(),
+        },
+        tool_reference: Some(tool),
+        motor_reference: Some(rm),
+    })
+}
+
+/// Checks that the robot has what `controlled` needs; errors name the key and the robot.
+pub fn check_capability(robot: &dyn Robot, controlled: Controlled) -> Result<(), ExperimentError> {
+    let s = robot.sensors();
+    let lacks = |key: &'static str, what: String| {
+        Err(ExperimentError::Unsupported {
+            key,
+            reason: format!("{}: {what}", robot.name()),
+        })
+    };
+    if s.learned_axes.is_empty() {
+        return lacks("case", "the robot names no task axis to learn on".into());
+    }
+    for axis in &s.learned_axes {
+        let a = s.axis(axis).cloned().unwrap_or_default();
+        let need = |what: &str, present: bool| -> Result<(), ExperimentError> {
+            if present {
+                Ok(())
+            } else {
+                lacks(
+                    if what == "a tool sensor" { "case" } else { "estimator" },
+                    format!("has no {what} along {}", axis.to_uppercase()),
+                )
+            }
+        };
+        match controlled {
+            Controlled::MotorAngles => {}
+            Controlled::ToolMeasurement => need("a tool sensor", a.measured.is_some())?,
+            Controlled::Estimate {
+                estimator: EstimatorChoice::Complementary { .. } | EstimatorChoice::Rts,
+            } => {
+                need("rigid-body estimate", a.rigid.is_some())?;
+                need("accelerometer", a.accel.is_some())?;
+            }
+            Controlled::Estimate {
+                estimator: EstimatorChoice::Eks,
+            } => need("accelerometer", a.accel.is_some())?,
+        }
+    }
+    if s.motors.is_empty() {
+        return lacks("case", "the robot names no motor channel".into());
+    }
+    if let Controlled::Estimate {
+        estimator: EstimatorChoice::Complementary { cutoff_hz: Some(c) },
+    } = controlled
+    {
+        let nyquist = 0.5 / robot.sample_time_s();
+        if !(c.is_finite() && c > 0.0 && c < nyquist) {
+            return lacks(
+                "complementary_cutoff_hz",
+                format!("{c} Hz must lie in (0, {nyquist}) Hz, the robot's Nyquist band"),
+            );
+        }
+    }
+    Ok(())
+}
+
+/// The rigid-estimate / accelerometer channels of the learned axes.
+fn axis_channels(robot: &dyn Robot) -> Vec<AxisChannels> {
+    let s = robot.sensors();
+    s.learned_axes
+        .iter()
+        .filter_map(|a| {
+            let x = s.axis(a)?;
+            Some(AxisChannels::new(a, x.rigid.as_deref()?, x.accel.as_deref()?))
+        })
+        .collect()
+}
+
+/// The Kalman filter (`smooth = false`) or RTS smoother on the learned axes, each with its mode.
+pub fn tool_kalman(robot: &dyn Robot, smooth: bool) -> Result<ToolKalman, ExperimentError> {
+    let s = robot.sensors();
+    let axes = axis_channels(robot)
+        .into_iter()
+        .map(|c| KalmanAxis {
+            mode: s.axis(&c.output).and_then(|a| a.mode),
+            channels: c,
+        })
+        .collect();
+    Ok(ToolKalman::new(
+        axes,
+        ToolKalmanParams {
+            smooth,
+            ..Default::default()
+        },
+    )?)
+}
+
+/// The extended Kalman filter (`smooth = false`) or smoother over the robot's nominal
+/// kinematics: motor angles as joints, the accelerometer and structural modes of each axis.
+pub fn ekf(robot: &dyn Robot, smooth: bool) -> Result<KinematicEkf<Box<dyn Kinematics>>, ExperimentError> {
+    let s = robot.sensors();
+    let channels = EkfChannels {
+        joints: s.motors.iter().map(|m| (m.channel.clone(), m.to_joint)).collect(),
+        accel: s.tool.clone().map(|a| a.accel),
+        outputs: AXES.map(String::from),
+    };
+    let modes = s.tool.clone().map(|a| a.mode);
+    Ok(KinematicEkf::new(robot.kinematics(), channels, modes, s.ekf, smooth)?)
+}
+
+/// Candidate crossovers for the complementary filter: 0.5 Hz steps up to 30 Hz, below Nyquist.
+pub fn complementary_candidates(sample_time_s: f64) -> Vec<f64> {
+    let nyquist = 0.5 / sample_time_s;
+    (1..=60).map(|i| 0.5 * i as f64).filter(|f| *f < nyquist).collect()
+}
+
+/// Tunes the complementary filter's crossover for the smallest max error on one trial of a
+/// separate simulated robot (seed + 1000), as the paper did: the run itself never sees truth.
+pub fn tune_complementary(robot: &dyn Robot, seed: u64, path: &Signals) -> Result<f64, ExperimentError> {
+    let mut tuner = robot.plant(seed.wrapping_add(1000))?;
+    let cmd = TrialCommand {
+        iteration: 0,
+        input: path.select(&robot.sensors().learned_axes)?.zeros_like(),
+        reference: path.clone(),
+        injection: InjectionPoint::ToolReference,
+    };
+    let data = tuner.run_trial(&cmd)?;
+    let truth = data.truth.as_ref().ok_or_else(|| ExperimentError::Unsupported {
+        key: "complementary_cutoff_hz",
+        reason: format!(
+            "{}: its plant has no truth to tune the cutoff on: give complementary_cutoff_hz",
+            robot.name()
+        ),
+    })?;
+    let candidates = complementary_candidates(robot.sample_time_s());
+    let (cutoff, _) = tune_cutoff(&axis_channels(robot), 2, &candidates, &cmd, &data.measured, truth)?;
+    Ok(cutoff)
+}
+
+/// Builds the estimator of `controlled` (see [`EstimatorChoice`]).
+pub fn build_estimator(
+    robot: &dyn Robot,
+    controlled: Controlled,
+    seed: u64,
+    path: &Signals,
+) -> Result<Box<dyn Estimator>, ExperimentError> {
+    check_capability(robot, controlled)?;
+    let s = robot.sensors();
+    let fs = 1.0 / robot.sample_time_s();
+    Ok(match controlled {
+        Controlled::MotorAngles => Box::new(MeasuredChannels::same_names(s.motors.iter().map(|m| m.channel.clone()))),
+        Controlled::ToolMeasurement => Box::new(MeasuredChannels::new(s.learned_axes.iter().map(|a| {
+            let measured = s.axis(a).and_then(|x| x.measured.clone()).unwrap_or_default();
+            (a.to_string(), measured)
+        }))),
+        Controlled::Estimate { estimator } => match estimator {
+            EstimatorChoice::Rts => Box::new(tool_kalman(robot, true)?),
+            EstimatorChoice::Eks => Box::new(ekf(robot, true)?),
+            EstimatorChoice::Complementary { cutoff_hz } => {
+                let cutoff = match cutoff_hz {
+                    Some(c) => c,
+                    None => tune_complementary(robot, seed, path)?,
+                };
+                Box::new(ComplementaryFilter::new(axis_channels(robot), 2, cutoff, fs)?)
+            }
+        },
+    })
+}
+
+/// The identification plan of `spec` on `robot` (the spec's, else the robot's defaults).
+pub fn ident_plan(robot: &dyn Robot, spec: &ExperimentSpec) -> IdentPlan {
+    spec.identification
+        .clone()
+        .unwrap_or_else(|| robot.identification(spec.controlled.injection()))
+}
+
+/// The frequency grid of the design (Hz): `plan.grid_points` from 0 to Nyquist.
+pub fn design_grid(plan: &DesignPlan, fs_hz: f64) -> Vec<f64> {
+    frequency_grid(plan.grid_points, fs_hz)
+}
+
+/// Identifies the map from each learning channel's input to its controlled variable (through
+/// the estimator: the paper's `T = Fu + Fy Tuy`) with PRBS trials at the home point on `plant`:
+/// one pair for the design model (order chosen by the fit on the independent pair), one
+/// independent pair (other PRBS seed, other noise) for the validation model of the same
+/// structure and the Welch response.
+pub fn identify(
+    plant: &mut dyn Plant,
+    robot: &dyn Robot,
+    spec: &ExperimentSpec,
+    estimator: &mut dyn Estimator,
+) -> Result<Identified, ExperimentError> {
+    let plan = ident_plan(robot, spec);
+    let n = plan.samples;
+    let fs = 1.0 / robot.sample_time_s();
+    let reference = robot.rest_reference(n)?;
+    let injection = spec.controlled.injection();
+    let layout = match spec.controlled {
+        Controlled::MotorAngles => robot.motor_reference(&reference)?,
+        _ => reference.select(&robot.sensors().learned_axes)?.zeros_like(),
+    };
+    let excitation = |seed: u64| -> Result<Vec<f64>, ExperimentError> {
+        let mut e = vec![0.0; plan.lead_in];
+        e.extend(ilc_ident::prbs(plan.prbs_bits, plan.prbs_hold, plan.amplitude, seed)?);
+        e.resize(n, 0.0);
+        Ok(e)
+    };
+    let (fit_exc, val_exc) = (excitation(plan.seeds[0])?, excitation(plan.seeds[1])?);
+    let channels = learning_channels(robot, spec.controlled);
+    let grid = design_grid(&spec.design, fs);
+    let mut out = Identified {
+        channels: channels.clone(),
+        models: Vec::new(),
+        validation: Vec::new(),
+        fit_percent: Vec::new(),
+        measured: Vec::new(),
+    };
+    for (c, name) in channels.iter().enumerate() {
+        let fit_exp = Experiment {
+            reference: &reference,
+            input_layout: &layout,
+            injection,
+            input: name,
+            output: name,
+            excitation: &fit_exc,
+            // Identification trials use iteration numbers far from the run's 0..=iterations.
+            iteration: 10_000 + 4 * c,
+        };
+        let val_exp = Experiment {
+            excitation: &val_exc,
+            iteration: 10_002 + 4 * c,
+            ..fit_exp.clone()
+        };
+        let y_fit = record(plant, &fit_exp, Some(&mut *estimator))?;
+        let y_val = record(plant, &val_exp, Some(&mut *estimator))?;
+        let (model, score) = select_model((&fit_exc, &y_fit), (&val_exc, &y_val), &plan.orders, plan.max_delay)?;
+        // The validation model: the chosen structure fitted on the independent data alone.
+        let structure = Structure {
+            na: model.a.len() - 1,
+            nb: model.b.len(),
+            nk: model.nk,
+        };
+        let validation = output_error(&val_exc, &y_val, structure, 15)?;
+        out.models.push(model.operator()?);
+        out.validation.push(validation.operator()?);
+        out.fit_percent.push(score);
+        out.measured.push(welch_response(&val_exc, &y_val, 512, &grid, fs)?);
+    }
+    Ok(out)
+}
+
+/// The worst channel's eq. 8 summary.
+pub fn worst(criteria: &[(String, Criterion)], threshold: f64) -> Stability {
+    criteria
+        .iter()
+        .map(|(_, c)| c.stability(threshold))
+        .fold(None, |acc: Option<Stability>, s| match acc {
+            Some(a) if a.max_magnitude >= s.max_magnitude => Some(a),
+            _ => Some(s),
+        })
+        .unwrap_or(Stability {
+            max_magnitude: f64::NAN,
+            satisfied: false,
+            threshold,
+            argmax_hz: f64::NAN,
+        })
+}
+
+/// Designs the law on given models (no identification trials: the file workflow, where every
+/// trial is a lab's), with eq. 8 evaluated on the same models — a nominal check only.
+pub fn design_on_models(
+    law: LawChoice,
+    channels: Vec<String>,
+    models: Vec<TransferOperator>,
+    samples: usize,
+    plan: &DesignPlan,
+    fs_hz: f64,
+) -> Result<DesignedLaw, ExperimentError> {
+    if models.len() != channels.len() {
+        return Err(ExperimentError::Unsupported {
+            key: "law.model",
+            reason: format!("{} models for {} learning channels", models.len(), channels.len()),
+        });
+    }
+    let grid = design_grid(plan, fs_hz);
+    let identified = Identified {
+        channels,
+        validation: models.clone(),
+        fit_percent: vec![f64::NAN; models.len()],
+        measured: models
+            .iter()
+            .map(|m| FrequencyResponse {
+                freq_hz: grid.clone(),
+                response: grid.iter().map(|&f| m.response_at(f, fs_hz)).collect(),
+                coherence: vec![1.0; grid.len()],
+            })
+            .collect(),
+        models,
+    };
+    design_law(law, &identified, samples, plan, fs_hz)
+}
+
+fn q_learning(
+    law: LawChoice,
+    models: &[TransferOperator],
+    cutoff: Option<f64>,
+    fs: f64,
+) -> Result<QLearning, ExperimentError> {
+    let q = cutoff.map(|c| (2, c));
+    Ok(match law {
+        LawChoice::PType { gamma, delta, .. } => QLearning::p_type(gamma, delta.unwrap_or(-models[0].shift()), q, fs)?,
+        LawChoice::ModelInverse { gamma, .. } => QLearning::model_inverse_per_channel(models, gamma, q, fs)?,
+        LawChoice::NormOptimal { .. } => {
+            return Err(ExperimentError::Unsupported {
+                key: "law.kind",
+                reason: "norm-optimal ILC has no Q/L form".into(),
+            });
+        }
+    })
+}
+
+/// Designs the learning law on the identified models and evaluates eq. 8 on the validation
+/// data: the measured response where its coherence reaches `plan.min_coherence`, the validation
+/// model elsewhere. With no cutoff in the law, the first of `plan.q_cutoffs_hz` (below Nyquist)
+/// that passes is used.
+pub fn design_law(
+    law: LawChoice,
+    identified: &Identified,
+    samples: usize,
+    plan: &DesignPlan,
+    fs: f64,
+) -> Result<DesignedLaw, ExperimentError> {
+    let grid = design_grid(plan, fs);
+    let names = &identified.channels;
+    if identified.models.is_empty() {
+        return Err(ExperimentError::Unsupported {
+            key: "law",
+            reason: "no identified channel to design on".into(),
+        });
+    }
+    // The system the law will meet.
+    let truth: Vec<Vec<Complex<f64>>> = (0..names.len())
+        .map(|i| {
+            let m = &identified.measured[i];
+            grid.iter()
+                .enumerate()
+                .map(|(j, &f)| {
+                    if m.coherence[j] >= plan.min_coherence {
+                        m.response[j]
+                    } else {
+                        identified.validation[i].response_at(f, fs)
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    let evaluate = |law: &QLearning| -> Vec<(String, Criterion)> {
+        names
+            .iter()
+            .enumerate()
+            .map(|(i, n)| {
+                let q: Vec<Complex<f64>> = grid
+                    .iter()
+                    .map(|&f| law.q().map_or(Complex::new(1.0, 0.0), |q| q.response_at(f, fs)))
+                    .collect();
+                let l: Vec<Complex<f64>> = grid.iter().map(|&f| law.l_for(i).response_at(f, fs)).collect();
+                (n.clone(), Criterion::from_responses(&grid, &q, &l, &truth[i]))
+            })
+            .collect()
+    };
+    let threshold = plan.threshold;
+    match law {
+        LawChoice::NormOptimal { weights } => {
+            let criteria = names
+                .iter()
+                .enumerate()
+                .map(|(i, n)| {
+                    let d: Vec<Complex<f64>> = grid.iter().map(|&f| identified.models[i].response_at(f, fs)).collect();
+                    (n.clone(), Criterion::norm_optimal(&grid, weights, &d, &truth[i]))
+                })
+                .collect();
+            let law = NormOptimal::per_channel(&identified.models, samples, weights)?;
+            Ok(DesignedLaw {
+                law: Box::new(law),
+                criteria,
+                q_cutoff_hz: None,
+            })
+        }
+        LawChoice::PType { q_cutoff_hz, .. } | LawChoice::ModelInverse { q_cutoff_hz, .. } => {
+            if let Some(c) = q_cutoff_hz {
+                let l = q_learning(law, &identified.models, Some(c), fs)?;
+                let criteria = evaluate(&l);
+                return Ok(DesignedLaw {
+                    law: Box::new(l),
+                    criteria,
+                    q_cutoff_hz: Some(c),
+                });
+            }
+            let candidates: Vec<f64> = plan.q_cutoffs_hz.iter().copied().filter(|c| *c < 0.5 * fs).collect();
+            let mut best = f64::INFINITY;
+            for &c in &candidates {
+                let l = q_learning(law, &identified.models, Some(c), fs)?;
+                let criteria = evaluate(&l);
+                let s = worst(&criteria, threshold);
+                if s.satisfied {
+                    return Ok(DesignedLaw {
+                        law: Box::new(l),
+                        criteria,
+                        q_cutoff_hz: Some(c),
+                    });
+                }
+                best = best.min(s.max_magnitude);
+            }
+            Err(ExperimentError::NoStableQ {
+                candidates,
+                threshold,
+                best,
+            })
+        }
+    }
+}
+
+/// Identifies and designs without running the learning loop (the path is checked first).
+/// Returns the design (whether or not it passes eq. 8) and the path check's summary.
+pub fn check(spec: &ExperimentSpec, robot: &dyn Robot, path: &Signals) -> Result<(Design, String), ExperimentError> {
+    let summary = robot.check_path(path, spec.controlled == Controlled::ToolMeasurement)?;
+    let mut estimator = build_estimator(robot, spec.controlled, spec.seed, path)?;
+    let mut plant = robot.plant(spec.seed)?;
+    let (design, _) = design(spec, robot, plant.as_mut(), estimator.as_mut(), path.len())?;
+    Ok((design, summary))
+}
+
+/// Identification on `plant` and the design of the law, or the law on the spec's given model.
+fn design(
+    spec: &ExperimentSpec,
+    robot: &dyn Robot,
+    plant: &mut dyn Plant,
+    estimator: &mut dyn Estimator,
+    samples: usize,
+) -> Result<(Design, Box<dyn LearningFilter>), ExperimentError> {
+    let fs = 1.0 / robot.sample_time_s();
+    let (identified, designed) = match &spec.model {
+        Some(model) => {
+            let channels = learning_channels(robot, spec.controlled);
+            let models = vec![model.clone(); channels.len()];
+            let d = design_on_models(spec.law, channels.clone(), models.clone(), samples, &spec.design, fs)?;
+            let grid = design_grid(&spec.design, fs);
+            let identified = Identified {
+                fit_percent: vec![f64::NAN; channels.len()],
+                measured: models
+                    .iter()
+                    .map(|m| FrequencyResponse {
+                        freq_hz: grid.clone(),
+                        response: grid.iter().map(|&f| m.response_at(f, fs)).collect(),
+                        coherence: vec![1.0; grid.len()],
+                    })
+                    .collect(),
+                channels,
+                validation: models.clone(),
+                models,
+            };
+            (identified, d)
+        }
+        None => {
+            let identified = identify(plant, robot, spec, estimator)?;
+            let d = design_law(spec.law, &identified, samples, &spec.design, fs)?;
+            (identified, d)
+        }
+    };
+    let stability = designed.stability(spec.design.threshold);
+    Ok((
+        Design {
+            learning: designed.law.name(),
+            estimator: estimator.name(),
+            criteria: designed.criteria,
+            stability,
+            q_cutoff_hz: designed.q_cutoff_hz,
+            identified,
+        },
+        designed.law,
+    ))
+}
+
+/// What defines a run, key by key, for the checkpoint (see [`Engine::with_identity`]): the
+/// experiment (without its label and iteration count: a finished run may be extended), the
+/// robot and its parameters, the estimator and the designed law's coefficients.
+pub fn identity(spec: &ExperimentSpec, robot: &dyn Robot, design: &Design) -> BTreeMap<String, String> {
+    let json = |v: &dyn erased::Json| v.to_json();
+    let mut m = BTreeMap::new();
+    m.insert("seed".into(), spec.seed.to_string());
+    m.insert("robot".into(), robot.name().to_string());
+    m.insert(
+        "robot_config".into(),
+        format!("parameters {:016x}", fnv(robot.parameters().as_bytes())),
+    );
+    m.insert("controlled".into(), json(&spec.controlled));
+    m.insert("law".into(), json(&spec.law));
+    m.insert("identification".into(), json(&ident_plan(robot, spec)));
+    m.insert("design".into(), json(&spec.design));
+    m.insert("divergence_factor".into(), spec.engine.divergence_factor.to_string());
+    m.insert("tolerance_rms".into(), format!("{:?}", spec.engine.tolerance_rms));
+    m.insert("estimator".into(), design.estimator.clone());
+    m.insert(
+        "designed_law".into(),
+        format!(
+            "{} (models {:016x})",
+            design.learning,
+            fnv(json(&design.identified.models).as_bytes())
+        ),
+    );
+    m
+}
+
+mod erased {
+    /// Any serialisable value as compact JSON (for identity entries).
+    pub trait Json {
+        fn to_json(&self) -> String;
+    }
+    impl<T: serde::Serialize> Json for T {
+        fn to_json(&self) -> String {
+            serde_json::to_string(self).unwrap_or_else(|e| format!("<{e}>"))
+        }
+    }
+}
+
+/// FNV-1a of bytes: a short, stable digest for identity entries (not for security).
+pub(crate) fn fnv(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// Runs an experiment on `robot`'s simulated plant (seed `spec.seed`) into `out`.
+pub fn run(
+    spec: &ExperimentSpec,
+    robot: &dyn Robot,
+    path: &Signals,
+    out: &Path,
+    options: RunOptions,
+    observer: &mut dyn Observer,
+) -> Result<RunOutcome, ExperimentError> {
+    let mut plant = robot.plant(spec.seed)?;
+    run_on(spec, robot, path, plant.as_mut(), None, out, options, observer)
+}
+
+/// [`run`] on any plant that is this robot (the simulated robot behind a network link, the real
+/// one): identification trials on `design_plant` (`None`: on `plant` itself), the iterations on
+/// `plant`. Writes `report.json`, `iterations.csv`, `signals/iter_K.csv`, `design.json` and a
+/// checkpoint into `out`; nothing is written before the design has passed its checks.
+#[allow(clippy::too_many_arguments)]
+pub fn run_on(
+    spec: &ExperimentSpec,
+    robot: &dyn Robot,
+    path: &Signals,
+    plant: &mut dyn Plant,
+    design_plant: Option<&mut dyn Plant>,
+    out: &Path,
+    options: RunOptions,
+    observer: &mut dyn Observer,
+) -> Result<RunOutcome, ExperimentError> {
+    robot.check_path(path, spec.controlled == Controlled::ToolMeasurement)?;
+    let problem = problem(robot, spec.controlled, path)?;
+    let mut estimator = build_estimator(robot, spec.controlled, spec.seed, path)?;
+    let (design, mut law) = match design_plant {
+        Some(p) => design(spec, robot, p, estimator.as_mut(), path.len())?,
+        None => design(spec, robot, plant, estimator.as_mut(), path.len())?,
+    };
+    let config = EngineConfig {
+        iterations: spec.engine.iterations,
+        divergence_factor: Some(spec.engine.divergence_factor),
+        tolerance_rms: spec.engine.tolerance_rms,
+        ..EngineConfig::default()
+    };
+    // Refuse before anything is written.
+    let engine = Engine::new(problem.clone(), config)?
+        .with_design_check(design.stability, options.allow_failing_design)?
+        .with_identity(identity(spec, robot, &design))
+        .with_checkpoint(out.join("checkpoint.json"))
+        .resuming(options.resume);
+    std::fs::create_dir_all(out).map_err(|e| ReportError::at(out, e))?;
+    let result = engine.run(
+        plant,
+        estimator.as_mut(),
+        law.as_mut(),
+        &mut (SignalCsvWriter::new(out), observer),
+    )?;
+    let labels = RunLabels {
+        robot: robot.name().into(),
+        case: spec.label.clone(),
+        estimator: design.estimator.clone(),
+        learning: design.learning.clone(),
+        seed: spec.seed,
+    };
+    let report = Report::new(labels, &problem, &result, Some(design.stability));
+    report.write(out)?;
+    write_iterations_csv(out, &result.records)?;
+    write_json(&out.join("design.json"), &design)?;
+    Ok(RunOutcome {
+        spec: spec.clone(),
+        design,
+        problem,
+        result,
+        report,
+    })
+}
+
+/// The finite-trial check of a Q/L design on the validation models over the first `samples`
+/// samples: `‖Q(I − L T)‖₂` per channel (see [`ilc_learn::lifted`]; a padded zero-phase Q is
+/// never a contraction, so this reports, it does not refuse). `None` for norm-optimal ILC,
+/// which is monotone on its model by construction.
+pub fn lifted_check(
+    law: LawChoice,
+    design: &Design,
+    samples: usize,
+    fs: f64,
+) -> Result<Option<Vec<(String, ilc_learn::lifted::LiftedCheck)>>, ExperimentError> {
+    if let LawChoice::NormOptimal { .. } = law {
+        return Ok(None);
+    }
+    let id = &design.identified;
+    let ql = q_learning(law, &id.models, design.q_cutoff_hz, fs)?;
+    let mut out = Vec::new();
+    for (i, name) in id.channels.iter().enumerate() {
+        out.push((
+            name.clone(),
+            ilc_learn::lifted::q_learning_norm_for(&ql, i, &id.validation[i], samples)?,
+        ));
+    }
+    Ok(Some(out))
+}

@@ -1,0 +1,112 @@
+//! The robot plugin: what a robot offers the workbench so that every experiment, estimator and
+//! subcommand is built for it generically.
+
+use crate::IdentPlan;
+use ilc_core::config::ConfigError;
+use ilc_core::file_plant::CommandCheck;
+use ilc_core::{InjectionPoint, Kinematics, Plant, PlantError, PlantInfo, SignalError, Signals};
+use ilc_estimate::{AxisMode, EkfParams};
+use std::path::Path;
+
+/// A robot as a registry entry: its name and how to read its parameter file.
+///
+/// # Implementation
+/// `load` reads the robot's own TOML (unknown keys refused, errors naming the file and the key)
+/// or, given `None`, the parameters shipped with the plugin. Keep the plugin a unit struct: the
+/// `ilc` binary registers it by type (`Registry::new().with(MyRobot)`).
+pub trait RobotPlugin: Send + Sync {
+    /// The name experiment files use (`robot = "..."`) and reports carry.
+    fn name(&self) -> &'static str;
+    /// One line for `ilc robots`.
+    fn description(&self) -> &'static str;
+    /// The robot with the parameters of `config`, or the shipped ones.
+    fn load(&self, config: Option<&Path>) -> Result<Box<dyn Robot>, ConfigError>;
+}
+
+/// A robot with its parameters: the simulated plant, the kinematics, what its channels mean,
+/// its paths and its safety checks.
+///
+/// # Implementation
+/// Everything a run needs about the robot comes from here; the pipeline assumes no sample rate,
+/// channel name or axis of its own. `plant(seed)` must be reproducible (see [`Plant`]).
+/// `check_command` must refuse anything the robot cannot do safely before it moves: the
+/// file workflow and hardware adapters run it before every trial.
+pub trait Robot {
+    /// The plugin's name.
+    fn name(&self) -> &str;
+    /// Sample time of commands and measurements, s.
+    fn sample_time_s(&self) -> f64;
+    /// The parameters as canonical text (a resumed run must have the same: run identity).
+    fn parameters(&self) -> String;
+    /// The simulated robot with noise `seed`.
+    fn plant(&self, seed: u64) -> Result<Box<dyn Plant>, PlantError>;
+    /// What the robot's plant accepts and measures (the simulated one's description).
+    fn plant_info(&self) -> PlantInfo;
+    /// The controller's nominal kinematics (what the EKF measures the joints through).
+    fn kinematics(&self) -> Box<dyn Kinematics>;
+    /// What the measured channels mean.
+    fn sensors(&self) -> Sensors;
+    /// The shipped reference path (tool channels named after [`Sensors::tool`] axes, m).
+    fn default_path(&self) -> Signals;
+    /// A reference path from a file (the robot's own format), at its sample time.
+    fn read_path(&self, file: &Path) -> Result<Signals, String>;
+    /// The motor references that put the tool on `path` (the inverse kinematics and gearing).
+    fn motor_reference(&self, path: &Signals) -> Result<Signals, PlantError>;
+    /// `samples` samples of the tool reference held at the home point, where identification
+    /// trials run.
+    fn rest_reference(&self, samples: usize) -> Result<Signals, SignalError>;
+    /// Checks a path before any trial (reach, strokes, collisions; and the tool sensor's range
+    /// when `tool_sensor`, the ILC then feeding on it); a summary line when it passes.
+    fn check_path(&self, path: &Signals, tool_sensor: bool) -> Result<String, PlantError>;
+    /// The robot's safety check of one command, for plants that run elsewhere.
+    fn command_check(&self) -> CommandCheck;
+    /// The identification defaults at `injection` (amplitude, PRBS, orders, delays).
+    fn identification(&self, injection: InjectionPoint) -> IdentPlan;
+}
+
+/// One motor angle channel and the factor that turns it into the kinematics' joint unit
+/// (Gantry-Tau: 0.005 m/rad of cart per motor radian; a direct drive: 1).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MotorChannel {
+    /// Measured channel, rad.
+    pub channel: String,
+    /// Joint units per rad.
+    pub to_joint: f64,
+}
+
+/// The sensors along one task axis of the tool (X, Y or Z).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct AxisSensors {
+    /// The rigid-body estimate `yc = FK(θm η)` the controller computes, m.
+    pub rigid: Option<String>,
+    /// The tool accelerometer along this axis (gravity removed), m/s².
+    pub accel: Option<String>,
+    /// A measurement of the tool position itself (length gauges, a camera), m; may hold NaN
+    /// where out of range.
+    pub measured: Option<String>,
+    /// The dominant structural mode along this axis (for the Kalman estimators).
+    pub mode: Option<AxisMode>,
+}
+
+/// What a robot's measured channels mean, so that every estimator is built generically.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sensors {
+    /// Motor angles, one per joint of [`Robot::kinematics`], in its order.
+    pub motors: Vec<MotorChannel>,
+    /// Sensors along the task axes X, Y, Z.
+    pub tool: [AxisSensors; 3],
+    /// The task axes ILC learns on at the tool reference (`x`, `y`, `z`), in order.
+    pub learned_axes: Vec<&'static str>,
+    /// Noise levels of the EKF on this robot.
+    pub ekf: EkfParams,
+}
+
+/// Task axis names in the order of [`Sensors::tool`].
+pub const AXES: [&str; 3] = ["x", "y", "z"];
+
+impl Sensors {
+    /// The sensors of a learned axis (`x`, `y` or `z`).
+    pub fn axis(&self, name: &str) -> Option<&AxisSensors> {
+        AXES.iter().position(|a| *a == name).map(|i| &self.tool[i])
+    }
+}

@@ -1,0 +1,193 @@
+//! The Gantry-Tau as a plugin of the whole workbench: every experiment, estimator and `ilc`
+//! subcommand runs on it through [`ilc_experiment`].
+
+use crate::{GantryTauConfig, GantryTauSim, MOTOR_CHANNELS, path};
+use ilc_core::config::ConfigError;
+use ilc_core::file_plant::CommandCheck;
+use ilc_core::{Channel, InjectionPoint, Kinematics, Plant, PlantError, PlantInfo, SignalError, Signals};
+use ilc_estimate::{AxisMode, EkfParams};
+use ilc_experiment::{AxisSensors, IdentPlan, MotorChannel, Robot, RobotPlugin, Sensors};
+use std::path::Path;
+
+/// The registry entry: `robot = "gantry-tau"`, parameters from `gantry_tau.toml`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct GantryTauPlugin;
+
+impl RobotPlugin for GantryTauPlugin {
+    fn name(&self) -> &'static str {
+        "gantry-tau"
+    }
+
+    fn description(&self) -> &'static str {
+        "Gantry-Tau parallel robot (simulated): three carts, closed-form kinematics, flexible structure, accelerometer, length gauges"
+    }
+
+    fn load(&self, config: Option<&Path>) -> Result<Box<dyn Robot>, ConfigError> {
+        let config = match config {
+            Some(p) => GantryTauConfig::from_file(p)?,
+            None => GantryTauConfig::default_config(),
+        };
+        Ok(Box::new(GantryTau::new(config)?))
+    }
+}
+
+/// The Gantry-Tau with its parameters.
+#[derive(Debug, Clone)]
+pub struct GantryTau {
+    /// The noise-free model (seed 0) for the nominal kinematics, references and checks.
+    model: GantryTauSim,
+}
+
+/// The dominant mode per axis from the hammer tests (paper Table 2): X 10.5 Hz, Y 11.6 Hz, with
+/// the mode's participation along the axis as coupling.
+pub const DOMINANT_MODES: [AxisMode; 2] = [
+    AxisMode {
+        frequency_hz: 10.5,
+        damping: 0.04,
+        coupling: 0.12,
+    },
+    AxisMode {
+        frequency_hz: 11.6,
+        damping: 0.045,
+        coupling: 1.47,
+    },
+];
+
+impl GantryTau {
+    /// The robot with `config` (validated).
+    pub fn new(config: GantryTauConfig) -> Result<Self, ConfigError> {
+        Ok(Self {
+            model: GantryTauSim::new(config, 0)
+                .map_err(|e| ConfigError::new(Path::new("<config>"), "robot_config", e.to_string()))?,
+        })
+    }
+
+    /// The shipped parameters.
+    pub fn shipped() -> Self {
+        Self::new(GantryTauConfig::default_config()).expect("the shipped config is valid")
+    }
+
+    /// The parameters.
+    pub fn config(&self) -> &GantryTauConfig {
+        self.model.config()
+    }
+
+    /// The simulated robot with noise `seed`.
+    pub fn sim(&self, seed: u64) -> GantryTauSim {
+        GantryTauSim::new(self.config().clone(), seed).expect("validated in new")
+    }
+}
+
+impl Robot for GantryTau {
+    fn name(&self) -> &str {
+        "gantry-tau"
+    }
+
+    fn sample_time_s(&self) -> f64 {
+        self.config().sample_time_s
+    }
+
+    fn parameters(&self) -> String {
+        serde_json::to_string(self.config()).unwrap_or_default()
+    }
+
+    fn plant(&self, seed: u64) -> Result<Box<dyn Plant>, PlantError> {
+        Ok(Box::new(self.sim(seed)))
+    }
+
+    fn plant_info(&self) -> PlantInfo {
+        self.model.describe()
+    }
+
+    fn kinematics(&self) -> Box<dyn Kinematics> {
+        Box::new(self.model.nominal_kinematics().clone())
+    }
+
+    fn sensors(&self) -> Sensors {
+        let eta = self.config().gear_ratio_m_per_rad;
+        let axis = |a: &str, mode: Option<AxisMode>| AxisSensors {
+            rigid: Some(format!("yc_{a}")),
+            accel: Some(format!("acc_{a}")),
+            measured: Some(format!("gauge_{a}")),
+            mode,
+        };
+        Sensors {
+            motors: MOTOR_CHANNELS
+                .iter()
+                .map(|c| MotorChannel {
+                    channel: c.to_string(),
+                    to_joint: eta,
+                })
+                .collect(),
+            // Z: the accelerometer reads gravity there, and no gauge measures it.
+            tool: [
+                axis("x", Some(DOMINANT_MODES[0])),
+                axis("y", Some(DOMINANT_MODES[1])),
+                AxisSensors {
+                    rigid: Some("yc_z".into()),
+                    ..AxisSensors::default()
+                },
+            ],
+            learned_axes: vec!["x", "y"],
+            ekf: EkfParams::default(),
+        }
+    }
+
+    fn default_path(&self) -> Signals {
+        path::default_path_at(self.sample_time_s())
+    }
+
+    fn read_path(&self, file: &Path) -> Result<Signals, String> {
+        path::from_csv(file, self.sample_time_s()).map_err(|e| e.to_string())
+    }
+
+    fn motor_reference(&self, path: &Signals) -> Result<Signals, PlantError> {
+        self.model.motor_reference(path)
+    }
+
+    fn rest_reference(&self, samples: usize) -> Result<Signals, SignalError> {
+        let home = self.config().limits.home;
+        Signals::new(
+            self.sample_time_s(),
+            ["x", "y", "z"]
+                .iter()
+                .zip(home)
+                .map(|(n, v)| Channel::new(*n, "m", vec![v; samples]))
+                .collect(),
+        )
+    }
+
+    fn check_path(&self, path: &Signals, tool_sensor: bool) -> Result<String, PlantError> {
+        let m = self.model.validate_path(path, tool_sensor)?;
+        Ok(format!(
+            "path of {} samples reachable, within strokes; closest links {:.1} mm, closest frame clearance {:.1} mm",
+            path.len(),
+            m.min_link_distance_m * 1e3,
+            m.min_frame_clearance_m * 1e3
+        ))
+    }
+
+    fn command_check(&self) -> CommandCheck {
+        let model = self.model.clone();
+        Box::new(move |cmd| model.check_command(cmd).map(|_| ()))
+    }
+
+    fn identification(&self, injection: InjectionPoint) -> IdentPlan {
+        let (amplitude, orders) = match injection {
+            // ±0.4 rad of motor = ±2 mm of cart; the cart loops are first order.
+            InjectionPoint::MotorReference => (0.4, vec![(1, 1), (2, 2)]),
+            // ±2 mm of tool reference; the structure adds resonances, so higher orders compete.
+            InjectionPoint::ToolReference => (0.002, (1..=6).map(|k| (k, k)).collect()),
+        };
+        IdentPlan {
+            samples: 2000,
+            lead_in: 50,
+            amplitude,
+            prbs_bits: 10,
+            prbs_hold: 2,
+            orders,
+            max_delay: 12,
+            seeds: [3, 77],
+        }
+    }
+}
