@@ -84,7 +84,7 @@ pub fn step(registry: &Registry, file: &Path, state: &Path, o: StepOptions<'_>) 
         0
     };
 
-    let info = robot.plant_info();
+    let info = robot.plant_info()?;
     let mut plant = FilePlant::new(state, info.clone()).with_check(robot.command_check());
     for axis in robot.sensors().tool.iter() {
         if let Some(m) = &axis.measured {

@@ -101,3 +101,25 @@ pub fn field_at(text: &str, offset: usize) -> String {
         (false, false) => format!("{table}.{key}"),
     }
 }
+
+/// Reads `config` as TOML into `T`, or, given `None`, the shipped `default_text` (named
+/// `default_name` in messages): what a robot plugin's `load` does with its parameter file.
+pub fn read_toml_or<T: DeserializeOwned>(
+    config: Option<&Path>,
+    default_text: &str,
+    default_name: &str,
+) -> Result<T, ConfigError> {
+    match config {
+        Some(file) => read_toml(file),
+        None => parse_toml(default_text, Path::new(default_name)),
+    }
+}
+
+/// `Ok` when `ok`, else the error of `field` in `file` with `reason` (for range checks).
+pub fn require(ok: bool, file: &Path, field: &str, reason: impl FnOnce() -> String) -> Result<(), ConfigError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(ConfigError::new(file, field, reason()))
+    }
+}

@@ -115,7 +115,7 @@ pub fn compare_estimators(
             let z = est.estimate(cmd, &data.measured)?;
             elapsed += t0.elapsed().as_secs_f64();
             let truth = data.truth.as_ref().ok_or_else(no_truth)?;
-            let err = z.minus(truth)?.select(&axes)?;
+            let err = z.select(&axes)?.minus(truth)?;
             for c in err.channels() {
                 *sq.entry(c.name.clone()).or_insert(0.0) += c.values.iter().map(|v| v * v).sum::<f64>();
                 let m = mx.entry(c.name.clone()).or_insert(0.0);

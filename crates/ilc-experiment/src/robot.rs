@@ -40,24 +40,67 @@ pub trait Robot {
     fn parameters(&self) -> String;
     /// The simulated robot with noise `seed`.
     fn plant(&self, seed: u64) -> Result<Box<dyn Plant>, PlantError>;
-    /// What the robot's plant accepts and measures (the simulated one's description).
-    fn plant_info(&self) -> PlantInfo;
+    /// What the robot's plant accepts and measures (default: the simulated one's description).
+    fn plant_info(&self) -> Result<PlantInfo, PlantError> {
+        Ok(self.plant(0)?.describe())
+    }
     /// The controller's nominal kinematics (what the EKF measures the joints through).
     fn kinematics(&self) -> Box<dyn Kinematics>;
     /// What the measured channels mean.
     fn sensors(&self) -> Sensors;
     /// The shipped reference path (tool channels named after [`Sensors::tool`] axes, m).
     fn default_path(&self) -> Signals;
-    /// A reference path from a file (the robot's own format), at its sample time.
-    fn read_path(&self, file: &Path) -> Result<Signals, String>;
-    /// The motor references that put the tool on `path` (the inverse kinematics and gearing).
-    fn motor_reference(&self, path: &Signals) -> Result<Signals, PlantError>;
+    /// A reference path from a file (the robot's own format), at its sample time (default:
+    /// refused, naming the robot).
+    fn read_path(&self, file: &Path) -> Result<Signals, String> {
+        Err(format!("{}: {} reads no path files", file.display(), self.name()))
+    }
+    /// The motor references that put the tool on `path` (default: [`Robot::kinematics`]'
+    /// inverse of every sample, each joint divided by its [`MotorChannel::to_joint`]; a path
+    /// without a `z` channel lies in z = 0). An unreachable sample is refused, naming it.
+    fn motor_reference(&self, path: &Signals) -> Result<Signals, PlantError> {
+        let (kin, motors) = (self.kinematics(), self.sensors().motors);
+        let zeros = vec![0.0; path.len()];
+        let (x, y) = (path.get("x")?, path.get("y")?);
+        let z = path.get("z").unwrap_or(&zeros);
+        let mut q: Vec<Vec<f64>> = vec![Vec::with_capacity(path.len()); motors.len()];
+        for i in 0..path.len() {
+            let joints = kin
+                .inverse(&nalgebra::Vector3::new(x[i], y[i], z[i]))
+                .map_err(|e| PlantError::Refused {
+                    sample: i,
+                    reason: e.to_string(),
+                })?;
+            for (c, m) in motors.iter().enumerate() {
+                q[c].push(joints[c] / m.to_joint);
+            }
+        }
+        let channels = motors
+            .iter()
+            .zip(q)
+            .map(|(m, v)| ilc_core::Channel::new(m.channel.clone(), "rad", v))
+            .collect();
+        Ok(Signals::new(path.sample_time_s(), channels)?)
+    }
     /// `samples` samples of the tool reference held at the home point, where identification
-    /// trials run.
-    fn rest_reference(&self, samples: usize) -> Result<Signals, SignalError>;
+    /// trials run (default: where the default path starts).
+    fn rest_reference(&self, samples: usize) -> Result<Signals, SignalError> {
+        let start = self.default_path();
+        let channels = start
+            .channels()
+            .iter()
+            .map(|c| ilc_core::Channel::new(c.name.clone(), c.unit.clone(), vec![c.values[0]; samples]))
+            .collect();
+        Signals::new(start.sample_time_s(), channels)
+    }
     /// Checks a path before any trial (reach, strokes, collisions; and the tool sensor's range
-    /// when `tool_sensor`, the ILC then feeding on it); a summary line when it passes.
-    fn check_path(&self, path: &Signals, tool_sensor: bool) -> Result<String, PlantError>;
+    /// when `tool_sensor`, the ILC then feeding on it); a summary line when it passes (default:
+    /// every sample reachable by [`Robot::motor_reference`]).
+    fn check_path(&self, path: &Signals, tool_sensor: bool) -> Result<String, PlantError> {
+        let _ = tool_sensor;
+        self.motor_reference(path)?;
+        Ok(format!("path of {} samples reachable", path.len()))
+    }
     /// The robot's safety check of one command, for plants that run elsewhere.
     fn command_check(&self) -> CommandCheck;
     /// The identification defaults at `injection` (amplitude, PRBS, orders, delays).
@@ -103,6 +146,27 @@ pub struct Sensors {
 
 /// Task axis names in the order of [`Sensors::tool`].
 pub const AXES: [&str; 3] = ["x", "y", "z"];
+
+impl AxisSensors {
+    /// An axis with the rigid estimate `yc_<axis>` and the accelerometer `acc_<axis>`.
+    pub fn rigid_and_accel(axis: &str) -> Self {
+        Self {
+            rigid: Some(format!("yc_{axis}")),
+            accel: Some(format!("acc_{axis}")),
+            ..Self::default()
+        }
+    }
+}
+
+impl MotorChannel {
+    /// A motor channel measured in the kinematics' own joint unit.
+    pub fn direct(channel: &str) -> Self {
+        Self {
+            channel: channel.into(),
+            to_joint: 1.0,
+        }
+    }
+}
 
 impl Sensors {
     /// The sensors of a learned axis (`x`, `y` or `z`).

@@ -122,6 +122,24 @@ pub struct IdentPlan {
     pub seeds: [u64; 2],
 }
 
+impl IdentPlan {
+    /// A plan with PRBS amplitude `amplitude` (unit of the injection point) and the usual rest:
+    /// 2000 samples after 50 of rest, a 10-bit PRBS held 2 samples, orders 1–4, delays up to 12,
+    /// seeds 3 and 77.
+    pub fn with_amplitude(amplitude: f64) -> Self {
+        Self {
+            samples: 2000,
+            lead_in: 50,
+            amplitude,
+            prbs_bits: 10,
+            prbs_hold: 2,
+            orders: (1..=4).map(|k| (k, k)).collect(),
+            max_delay: 12,
+            seeds: [3, 77],
+        }
+    }
+}
+
 /// The design of Q and L and its eq. 8 check.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -4,7 +4,7 @@
 use crate::{Chain, FlexibleLinkSim, LinkKinematics, path};
 use ilc_core::config::ConfigError;
 use ilc_core::file_plant::CommandCheck;
-use ilc_core::{Channel, InjectionPoint, Kinematics, Plant, PlantError, PlantInfo, SignalError, Signals, TrialCommand};
+use ilc_core::{Channel, InjectionPoint, Kinematics, Plant, PlantError, SignalError, Signals, TrialCommand};
 use ilc_estimate::{EkfParams, ToolKalmanParams};
 use ilc_experiment::{AxisSensors, IdentPlan, MotorChannel, Robot, RobotPlugin, Sensors};
 use std::path::Path;
@@ -75,10 +75,6 @@ impl Robot for FlexibleLink {
 
     fn plant(&self, seed: u64) -> Result<Box<dyn Plant>, PlantError> {
         Ok(Box::new(FlexibleLinkSim::new(self.chain.clone(), seed)))
-    }
-
-    fn plant_info(&self) -> PlantInfo {
-        FlexibleLinkSim::new(self.chain.clone(), 0).describe()
     }
 
     fn kinematics(&self) -> Box<dyn Kinematics> {

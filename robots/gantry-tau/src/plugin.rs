@@ -4,7 +4,7 @@
 use crate::{GantryTauConfig, GantryTauSim, MOTOR_CHANNELS, path};
 use ilc_core::config::ConfigError;
 use ilc_core::file_plant::CommandCheck;
-use ilc_core::{Channel, InjectionPoint, Kinematics, Plant, PlantError, PlantInfo, SignalError, Signals};
+use ilc_core::{Channel, InjectionPoint, Kinematics, Plant, PlantError, SignalError, Signals};
 use ilc_estimate::{AxisMode, EkfParams};
 use ilc_experiment::{AxisSensors, IdentPlan, MotorChannel, Robot, RobotPlugin, Sensors};
 use std::path::Path;
@@ -93,10 +93,6 @@ impl Robot for GantryTau {
 
     fn plant(&self, seed: u64) -> Result<Box<dyn Plant>, PlantError> {
         Ok(Box::new(self.sim(seed)))
-    }
-
-    fn plant_info(&self) -> PlantInfo {
-        self.model.describe()
     }
 
     fn kinematics(&self) -> Box<dyn Kinematics> {

@@ -1,0 +1,244 @@
+//! A two-link planar arm as a plugin of the whole `ilc` workbench: joints that follow their
+//! references through first-order servo loops with a delay, a lightly damped tip mode along Y,
+//! quantised encoders and a tip accelerometer. Everything else — identification, design, eq. 8,
+//! the engine, estimators, reports, every `ilc` subcommand — comes from the framework.
+
+use ilc::core::config::{ConfigError, read_toml_or, require};
+use ilc::core::file_plant::CommandCheck;
+use ilc::core::*;
+use ilc::dsp::TransferOperator;
+use ilc::experiment::{AxisSensors, IdentPlan, MotorChannel, Robot, RobotPlugin, Sensors};
+use nalgebra::{DMatrix, DVector, Vector3};
+use rand::{SeedableRng, rngs::Xoshiro256PlusPlus};
+use rand_distr::{Distribution, StandardNormal};
+use std::path::Path;
+
+/// The arm's parameters (`planar_arm.toml`; units in the names).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(missing_docs)]
+pub struct Params {
+    pub sample_time_s: f64,
+    pub l1_m: f64,
+    pub l2_m: f64,
+    pub servo_pole: f64,
+    pub servo_delay: i64,
+    pub mode_hz: f64,
+    pub mode_damping: f64,
+    pub accel_noise: f64,
+    pub encoder_step_rad: f64,
+    pub centre: [f64; 2],
+}
+
+/// The shipped parameters.
+pub const DEFAULT_TOML: &str = include_str!("../planar_arm.toml");
+const MEASURED: [&str; 6] = ["q1", "q2", "acc_x", "acc_y", "yc_x", "yc_y"];
+const UNITS: [&str; 8] = ["rad", "rad", "m/s^2", "m/s^2", "m", "m", "m", "m"];
+
+/// The elbow-down closed-form kinematics (joints in rad, tool in m, z = 0).
+#[derive(Debug, Clone, Copy)]
+pub struct ArmKinematics {
+    /// Link lengths, m.
+    pub l: [f64; 2],
+}
+
+impl Kinematics for ArmKinematics {
+    fn joint_count(&self) -> usize {
+        2
+    }
+    fn inverse(&self, p: &Vector3<f64>) -> Result<DVector<f64>, KinematicsError> {
+        let [l1, l2] = self.l;
+        let c2 = (p.x * p.x + p.y * p.y - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
+        if !(-1.0..=1.0).contains(&c2) {
+            let reason = "outside the reachable annulus".into();
+            return Err(KinematicsError::Unreachable {
+                x: p.x,
+                y: p.y,
+                z: p.z,
+                chain: 1,
+                reason,
+            });
+        }
+        let q2 = c2.acos();
+        Ok(DVector::from_vec(vec![
+            p.y.atan2(p.x) - (l2 * q2.sin()).atan2(l1 + l2 * q2.cos()),
+            q2,
+        ]))
+    }
+    fn forward(&self, q: &DVector<f64>) -> Result<Vector3<f64>, KinematicsError> {
+        let ([l1, l2], a, b) = (self.l, q[0], q[0] + q[1]);
+        Ok(Vector3::new(
+            l1 * a.cos() + l2 * b.cos(),
+            l1 * a.sin() + l2 * b.sin(),
+            0.0,
+        ))
+    }
+    fn jacobian(&self, q: &DVector<f64>) -> Result<DMatrix<f64>, KinematicsError> {
+        let ([l1, l2], a, b) = (self.l, q[0], q[0] + q[1]);
+        let (dx2, dy2) = (-l2 * b.sin(), l2 * b.cos());
+        Ok(DMatrix::from_row_slice(
+            3,
+            2,
+            &[-l1 * a.sin() + dx2, dx2, l1 * a.cos() + dy2, dy2, 0.0, 0.0],
+        ))
+    }
+}
+
+/// The registry entry: `robot = "planar-arm"`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PlanarArmPlugin;
+
+impl RobotPlugin for PlanarArmPlugin {
+    fn name(&self) -> &'static str {
+        "planar-arm"
+    }
+    fn description(&self) -> &'static str {
+        "two-link planar arm (simulated): servo loops, a 9 Hz tip mode, encoders, tip accelerometer"
+    }
+    fn load(&self, config: Option<&Path>) -> Result<Box<dyn Robot>, ConfigError> {
+        let p: Params = read_toml_or(config, DEFAULT_TOML, "planar_arm.toml")?;
+        let file = config.unwrap_or(Path::new("planar_arm.toml"));
+        for (key, v) in [("sample_time_s", p.sample_time_s), ("l1_m", p.l1_m), ("l2_m", p.l2_m)] {
+            require(v.is_finite() && v > 0.0, file, key, || format!("{v} must be positive"))?;
+        }
+        let (pole, delay) = (p.servo_pole, p.servo_delay);
+        require((0.0..1.0).contains(&pole), file, "servo_pole", || {
+            format!("{pole} must lie in [0, 1)")
+        })?;
+        require(delay >= 0, file, "servo_delay", || format!("{delay} must be ≥ 0"))?;
+        Ok(Box::new(PlanarArm { p }))
+    }
+}
+
+/// The arm with its parameters; its plant is [`PlanarArm::sim`].
+#[derive(Debug, Clone)]
+pub struct PlanarArm {
+    /// The parameters.
+    pub p: Params,
+}
+
+impl PlanarArm {
+    fn kin(&self) -> ArmKinematics {
+        ArmKinematics {
+            l: [self.p.l1_m, self.p.l2_m],
+        }
+    }
+    /// The joint references (rad) a command asks for, each sample checked reachable (the
+    /// framework's default [`Robot::motor_reference`]: the inverse kinematics).
+    fn joint_refs(&self, cmd: &TrialCommand) -> Result<Signals, PlantError> {
+        let rm = self.motor_reference(&cmd.reference)?;
+        match cmd.injection {
+            InjectionPoint::MotorReference => cmd.play(Some(&rm)),
+            InjectionPoint::ToolReference => self.motor_reference(&cmd.play(None)?),
+        }
+    }
+    /// One simulated trial with noise `seed` (trial k's noise from `trial_seed(seed, k)`).
+    pub fn sim(&self, cmd: &TrialCommand, seed: u64) -> Result<TrialData, PlantError> {
+        let (p, ts) = (&self.p, self.p.sample_time_s);
+        cmd.check_for(ts)?;
+        let refs = self.joint_refs(cmd)?;
+        let servo = TransferOperator::new(&[1.0 - p.servo_pole], &[1.0, -p.servo_pole], -p.servo_delay)?;
+        // The loops start at rest where the reference starts.
+        let mut q: Vec<Vec<f64>> = Vec::new();
+        for c in refs.channels() {
+            let rel: Vec<f64> = c.values.iter().map(|v| v - c.values[0]).collect();
+            q.push(servo.apply(&rel).iter().map(|v| v + c.values[0]).collect());
+        }
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(seed, cmd.iteration));
+        let mut gauss = move || -> f64 { StandardNormal.sample(&mut rng) };
+        let (w, z) = (2.0 * std::f64::consts::PI * p.mode_hz, p.mode_damping);
+        let (mut eta, mut eta_d) = (0.0, 0.0);
+        let mut ch: Vec<Vec<f64>> = vec![Vec::new(); 8];
+        let (kin, step) = (self.kin(), p.encoder_step_rad);
+        let fk = |a: f64, b: f64| kin.forward(&DVector::from_vec(vec![a, b]));
+        let mut prev = [fk(q[0][0], q[1][0])?; 2];
+        for i in 0..refs.len() {
+            let tip = fk(q[0][i], q[1][i])?;
+            let a = (tip - 2.0 * prev[1] + prev[0]) / (ts * ts);
+            // The tip mode along Y, excited by the rigid acceleration (semi-implicit Euler).
+            let eta_dd = -a.y - 2.0 * z * w * eta_d - w * w * eta;
+            eta_d += eta_dd * ts;
+            eta += eta_d * ts;
+            let (e1, e2) = ((q[0][i] / step).round() * step, (q[1][i] / step).round() * step);
+            let yc = fk(e1, e2)?;
+            let (ax, ay) = (a.x + p.accel_noise * gauss(), a.y + eta_dd + p.accel_noise * gauss());
+            let v = [e1, e2, ax, ay, yc.x, yc.y, tip.x, tip.y + eta];
+            ch.iter_mut().zip(v).for_each(|(c, v)| c.push(v));
+            prev = [prev[1], tip];
+        }
+        let names = MEASURED.iter().chain(&["x", "y"]).zip(UNITS);
+        let mut sig: Vec<Channel> = names.zip(ch).map(|((n, u), v)| Channel::new(*n, u, v)).collect();
+        let truth = sig.split_off(6);
+        Ok(TrialData::new(Signals::new(ts, sig)?, Some(Signals::new(ts, truth)?)))
+    }
+}
+
+/// The simulated arm with noise seed `.1`, as a [`Plant`].
+struct ArmPlant(PlanarArm, u64);
+
+impl Plant for ArmPlant {
+    fn describe(&self) -> PlantInfo {
+        let specs = |n: &[&str], u: &[&str]| n.iter().zip(u).map(|(n, u)| ChannelSpec::new(*n, *u)).collect();
+        let (name, sample_time_s) = ("planar-arm".into(), self.0.p.sample_time_s);
+        let (measured, truth) = (specs(&MEASURED, &UNITS), specs(&["x", "y"], &UNITS[6..]));
+        let injection_points = vec![InjectionPoint::MotorReference, InjectionPoint::ToolReference];
+        PlantInfo {
+            name,
+            sample_time_s,
+            injection_points,
+            measured,
+            truth,
+        }
+    }
+    fn run_trial(&mut self, cmd: &TrialCommand) -> Result<TrialData, PlantError> {
+        self.0.sim(cmd, self.1)
+    }
+}
+
+impl Robot for PlanarArm {
+    fn name(&self) -> &str {
+        "planar-arm"
+    }
+    fn sample_time_s(&self) -> f64 {
+        self.p.sample_time_s
+    }
+    fn parameters(&self) -> String {
+        serde_json::to_string(&self.p).unwrap_or_default()
+    }
+    fn plant(&self, seed: u64) -> Result<Box<dyn Plant>, PlantError> {
+        Ok(Box::new(ArmPlant(self.clone(), seed)))
+    }
+    fn kinematics(&self) -> Box<dyn Kinematics> {
+        Box::new(self.kin())
+    }
+    fn sensors(&self) -> Sensors {
+        let (xy, none) = (AxisSensors::rigid_and_accel, AxisSensors::default());
+        let motors = vec![MotorChannel::direct("q1"), MotorChannel::direct("q2")];
+        Sensors {
+            motors,
+            tool: [xy("x"), xy("y"), none],
+            learned_axes: vec!["x", "y"],
+            ekf: Default::default(),
+        }
+    }
+    fn default_path(&self) -> Signals {
+        // A 5 cm circle from `centre` + 5 cm, rest to rest in 4 s after 0.5 s, 6 s in all.
+        let (ts, [cx, cy]) = (self.p.sample_time_s, self.p.centre);
+        let n = (6.0 / ts).round() as usize;
+        let s = |i: usize| 0.5 - 0.5 * (std::f64::consts::PI * (i as f64 * ts - 0.5).clamp(0.0, 4.0) / 4.0).cos();
+        let ang = |i: usize| 2.0 * std::f64::consts::PI * s(i);
+        let x = (0..n).map(|i| cx + 0.05 * ang(i).cos()).collect();
+        let y = (0..n).map(|i| cy + 0.05 * ang(i).sin()).collect();
+        Signals::new(ts, vec![Channel::new("x", "m", x), Channel::new("y", "m", y)]).expect("a valid circle")
+    }
+    fn command_check(&self) -> CommandCheck {
+        let arm = self.clone();
+        Box::new(move |cmd| arm.joint_refs(cmd).map(|_| ()))
+    }
+    fn identification(&self, injection: InjectionPoint) -> IdentPlan {
+        match injection {
+            InjectionPoint::MotorReference => IdentPlan::with_amplitude(0.01), // rad of joint
+            InjectionPoint::ToolReference => IdentPlan::with_amplitude(0.002), // m of tip
+        }
+    }
+}
