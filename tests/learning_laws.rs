@@ -306,7 +306,7 @@ fn engine_refuses_a_design_that_fails_eq8_unless_forced() {
         .unwrap_err();
     assert!(matches!(e, EngineError::UnstableDesign { .. }));
     assert!(
-        e.to_string().contains("1.7000") && e.to_string().contains("force"),
+        e.to_string().contains("1.7000") && e.to_string().contains("violates"),
         "{e}"
     );
     let forced = Engine::new(problem, EngineConfig::default())

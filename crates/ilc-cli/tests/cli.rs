@@ -329,10 +329,7 @@ fn every_key_is_honoured_for_both_robots() {
     let text = text
         .replace("iterations = 10", "iterations = 3")
         .replace("threshold = 0.95", "threshold = 0.97\nlabel = \"fl-three\"")
-        .replace(
-            "kind = \"model-inverse\"\ngamma = 0.9",
-            "kind = \"p-type\"\ngamma = 0.5\nq_cutoff_hz = 8.0",
-        );
+        .replace("gamma = 0.9", "gamma = 0.5\nq_cutoff_hz = 8.0");
     let f = write(tmp.path(), "fl_case2.toml", &text);
     let out = tmp.path().join("fl2");
     let o = run(&["run", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);

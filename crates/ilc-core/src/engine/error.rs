@@ -85,7 +85,7 @@ pub enum EngineError {
     },
     /// The learning design fails its convergence criterion (eq. 8) and the run was not forced.
     #[error(
-        "the learning design violates its convergence criterion: max |Q(1 - L T)| = {max_magnitude:.4} at {argmax_hz:.2} Hz >= {threshold} (force the run to try anyway)"
+        "the learning design violates its convergence criterion: max |Q(1 - L T)| = {max_magnitude:.4} at {argmax_hz:.2} Hz >= {threshold}"
     )]
     UnstableDesign {
         /// The criterion's maximum.
