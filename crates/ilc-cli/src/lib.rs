@@ -36,7 +36,7 @@ pub enum Command {
     Run {
         /// The experiment file (TOML).
         experiment: PathBuf,
-        /// Output folder (default: the file's `output`, or out/<label>).
+        /// Output folder (default: the file's `output`, or `out/LABEL`).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Seed of the simulation (overrides the file's).

@@ -43,7 +43,7 @@ pub fn lifted_from_map<E>(n: usize, mut map: impl FnMut(&[f64], &mut [f64]) -> R
     Ok(m)
 }
 
-/// The N×N lifted matrix of any [`LinearOperator`] (column by column, N applications).
+/// The N×N lifted matrix of any [`LinearOperator`](crate::LinearOperator) (column by column, N applications).
 pub fn lifted_operator(op: &dyn crate::LinearOperator, n: usize) -> Mat<f64> {
     let mut scratch = Vec::new();
     lifted_from_map::<std::convert::Infallible>(n, |x, y| {

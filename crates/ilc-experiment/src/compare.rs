@@ -55,8 +55,11 @@ fn trial(robot: &dyn Robot, path: &Signals, seed: u64) -> Result<(TrialCommand, 
     Ok((cmd, data))
 }
 
+/// An estimator with the name `estimators.json` gives it.
+type Named = (&'static str, Box<dyn Estimator>);
+
 /// The estimators the robot's sensors allow, with their names.
-fn estimators(robot: &dyn Robot, cutoff: f64) -> Result<Vec<(&'static str, Box<dyn Estimator>)>, ExperimentError> {
+fn estimators(robot: &dyn Robot, cutoff: f64) -> Result<Vec<Named>, ExperimentError> {
     let s = robot.sensors();
     let axes: Vec<AxisChannels> = s
         .learned_axes
@@ -66,7 +69,7 @@ fn estimators(robot: &dyn Robot, cutoff: f64) -> Result<Vec<(&'static str, Box<d
             Some(AxisChannels::new(a, x.rigid.as_deref()?, x.accel.as_deref()?))
         })
         .collect();
-    let mut out: Vec<(&'static str, Box<dyn Estimator>)> = Vec::new();
+    let mut out: Vec<Named> = Vec::new();
     if axes.len() == s.learned_axes.len() {
         let rigid = MeasuredChannels::new(axes.iter().map(|a| (a.output.clone(), a.position.clone())));
         out.push(("kinematics", Box::new(rigid)));

@@ -367,6 +367,26 @@ pub fn worst(criteria: &[(String, Criterion)], threshold: f64) -> Stability {
         })
 }
 
+/// Given models as their own identification: validation = design model, "measured" response =
+/// the model's, coherence 1 (eq. 8 on them is a nominal check only).
+fn nominal(channels: Vec<String>, models: Vec<TransferOperator>, plan: &DesignPlan, fs_hz: f64) -> Identified {
+    let grid = design_grid(plan, fs_hz);
+    Identified {
+        channels,
+        validation: models.clone(),
+        fit_percent: vec![f64::NAN; models.len()],
+        measured: models
+            .iter()
+            .map(|m| FrequencyResponse {
+                freq_hz: grid.clone(),
+                response: grid.iter().map(|&f| m.response_at(f, fs_hz)).collect(),
+                coherence: vec![1.0; grid.len()],
+            })
+            .collect(),
+        models,
+    }
+}
+
 /// Designs the law on given models (no identification trials: the file workflow, where every
 /// trial is a lab's), with eq. 8 evaluated on the same models — a nominal check only.
 pub fn design_on_models(
@@ -383,21 +403,7 @@ pub fn design_on_models(
             reason: format!("{} models for {} learning channels", models.len(), channels.len()),
         });
     }
-    let grid = design_grid(plan, fs_hz);
-    let identified = Identified {
-        channels,
-        validation: models.clone(),
-        fit_percent: vec![f64::NAN; models.len()],
-        measured: models
-            .iter()
-            .map(|m| FrequencyResponse {
-                freq_hz: grid.clone(),
-                response: grid.iter().map(|&f| m.response_at(f, fs_hz)).collect(),
-                coherence: vec![1.0; grid.len()],
-            })
-            .collect(),
-        models,
-    };
+    let identified = nominal(channels, models, plan, fs_hz);
     design_law(law, &identified, samples, plan, fs_hz)
 }
 
@@ -545,22 +551,7 @@ fn design(
             let channels = learning_channels(robot, spec.controlled);
             let models = vec![model.clone(); channels.len()];
             let d = design_on_models(spec.law, channels.clone(), models.clone(), samples, &spec.design, fs)?;
-            let grid = design_grid(&spec.design, fs);
-            let identified = Identified {
-                fit_percent: vec![f64::NAN; channels.len()],
-                measured: models
-                    .iter()
-                    .map(|m| FrequencyResponse {
-                        freq_hz: grid.clone(),
-                        response: grid.iter().map(|&f| m.response_at(f, fs)).collect(),
-                        coherence: vec![1.0; grid.len()],
-                    })
-                    .collect(),
-                channels,
-                validation: models.clone(),
-                models,
-            };
-            (identified, d)
+            (nominal(channels, models, &spec.design, fs), d)
         }
         None => {
             let identified = identify(plant, robot, spec, estimator)?;

@@ -1,5 +1,5 @@
 //! System identification for ILC design: excite a loop with a PRBS, fit a low-order model by
-//! least squares, and hand the result to the learning-law design as a [`TransferOperator`].
+//! least squares, and hand the result to the learning-law design as a [`TransferOperator`](ilc_dsp::TransferOperator).
 //!
 //! - [`prbs`]: maximum-length pseudo-random binary sequences (LFSR), held for a number of samples.
 //! - [`arx`]: `A(q⁻¹) y = q^-nk B(q⁻¹) u + e` by linear least squares (faer QR).

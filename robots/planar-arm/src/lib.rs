@@ -152,14 +152,14 @@ impl PlanarArm {
         let (kin, step) = (self.kin(), p.encoder_step_rad);
         let fk = |a: f64, b: f64| kin.forward(&DVector::from_vec(vec![a, b]));
         let mut prev = [fk(q[0][0], q[1][0])?; 2];
-        for i in 0..refs.len() {
-            let tip = fk(q[0][i], q[1][i])?;
+        for (q1, q2) in q[0].iter().zip(&q[1]) {
+            let tip = fk(*q1, *q2)?;
             let a = (tip - 2.0 * prev[1] + prev[0]) / (ts * ts);
             // The tip mode along Y, excited by the rigid acceleration (semi-implicit Euler).
             let eta_dd = -a.y - 2.0 * z * w * eta_d - w * w * eta;
             eta_d += eta_dd * ts;
             eta += eta_d * ts;
-            let (e1, e2) = ((q[0][i] / step).round() * step, (q[1][i] / step).round() * step);
+            let (e1, e2) = ((q1 / step).round() * step, (q2 / step).round() * step);
             let yc = fk(e1, e2)?;
             let (ax, ay) = (a.x + p.accel_noise * gauss(), a.y + eta_dd + p.accel_noise * gauss());
             let v = [e1, e2, ax, ay, yc.x, yc.y, tip.x, tip.y + eta];
