@@ -16,7 +16,7 @@ use ilc::core::report::{Report, RunLabels};
 use ilc::core::{InjectionPoint, Plant};
 use ilc::egm::{Faults, LoopLaw};
 use ilc::experiment::plots::write_plots;
-use ilc::experiment::{LawChoice, RunOptions};
+use ilc::experiment::{LawChoice, Plants, RunOptions};
 use std::path::PathBuf;
 
 fn main() {
@@ -76,8 +76,10 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         &spec,
         &setup.robot()?,
         &setup.path,
-        &mut adapter,
-        Some(&mut design),
+        Plants {
+            trials: &mut adapter,
+            identification: Some(&mut design),
+        },
         &out,
         RunOptions::default(),
         &mut (),

@@ -8,7 +8,9 @@ use gantry_tau::cases::{CASE2, Setup, shipped};
 use gantry_tau::egm;
 use ilc::core::*;
 use ilc::egm::*;
-use ilc::experiment::{ExperimentError as CaseError, ExperimentSpec, RunOptions, RunOutcome as CaseRun, run_on};
+use ilc::experiment::{
+    ExperimentError as CaseError, ExperimentSpec, Plants, RunOptions, RunOutcome as CaseRun, run_on,
+};
 use std::path::Path;
 use std::sync::Mutex;
 
@@ -46,8 +48,10 @@ fn over_egm(setup: &Setup, plant: &mut EgmPlant, out: &Path, resume: bool) -> Re
         &spec(),
         &robot,
         &setup.path,
-        plant,
-        Some(&mut design),
+        Plants {
+            trials: plant,
+            identification: Some(&mut design),
+        },
         out,
         resuming(resume),
         &mut (),
@@ -78,8 +82,10 @@ fn ilc_over_egm_reaches_the_in_process_error_reduction() {
         &spec(),
         &setup.robot().unwrap(),
         &setup.path,
-        &mut local,
-        Some(&mut design),
+        Plants {
+            trials: &mut local,
+            identification: Some(&mut design),
+        },
         &dir.path().join("local"),
         RunOptions::default(),
         &mut (),

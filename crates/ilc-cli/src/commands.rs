@@ -298,7 +298,7 @@ fn report(dir: &Path) -> Result<ExitCode, Failure> {
         png::render(p)?;
     }
     println!(
-        "{} ({}): {} iterations, stop {:?}, best k = {}",
+        "{} ({}): {} iterations, stop {}, best k = {}",
         report.case,
         report.robot,
         report.iterations.len(),

@@ -227,6 +227,17 @@ enum SessionEnd {
     Fault,
 }
 
+/// How one session went, as the controller saw it.
+struct SessionRun {
+    end: SessionEnd,
+    /// The controller's time stamp of the session's first message, s.
+    start_time_s: f64,
+    /// Cycles that got no reply.
+    missed_replies: usize,
+    /// What was played and measured.
+    data: TrialData,
+}
+
 impl<P: StreamingPlant + Send + 'static> SimController<P> {
     /// A controller around `model`, bound as `cfg` says.
     pub fn new(model: ControllerModel<P>, cfg: ServerConfig) -> Result<Self, PlantError> {
@@ -289,7 +300,12 @@ impl<P: StreamingPlant + Send + 'static> SimController<P> {
             if stop.load(Ordering::SeqCst) {
                 break;
             }
-            let (end, start_time_s, missed_replies, data) = self.session(session, stop)?;
+            let SessionRun {
+                end,
+                start_time_s,
+                missed_replies,
+                data,
+            } = self.session(session, stop)?;
             if let Ok(mut t) = truth.lock() {
                 t.push(TrialTruth {
                     session,
@@ -307,11 +323,7 @@ impl<P: StreamingPlant + Send + 'static> SimController<P> {
         Ok(())
     }
 
-    fn session(
-        &mut self,
-        session: usize,
-        stop: &AtomicBool,
-    ) -> Result<(SessionEnd, f64, usize, TrialData), PlantError> {
+    fn session(&mut self, session: usize, stop: &AtomicBool) -> Result<SessionRun, PlantError> {
         let cfg = self.cfg.clone();
         let cycle = Duration::from_secs_f64(cfg.cycle_s);
         let scale = self.model.wire_scale(cfg.injection);
@@ -376,7 +388,12 @@ impl<P: StreamingPlant + Send + 'static> SimController<P> {
         }
         self.outbox.clear();
         let data = self.model.finish()?;
-        Ok((end, start_time, missed, data))
+        Ok(SessionRun {
+            end,
+            start_time_s: start_time,
+            missed_replies: missed,
+            data,
+        })
     }
 
     /// Sleeps until `t`, sending held-back messages when they fall due. The last fraction of a

@@ -36,7 +36,8 @@ pub enum ExperimentError {
     },
     /// No Q cutoff candidate passes eq. 8.
     #[error(
-        "no Q cutoff in {candidates:?} Hz keeps eq. 8 below {threshold} (best {best:.3}); lower γ, add lower cutoffs or allow a failing design"
+        "no Q cutoff in {} Hz keeps eq. 8 below {threshold} (best {best:.3}); lower γ, add lower cutoffs or allow a failing design",
+        hz_list(.candidates)
     )]
     NoStableQ {
         /// The candidates tried.
@@ -61,4 +62,9 @@ impl ExperimentError {
             _ => None,
         }
     }
+}
+
+fn hz_list(v: &[f64]) -> String {
+    let s: Vec<String> = v.iter().map(|c| c.to_string()).collect();
+    s.join(", ")
 }

@@ -590,7 +590,7 @@ pub fn identity(spec: &ExperimentSpec, robot: &dyn Robot, design: &Design) -> BT
     m.insert("identification".into(), json(&ident_plan(robot, spec)));
     m.insert("design".into(), json(&spec.design));
     m.insert("divergence_factor".into(), spec.engine.divergence_factor.to_string());
-    m.insert("tolerance_rms".into(), format!("{:?}", spec.engine.tolerance_rms));
+    m.insert("tolerance_rms".into(), json(&spec.engine.tolerance_rms));
     m.insert("estimator".into(), design.estimator.clone());
     m.insert(
         "designed_law".into(),
@@ -632,28 +632,40 @@ pub fn run(
     observer: &mut dyn Observer,
 ) -> Result<RunOutcome, ExperimentError> {
     let mut plant = robot.plant(spec.seed)?;
-    run_on(spec, robot, path, plant.as_mut(), None, out, options, observer)
+    let plants = Plants {
+        trials: plant.as_mut(),
+        identification: None,
+    };
+    run_on(spec, robot, path, plants, out, options, observer)
 }
 
-/// [`run`] on any plant that is this robot (the simulated robot behind a network link, the real
-/// one): identification trials on `design_plant` (`None`: on `plant` itself), the iterations on
-/// `plant`. Writes `report.json`, `iterations.csv`, `signals/iter_K.csv`, `design.json` and a
-/// checkpoint into `out`; nothing is written before the design has passed its checks.
-#[allow(clippy::too_many_arguments)]
+/// The plants a run uses: one that is this robot for the iterations (the simulated robot behind
+/// a network link, the real one) and, optionally, another for the identification trials (a
+/// model in-process, say; `None`: the same plant).
+pub struct Plants<'a> {
+    /// Runs the learning trials.
+    pub trials: &'a mut dyn Plant,
+    /// Runs the identification trials (`None`: [`Plants::trials`]).
+    pub identification: Option<&'a mut dyn Plant>,
+}
+
+/// [`run`] on given [`Plants`]. Writes `report.json`, `iterations.csv`, `signals/iter_K.csv`,
+/// `design.json` and a checkpoint into `out`; nothing is written before the design has passed
+/// its checks.
 pub fn run_on(
     spec: &ExperimentSpec,
     robot: &dyn Robot,
     path: &Signals,
-    plant: &mut dyn Plant,
-    design_plant: Option<&mut dyn Plant>,
+    plants: Plants<'_>,
     out: &Path,
     options: RunOptions,
     observer: &mut dyn Observer,
 ) -> Result<RunOutcome, ExperimentError> {
+    let plant = plants.trials;
     robot.check_path(path, spec.controlled == Controlled::ToolMeasurement)?;
     let problem = problem(robot, spec.controlled, path)?;
     let mut estimator = build_estimator(robot, spec.controlled, spec.seed, path)?;
-    let (design, mut law) = match design_plant {
+    let (design, mut law) = match plants.identification {
         Some(p) => design(spec, robot, p, estimator.as_mut(), path.len())?,
         None => design(spec, robot, plant, estimator.as_mut(), path.len())?,
     };

@@ -222,7 +222,7 @@ pub fn table(recs: &[IterationRecord], stop: StopReason) -> String {
         .collect();
     let _ = writeln!(
         s,
-        "Table 3 (mean of eq. 18 over iterations 5-10): {}; stop: {stop:?}",
+        "Table 3 (mean of eq. 18 over iterations 5-10): {}; stop: {stop}",
         cols.join(", ")
     );
     s

@@ -106,23 +106,23 @@ impl RobotPlugin for PlanarArmPlugin {
             format!("{pole} must lie in [0, 1)")
         })?;
         require(delay >= 0, file, "servo_delay", || format!("{delay} must be ≥ 0"))?;
-        Ok(Box::new(PlanarArm { p }))
+        Ok(Box::new(PlanarArm {
+            kin: ArmKinematics { l: [p.l1_m, p.l2_m] },
+            p,
+            seed: 0,
+        }))
     }
 }
 
-/// The arm with its parameters; its plant is [`PlanarArm::sim`].
+/// The arm with its parameters, and its simulation with noise `seed` (a [`Plant`]).
 #[derive(Debug, Clone)]
 pub struct PlanarArm {
-    /// The parameters.
-    pub p: Params,
+    p: Params,
+    kin: ArmKinematics,
+    seed: u64,
 }
 
 impl PlanarArm {
-    fn kin(&self) -> ArmKinematics {
-        ArmKinematics {
-            l: [self.p.l1_m, self.p.l2_m],
-        }
-    }
     /// The joint references (rad) a command asks for, each sample checked reachable (the
     /// framework's default [`Robot::motor_reference`]: the inverse kinematics).
     fn joint_refs(&self, cmd: &TrialCommand) -> Result<Signals, PlantError> {
@@ -132,8 +132,24 @@ impl PlanarArm {
             InjectionPoint::ToolReference => self.motor_reference(&cmd.play(None)?),
         }
     }
-    /// One simulated trial with noise `seed` (trial k's noise from `trial_seed(seed, k)`).
-    pub fn sim(&self, cmd: &TrialCommand, seed: u64) -> Result<TrialData, PlantError> {
+}
+
+impl Plant for PlanarArm {
+    fn describe(&self) -> PlantInfo {
+        let specs = |n: &[&str], u: &[&str]| n.iter().zip(u).map(|(n, u)| ChannelSpec::new(*n, *u)).collect();
+        let (name, sample_time_s) = ("planar-arm".into(), self.p.sample_time_s);
+        let (measured, truth) = (specs(&MEASURED, &UNITS), specs(&["x", "y"], &UNITS[6..]));
+        let injection_points = vec![InjectionPoint::MotorReference, InjectionPoint::ToolReference];
+        PlantInfo {
+            name,
+            sample_time_s,
+            injection_points,
+            measured,
+            truth,
+        }
+    }
+    /// Trial k's noise comes from `trial_seed(seed, k)`.
+    fn run_trial(&mut self, cmd: &TrialCommand) -> Result<TrialData, PlantError> {
         let (p, ts) = (&self.p, self.p.sample_time_s);
         cmd.check_for(ts)?;
         let refs = self.joint_refs(cmd)?;
@@ -144,12 +160,12 @@ impl PlanarArm {
             let rel: Vec<f64> = c.values.iter().map(|v| v - c.values[0]).collect();
             q.push(servo.apply(&rel).iter().map(|v| v + c.values[0]).collect());
         }
-        let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(seed, cmd.iteration));
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(trial_seed(self.seed, cmd.iteration));
         let mut gauss = move || -> f64 { StandardNormal.sample(&mut rng) };
         let (w, z) = (2.0 * std::f64::consts::PI * p.mode_hz, p.mode_damping);
         let (mut eta, mut eta_d) = (0.0, 0.0);
         let mut ch: Vec<Vec<f64>> = vec![Vec::new(); 8];
-        let (kin, step) = (self.kin(), p.encoder_step_rad);
+        let (kin, step) = (self.kin, p.encoder_step_rad);
         let fk = |a: f64, b: f64| kin.forward(&DVector::from_vec(vec![a, b]));
         let mut prev = [fk(q[0][0], q[1][0])?; 2];
         for (q1, q2) in q[0].iter().zip(&q[1]) {
@@ -173,28 +189,6 @@ impl PlanarArm {
     }
 }
 
-/// The simulated arm with noise seed `.1`, as a [`Plant`].
-struct ArmPlant(PlanarArm, u64);
-
-impl Plant for ArmPlant {
-    fn describe(&self) -> PlantInfo {
-        let specs = |n: &[&str], u: &[&str]| n.iter().zip(u).map(|(n, u)| ChannelSpec::new(*n, *u)).collect();
-        let (name, sample_time_s) = ("planar-arm".into(), self.0.p.sample_time_s);
-        let (measured, truth) = (specs(&MEASURED, &UNITS), specs(&["x", "y"], &UNITS[6..]));
-        let injection_points = vec![InjectionPoint::MotorReference, InjectionPoint::ToolReference];
-        PlantInfo {
-            name,
-            sample_time_s,
-            injection_points,
-            measured,
-            truth,
-        }
-    }
-    fn run_trial(&mut self, cmd: &TrialCommand) -> Result<TrialData, PlantError> {
-        self.0.sim(cmd, self.1)
-    }
-}
-
 impl Robot for PlanarArm {
     fn name(&self) -> &str {
         "planar-arm"
@@ -206,10 +200,10 @@ impl Robot for PlanarArm {
         serde_json::to_string(&self.p).unwrap_or_default()
     }
     fn plant(&self, seed: u64) -> Result<Box<dyn Plant>, PlantError> {
-        Ok(Box::new(ArmPlant(self.clone(), seed)))
+        Ok(Box::new(PlanarArm { seed, ..self.clone() }))
     }
     fn kinematics(&self) -> Box<dyn Kinematics> {
-        Box::new(self.kin())
+        Box::new(self.kin)
     }
     fn sensors(&self) -> Sensors {
         let (xy, none) = (AxisSensors::rigid_and_accel, AxisSensors::default());

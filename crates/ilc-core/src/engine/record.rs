@@ -56,6 +56,18 @@ pub enum StopReason {
     AwaitingTrial,
 }
 
+impl std::fmt::Display for StopReason {
+    /// As in `report.json`: `completed`, `converged`, `diverged`, `awaiting_trial`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Completed => "completed",
+            Self::Converged => "converged",
+            Self::Diverged => "diverged",
+            Self::AwaitingTrial => "awaiting_trial",
+        })
+    }
+}
+
 /// The outcome of a run: one record per finished iteration, and the inputs to keep.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunResult {
