@@ -3,7 +3,7 @@
 use crate::{Failure, Registry};
 use ilc_core::file_plant::FilePlant;
 use ilc_core::report::{Report, RunLabels, SignalCsvWriter, write_iterations_csv};
-use ilc_core::{Checkpoint, Engine, EngineConfig, EngineError, PlantError};
+use ilc_core::{Checkpoint, Engine, EngineConfig, EngineError, PlantError, fnv1a};
 use ilc_experiment::{Controlled, EstimatorChoice, ExperimentError, load};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -19,13 +19,6 @@ pub struct StepOptions<'a> {
     pub restart: bool,
     /// Run a design that fails eq. 8.
     pub allow_failing_design: bool,
-}
-
-/// FNV-1a of a file's bytes: recognises a log handed in twice.
-fn fingerprint(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
-        (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3)
-    })
 }
 
 /// Runs one step (module docs); errors name the file and what is wrong.
@@ -99,10 +92,10 @@ pub fn step(registry: &Registry, file: &Path, state: &Path, o: StepOptions<'_>) 
     let mut bytes = Vec::new();
     if let Some(log) = o.trial {
         bytes = std::fs::read(log).map_err(|e| format!("{}: {e}", log.display()))?;
-        let fp = fingerprint(&bytes);
+        let fp = fnv1a(&bytes);
         if let Ok(entries) = std::fs::read_dir(&logs) {
             for e in entries.flatten() {
-                if std::fs::read(e.path()).is_ok_and(|b| fingerprint(&b) == fp) {
+                if std::fs::read(e.path()).is_ok_and(|b| fnv1a(&b) == fp) {
                     return Err(format!(
                         "{}: this log was already used ({}): a repeated log",
                         log.display(),

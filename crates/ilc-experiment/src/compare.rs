@@ -5,12 +5,12 @@
 //! sensors it needs. RMS and max estimation error per learned axis against the ground truth
 //! over several seeds, and runtime per trial.
 
-use crate::pipeline::{ekf, tool_kalman, tune_complementary};
+use crate::pipeline::{axis_channels, ekf, tool_kalman, tune_complementary};
 use crate::{ExperimentError, Robot};
 use ilc_core::report::{ReportError, write_json, write_signals_csv};
 use ilc_core::svg;
 use ilc_core::*;
-use ilc_estimate::{AxisChannels, ComplementaryFilter};
+use ilc_estimate::ComplementaryFilter;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -61,14 +61,7 @@ type Named = (&'static str, Box<dyn Estimator>);
 /// The estimators the robot's sensors allow, with their names.
 fn estimators(robot: &dyn Robot, cutoff: f64) -> Result<Vec<Named>, ExperimentError> {
     let s = robot.sensors();
-    let axes: Vec<AxisChannels> = s
-        .learned_axes
-        .iter()
-        .filter_map(|a| {
-            let x = s.axis(a)?;
-            Some(AxisChannels::new(a, x.rigid.as_deref()?, x.accel.as_deref()?))
-        })
-        .collect();
+    let axes = axis_channels(robot);
     let mut out: Vec<Named> = Vec::new();
     if axes.len() == s.learned_axes.len() {
         let rigid = MeasuredChannels::new(axes.iter().map(|a| (a.output.clone(), a.position.clone())));

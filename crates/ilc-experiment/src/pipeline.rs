@@ -123,28 +123,25 @@ pub fn check_capability(robot: &dyn Robot, controlled: Controlled) -> Result<(),
     }
     for axis in &s.learned_axes {
         let a = s.axis(axis).cloned().unwrap_or_default();
-        let need = |what: &str, present: bool| -> Result<(), ExperimentError> {
+        let need = |key: &'static str, what: &str, present: bool| -> Result<(), ExperimentError> {
             if present {
                 Ok(())
             } else {
-                lacks(
-                    if what == "a tool sensor" { "case" } else { "estimator" },
-                    format!("has no {what} along {}", axis.to_uppercase()),
-                )
+                lacks(key, format!("has no {what} along {}", axis.to_uppercase()))
             }
         };
         match controlled {
             Controlled::MotorAngles => {}
-            Controlled::ToolMeasurement => need("a tool sensor", a.measured.is_some())?,
+            Controlled::ToolMeasurement => need("case", "tool sensor", a.measured.is_some())?,
             Controlled::Estimate {
                 estimator: EstimatorChoice::Complementary { .. } | EstimatorChoice::Rts,
             } => {
-                need("rigid-body estimate", a.rigid.is_some())?;
-                need("accelerometer", a.accel.is_some())?;
+                need("estimator", "rigid-body estimate", a.rigid.is_some())?;
+                need("estimator", "accelerometer", a.accel.is_some())?;
             }
             Controlled::Estimate {
                 estimator: EstimatorChoice::Eks,
-            } => need("accelerometer", a.accel.is_some())?,
+            } => need("estimator", "accelerometer", a.accel.is_some())?,
         }
     }
     if s.motors.is_empty() {
@@ -165,8 +162,8 @@ pub fn check_capability(robot: &dyn Robot, controlled: Controlled) -> Result<(),
     Ok(())
 }
 
-/// The rigid-estimate / accelerometer channels of the learned axes.
-fn axis_channels(robot: &dyn Robot) -> Vec<AxisChannels> {
+/// The rigid-estimate / accelerometer channels of the learned axes that have both.
+pub(crate) fn axis_channels(robot: &dyn Robot) -> Vec<AxisChannels> {
     let s = robot.sensors();
     s.learned_axes
         .iter()
@@ -577,13 +574,12 @@ fn design(
 /// experiment (without its label and iteration count: a finished run may be extended), the
 /// robot and its parameters, the estimator and the designed law's coefficients.
 pub fn identity(spec: &ExperimentSpec, robot: &dyn Robot, design: &Design) -> BTreeMap<String, String> {
-    let json = |v: &dyn erased::Json| v.to_json();
     let mut m = BTreeMap::new();
     m.insert("seed".into(), spec.seed.to_string());
     m.insert("robot".into(), robot.name().to_string());
     m.insert(
         "robot_config".into(),
-        format!("parameters {:016x}", fnv(robot.parameters().as_bytes())),
+        format!("parameters {:016x}", fnv1a(robot.parameters().as_bytes())),
     );
     m.insert("controlled".into(), json(&spec.controlled));
     m.insert("law".into(), json(&spec.law));
@@ -597,29 +593,15 @@ pub fn identity(spec: &ExperimentSpec, robot: &dyn Robot, design: &Design) -> BT
         format!(
             "{} (models {:016x})",
             design.learning,
-            fnv(json(&design.identified.models).as_bytes())
+            fnv1a(json(&design.identified.models).as_bytes())
         ),
     );
     m
 }
 
-mod erased {
-    /// Any serialisable value as compact JSON (for identity entries).
-    pub trait Json {
-        fn to_json(&self) -> String;
-    }
-    impl<T: serde::Serialize> Json for T {
-        fn to_json(&self) -> String {
-            serde_json::to_string(self).unwrap_or_else(|e| format!("<{e}>"))
-        }
-    }
-}
-
-/// FNV-1a of bytes: a short, stable digest for identity entries (not for security).
-pub(crate) fn fnv(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
-        (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3)
-    })
+/// A value as compact JSON, for identity entries.
+fn json<T: Serialize>(v: &T) -> String {
+    serde_json::to_string(v).unwrap_or_else(|e| format!("<{e}>"))
 }
 
 /// Runs an experiment on `robot`'s simulated plant (seed `spec.seed`) into `out`.

@@ -92,6 +92,12 @@ impl Checkpoint {
     }
 }
 
+/// FNV-1a of `bytes`: a short, stable digest (not for security) for run identities and for
+/// recognising a file handed in twice.
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    Fnv::new().bytes(bytes).finish()
+}
+
 /// FNV-1a: a stable, dependency-free fingerprint (not for security).
 pub(crate) struct Fnv(u64);
 
