@@ -2,7 +2,9 @@
 
 use crate::{Command, Failure, Registry, png, progress, step};
 use ilc_core::report::{Report, write_json};
-use ilc_experiment::{Design, ExperimentError, Loaded, RunOptions, compare_estimators, compare_table, load, plots};
+use ilc_experiment::{
+    Design, ExperimentError, Loaded, RobotPlugin, RunOptions, compare_estimators, compare_table, load, plots,
+};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -41,6 +43,7 @@ pub(crate) fn dispatch(registry: &Registry, command: Command) -> Result<ExitCode
         } => compare(registry, robot.as_deref(), robot_config.as_deref(), &out, seed, seeds),
         Command::Ident { experiment, seed, out } => ident(registry, &experiment, seed, &out),
         Command::Report { dir } => report(&dir),
+        Command::Serve(args) => crate::serve::serve(registry, args),
         Command::Step {
             experiment,
             state,
@@ -255,6 +258,19 @@ fn ident(registry: &Registry, file: &Path, seed: Option<u64>, out: &Path) -> Res
     Ok(ExitCode::SUCCESS)
 }
 
+/// The plugin `--robot` names, or the first registered.
+pub(crate) fn plugin<'r>(registry: &'r Registry, robot: Option<&str>) -> Result<&'r dyn RobotPlugin, Failure> {
+    Ok(match robot {
+        Some(name) => registry.get(name).ok_or_else(|| {
+            format!(
+                "--robot: unknown robot `{name}` (registered: {})",
+                registry.names().join(", ")
+            )
+        })?,
+        None => registry.plugins().next().ok_or("no robot registered")?,
+    })
+}
+
 fn compare(
     registry: &Registry,
     robot: Option<&str>,
@@ -263,16 +279,7 @@ fn compare(
     seed: u64,
     seeds: u64,
 ) -> Result<ExitCode, Failure> {
-    let plugin = match robot {
-        Some(name) => registry.get(name).ok_or_else(|| {
-            format!(
-                "--robot: unknown robot `{name}` (registered: {})",
-                registry.names().join(", ")
-            )
-        })?,
-        None => registry.plugins().next().ok_or("no robot registered")?,
-    };
-    let robot = plugin.load(config)?;
+    let robot = plugin(registry, robot)?.load(config)?;
     let path = robot.default_path();
     let seeds: Vec<u64> = (0..seeds.max(1)).map(|i| seed + i).collect();
     let summary = compare_estimators(robot.as_ref(), &path, &seeds, out)?;

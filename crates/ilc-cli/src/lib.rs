@@ -14,10 +14,12 @@
 mod commands;
 mod png;
 mod progress;
+mod serve;
 mod step;
 
 pub use ilc_experiment::Registry;
 pub use png::render as render_png;
+pub use serve::{Serve, parse_disconnect};
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -133,6 +135,12 @@ pub enum Command {
         /// The run's output folder.
         dir: PathBuf,
     },
+    /// A simulated ABB EGM controller around a robot's simulation, on real UDP: it sends
+    /// first, every cycle, one session per trial, with fault injection.
+    #[command(
+        after_help = "Example:\n  ilc serve --egm --to 127.0.0.1:6510 --sensor-stream 127.0.0.1:6511 --loss 0.02\n\nIt binds 127.0.0.1 unless --bind names another address and --allow-remote is given."
+    )]
+    Serve(serve::Serve),
     /// List the registered robots.
     Robots,
 }
@@ -142,7 +150,7 @@ pub enum Command {
     name = "ilc",
     version,
     about = "Estimation-based iterative learning control for robots",
-    after_help = "Examples:\n  ilc run robots/gantry-tau/experiments/case2.toml --out /tmp/case2\n  ilc check robots/gantry-tau/experiments/case1.toml\n  ilc report /tmp/case2\n  ilc compare-estimators --out /tmp/estimators"
+    after_help = "Examples:\n  ilc run robots/gantry-tau/experiments/case2.toml --out /tmp/case2\n  ilc check robots/gantry-tau/experiments/case1.toml\n  ilc report /tmp/case2\n  ilc compare-estimators --out /tmp/estimators\n  ilc robots"
 )]
 struct Cli {
     #[command(subcommand)]

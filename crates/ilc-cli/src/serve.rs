@@ -1,11 +1,11 @@
-//! `ilc serve --egm`: the simulated EGM controller around the simulated Gantry-Tau, on real
-//! UDP, for an adapter in another process (or on another machine, with `--allow-remote`).
+//! `ilc serve --egm`: the simulated EGM controller around a registered robot's simulation, on
+//! real UDP, for an adapter in another process (or on another machine, with `--allow-remote`).
 
-use gantry_tau::cases::Setup;
-use gantry_tau::egm;
+use crate::{Failure, Registry, commands::plugin};
 use ilc_core::InjectionPoint;
 use ilc_egm::{Disconnect, Faults, LoopLaw, ServerConfig, SimController};
 use std::net::SocketAddr;
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Mutex;
 use std::sync::atomic::AtomicBool;
@@ -13,6 +13,12 @@ use std::sync::atomic::AtomicBool;
 /// What `ilc serve` was asked for.
 #[derive(clap::Args)]
 pub struct Serve {
+    /// Robot (default: the first registered; `ilc robots` lists them).
+    #[arg(long)]
+    pub robot: Option<String>,
+    /// The robot's parameter file (default: the shipped one).
+    #[arg(long)]
+    pub robot_config: Option<PathBuf>,
     /// Serve EGM (the only protocol).
     #[arg(long, required = true)]
     pub egm: bool,
@@ -71,15 +77,19 @@ pub fn parse_disconnect(s: &str) -> Result<Disconnect, String> {
 }
 
 /// Runs the controller until `sessions` have run (forever without), printing each session.
-pub fn serve(s: Serve) -> Result<ExitCode, Box<dyn std::error::Error>> {
-    let setup = Setup::default();
+pub(crate) fn serve(registry: &Registry, s: Serve) -> Result<ExitCode, Failure> {
+    let robot = plugin(registry, s.robot.as_deref())?.load(s.robot_config.as_deref())?;
     let injection = if s.joint {
         InjectionPoint::MotorReference
     } else {
         InjectionPoint::ToolReference
     };
-    let model = egm::controller(&setup, s.seed, LoopLaw::default())?;
-    let mut cfg = ServerConfig::new(s.to, injection, egm::start(&setup, injection)?, setup.path.len());
+    let sim = robot
+        .egm_simulation(s.seed, injection, LoopLaw::default())
+        .map_err(|e| format!("serve: {e}"))?;
+    let (model, cycles) = (sim.model, sim.cycles);
+    let cycle_ms = 1e3 * model.sample_time_s();
+    let mut cfg = ServerConfig::new(s.to, injection, sim.start, cycles);
     cfg.bind = s.bind;
     cfg.allow_remote = s.allow_remote;
     cfg.sensor_stream = s.sensor_stream;
@@ -94,16 +104,16 @@ pub fn serve(s: Serve) -> Result<ExitCode, Box<dyn std::error::Error>> {
     };
     cfg.seed = s.seed;
     let controller = SimController::new(model, cfg)?;
+    let stream = s.sensor_stream.map_or("none".to_owned(), |a| a.to_string());
     println!(
-        "simulated EGM controller ({}) sending to {}, sensor stream {:?}, {} cycles of 4 ms per session",
+        "simulated EGM controller of {} ({}) sending to {}, sensor stream {stream}, {cycles} cycles of {cycle_ms} ms per session",
+        robot.name(),
         if s.joint { "EGMRunJoint" } else { "EGMRunPose" },
         s.to,
-        s.sensor_stream,
-        setup.path.len()
     );
     let stop = AtomicBool::new(false);
     let truth = Mutex::new(Vec::new());
-    std::thread::scope(|scope| -> Result<(), Box<dyn std::error::Error>> {
+    std::thread::scope(|scope| -> Result<(), Failure> {
         let server = scope.spawn(|| controller.serve(&stop, &truth));
         let mut shown = 0;
         while !server.is_finished() {

@@ -320,6 +320,27 @@ fn serve_binds_loopback_unless_remote_is_allowed() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("SESSION:CYCLE:SECONDS"));
 }
 
+/// `serve` is the registry's: any robot with a streaming simulation, others refused by name.
+#[test]
+fn serve_takes_any_registered_robot() {
+    let out = ilc()
+        .args(["serve", "--egm", "--robot", "flexible-link", "--sessions", "1"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("flexible-link offers no simulated EGM controller"), "{err}");
+    let out = ilc().args(["serve", "--egm", "--robot", "gantry"]).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("unknown robot `gantry`"), "{err}");
+    let out = ilc()
+        .args(["serve", "--egm", "--robot", "gantry-tau", "--to", "127.0.0.1:9", "--sessions", "1"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success() && text.contains("of gantry-tau"), "{text}");
+}
+
 /// `iterations`, `estimator`, `law`, `threshold` and `label` are honoured on every robot.
 #[test]
 fn every_key_is_honoured_for_both_robots() {

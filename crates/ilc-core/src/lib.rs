@@ -49,7 +49,7 @@ mod trial;
 
 pub use engine::*;
 pub use estimator::{EstimateError, Estimator, MeasuredChannels};
-pub use kinematics::{Kinematics, KinematicsError};
+pub use kinematics::{Kinematics, KinematicsError, finite_difference_jacobian};
 pub use learning::{LearnError, LearningFilter};
 pub use lti_plant::LtiPlant;
 pub use plant::{ChannelSpec, Plant, PlantError, PlantInfo, StreamingPlant, trial_seed};

@@ -21,6 +21,11 @@ impl ChannelSpec {
             unit: unit.into(),
         }
     }
+
+    /// Channel descriptions from `(name, unit)` pairs.
+    pub fn list(pairs: &[(&str, &str)]) -> Vec<Self> {
+        pairs.iter().map(|(n, u)| Self::new(*n, *u)).collect()
+    }
 }
 
 /// What a plant is and what it accepts and produces.
@@ -94,6 +99,17 @@ pub trait Plant {
     fn run_trial(&mut self, cmd: &TrialCommand) -> Result<TrialData, PlantError>;
 }
 
+// A boxed plant is a plant: robot plugins hand out `Box<dyn Plant>` and the engine and the
+// simulated controllers take any `P: Plant`.
+impl<P: Plant + ?Sized> Plant for Box<P> {
+    fn describe(&self) -> PlantInfo {
+        (**self).describe()
+    }
+    fn run_trial(&mut self, cmd: &TrialCommand) -> Result<TrialData, PlantError> {
+        (**self).run_trial(cmd)
+    }
+}
+
 /// A simulated plant that can also be played one sample at a time, its reference arriving live
 /// (what a simulated controller behind a network link needs: `ilc_egm`'s simulated EGM
 /// controller).
@@ -121,6 +137,27 @@ pub trait StreamingPlant: Plant {
     /// Ends the trial and returns what was played of it (measurements and truth), as
     /// [`Plant::run_trial`] would have for those samples.
     fn finish(&mut self) -> Result<TrialData, PlantError>;
+}
+
+impl<P: StreamingPlant + ?Sized> StreamingPlant for Box<P> {
+    fn play_channels(&self, injection: InjectionPoint) -> Result<Vec<ChannelSpec>, PlantError> {
+        (**self).play_channels(injection)
+    }
+    fn begin(
+        &mut self,
+        iteration: usize,
+        injection: InjectionPoint,
+        start: &[f64],
+        samples: usize,
+    ) -> Result<(), PlantError> {
+        (**self).begin(iteration, injection, start, samples)
+    }
+    fn step(&mut self, play: &[f64]) -> Result<Vec<f64>, PlantError> {
+        (**self).step(play)
+    }
+    fn finish(&mut self) -> Result<TrialData, PlantError> {
+        (**self).finish()
+    }
 }
 
 /// The RNG seed of trial `iteration` of a run seeded with `seed` (SplitMix64 mixing, so nearby

@@ -35,6 +35,14 @@ pub enum SignalError {
         /// Its length.
         got: usize,
     },
+    /// Channel names and columns do not pair up.
+    #[error("{names} channel names for {columns} columns")]
+    ColumnCount {
+        /// Names given.
+        names: usize,
+        /// Columns given.
+        columns: usize,
+    },
     /// Two channels share a name.
     #[error("channel name `{name}` appears twice")]
     DuplicateChannel {
@@ -169,6 +177,23 @@ impl Signals {
                 .map(|(n, u)| Channel::new(*n, *u, vec![0.0; len]))
                 .collect(),
         )
+    }
+
+    /// The named `(name, unit)` channels holding `columns`, in order (as many columns as
+    /// names, of one length).
+    pub fn from_columns(
+        sample_time_s: f64,
+        layout: &[(&str, &str)],
+        columns: Vec<Vec<f64>>,
+    ) -> Result<Self, SignalError> {
+        if layout.len() != columns.len() {
+            return Err(SignalError::ColumnCount {
+                names: layout.len(),
+                columns: columns.len(),
+            });
+        }
+        let channels = layout.iter().zip(columns).map(|((n, u), v)| Channel::new(*n, *u, v));
+        Self::new(sample_time_s, channels.collect())
     }
 
     /// Zeros with this signal's sample time, names, units and length.

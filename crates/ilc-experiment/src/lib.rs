@@ -33,7 +33,7 @@ pub use pipeline::{
     learning_channels, lifted_check, problem, run, run_on, tool_kalman, tune_complementary, worst,
 };
 pub use registry::Registry;
-pub use robot::{AXES, AxisSensors, MotorChannel, Robot, RobotPlugin, Sensors};
+pub use robot::{AXES, AxisSensors, EgmSimulation, MotorChannel, Robot, RobotPlugin, Sensors};
 pub use spec::{
     Controlled, DesignPlan, EngineSettings, EstimatorChoice, ExperimentSpec, IdentPlan, LawChoice, RunOptions,
 };

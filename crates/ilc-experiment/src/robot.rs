@@ -4,7 +4,8 @@
 use crate::IdentPlan;
 use ilc_core::config::ConfigError;
 use ilc_core::file_plant::CommandCheck;
-use ilc_core::{InjectionPoint, Kinematics, Plant, PlantError, PlantInfo, SignalError, Signals};
+use ilc_core::{InjectionPoint, Kinematics, Plant, PlantError, PlantInfo, SignalError, Signals, StreamingPlant};
+use ilc_egm::{ControllerModel, LoopLaw};
 use ilc_estimate::{AxisMode, EkfParams};
 use std::path::Path;
 
@@ -105,6 +106,26 @@ pub trait Robot {
     fn command_check(&self) -> CommandCheck;
     /// The identification defaults at `injection` (amplitude, PRBS, orders, delays).
     fn identification(&self, injection: InjectionPoint) -> IdentPlan;
+    /// The simulated robot (noise `seed`) inside the EGM position loop `law`, played at
+    /// `injection`, for `ilc serve` (default: refused, naming the robot: a robot offers it once
+    /// its simulation can be played one sample at a time, [`StreamingPlant`]).
+    fn egm_simulation(&self, seed: u64, injection: InjectionPoint, law: LoopLaw) -> Result<EgmSimulation, PlantError> {
+        let _ = (seed, injection, law);
+        Err(PlantError::Failed(format!(
+            "{} offers no simulated EGM controller (its simulation does not stream sample by sample)",
+            self.name()
+        )))
+    }
+}
+
+/// A robot's simulation behind a simulated EGM controller ([`Robot::egm_simulation`]).
+pub struct EgmSimulation {
+    /// The position loop around the streaming simulation.
+    pub model: ControllerModel<Box<dyn StreamingPlant + Send>>,
+    /// Where the robot rests before a session, in the played channels (m or rad).
+    pub start: Vec<f64>,
+    /// Cycles of one session: the shipped path's length.
+    pub cycles: usize,
 }
 
 /// One motor angle channel and the factor that turns it into the kinematics' joint unit

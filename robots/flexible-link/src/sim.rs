@@ -11,6 +11,9 @@ use rand_distr::{Distribution, StandardNormal};
 use rapier3d_f64::prelude::*;
 use std::f64::consts::PI;
 
+/// The simulation's truth: tip position, tip angle, hub angle.
+const TRUTH: [(&str, &str); 4] = [("x", "m"), ("y", "m"), ("tip_angle", "rad"), ("hub_angle", "rad")];
+
 /// Measured channels: motor angle, tip accelerometer, the rigid-body tip estimate `yc`, camera.
 pub const MEASURED: [(&str, &str); 7] = [
     ("theta_m", "rad"),
@@ -336,11 +339,8 @@ impl Plant for FlexibleLinkSim {
             name: "flexible-link".into(),
             sample_time_s: self.chain.settings.sample_time_s,
             injection_points: vec![InjectionPoint::MotorReference, InjectionPoint::ToolReference],
-            measured: MEASURED.iter().map(|(n, u)| ChannelSpec::new(*n, *u)).collect(),
-            truth: [("x", "m"), ("y", "m"), ("tip_angle", "rad"), ("hub_angle", "rad")]
-                .iter()
-                .map(|(n, u)| ChannelSpec::new(*n, *u))
-                .collect(),
+            measured: ChannelSpec::list(&MEASURED),
+            truth: ChannelSpec::list(&TRUTH),
         }
     }
 
@@ -410,18 +410,10 @@ impl Plant for FlexibleLinkSim {
                 c.push(v);
             }
         }
-        let mut cols = cols.into_iter();
-        let measured = MEASURED
-            .iter()
-            .map(|(name, unit)| Channel::new(*name, *unit, cols.next().expect("column")))
-            .collect();
-        let truth = [("x", "m"), ("y", "m"), ("tip_angle", "rad"), ("hub_angle", "rad")]
-            .iter()
-            .map(|(name, unit)| Channel::new(*name, *unit, cols.next().expect("column")))
-            .collect();
+        let truth = cols.split_off(MEASURED.len());
         Ok(TrialData::new(
-            Signals::new(ts, measured)?,
-            Some(Signals::new(ts, truth)?),
+            Signals::from_columns(ts, &MEASURED, cols)?,
+            Some(Signals::from_columns(ts, &TRUTH, truth)?),
         ))
     }
 }

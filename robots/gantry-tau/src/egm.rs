@@ -92,7 +92,7 @@ pub fn adapter_config(setup: &Setup, bind: &str, sensor_bind: Option<&str>) -> R
     });
     cfg.sensor = sensor_bind.map(|b| SensorConfig {
         bind: b.into(),
-        channels: SENSOR_CHANNELS.iter().map(|(n, u)| ChannelSpec::new(*n, *u)).collect(),
+        channels: ChannelSpec::list(&SENSOR_CHANNELS),
         max_gap_s: 2.5 * setup.config.sample_time_s,
     });
     Ok(cfg)

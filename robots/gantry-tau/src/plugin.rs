@@ -1,12 +1,15 @@
 //! The Gantry-Tau as a plugin of the whole workbench: every experiment, estimator and `ilc`
 //! subcommand runs on it through [`ilc_experiment`].
 
+use crate::cases::Setup;
+use crate::egm;
 use crate::{GantryTauConfig, GantryTauSim, MOTOR_CHANNELS, path};
 use ilc_core::config::ConfigError;
 use ilc_core::file_plant::CommandCheck;
-use ilc_core::{Channel, InjectionPoint, Kinematics, Plant, PlantError, SignalError, Signals};
+use ilc_core::{Channel, InjectionPoint, Kinematics, Plant, PlantError, SignalError, Signals, StreamingPlant};
+use ilc_egm::{ControllerModel, LoopLaw};
 use ilc_estimate::{AxisMode, EkfParams};
-use ilc_experiment::{AxisSensors, IdentPlan, MotorChannel, Robot, RobotPlugin, Sensors};
+use ilc_experiment::{AxisSensors, EgmSimulation, IdentPlan, MotorChannel, Robot, RobotPlugin, Sensors};
 use std::path::Path;
 
 /// The registry entry: `robot = "gantry-tau"`, parameters from `gantry_tau.toml`.
@@ -185,5 +188,20 @@ impl Robot for GantryTau {
             max_delay: 12,
             seeds: [3, 77],
         }
+    }
+
+    fn egm_simulation(&self, seed: u64, injection: InjectionPoint, law: LoopLaw) -> Result<EgmSimulation, PlantError> {
+        let setup = Setup {
+            config: self.config().clone(),
+            path: self.default_path(),
+        };
+        let sim = self.sim(seed);
+        let rm = sim.motor_reference(&setup.path)?;
+        let plant: Box<dyn StreamingPlant + Send> = Box::new(sim);
+        Ok(EgmSimulation {
+            model: ControllerModel::new(plant, law, egm::feedback_map())?.with_motor_reference(rm),
+            start: egm::start(&setup, injection)?,
+            cycles: setup.path.len(),
+        })
     }
 }

@@ -3,37 +3,30 @@
 //! quantised encoders and a tip accelerometer. Everything else — identification, design, eq. 8,
 //! the engine, estimators, reports, every `ilc` subcommand — comes from the framework.
 
-use ilc::core::config::{ConfigError, read_toml_or, require};
+mod params;
+pub use params::{DEFAULT_TOML, Params};
+
+use ilc::core::config::ConfigError;
 use ilc::core::file_plant::CommandCheck;
 use ilc::core::*;
 use ilc::dsp::TransferOperator;
 use ilc::experiment::{AxisSensors, IdentPlan, MotorChannel, Robot, RobotPlugin, Sensors};
-use nalgebra::{DMatrix, DVector, Vector3};
+use nalgebra::{DVector, Vector3};
 use rand::{SeedableRng, rngs::Xoshiro256PlusPlus};
 use rand_distr::{Distribution, StandardNormal};
 use std::path::Path;
 
-/// The arm's parameters (`planar_arm.toml`; units in the names).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-#[allow(missing_docs)]
-pub struct Params {
-    pub sample_time_s: f64,
-    pub l1_m: f64,
-    pub l2_m: f64,
-    pub servo_pole: f64,
-    pub servo_delay: i64,
-    pub mode_hz: f64,
-    pub mode_damping: f64,
-    pub accel_noise: f64,
-    pub encoder_step_rad: f64,
-    pub centre: [f64; 2],
-}
-
-/// The shipped parameters.
-pub const DEFAULT_TOML: &str = include_str!("../planar_arm.toml");
-const MEASURED: [&str; 6] = ["q1", "q2", "acc_x", "acc_y", "yc_x", "yc_y"];
-const UNITS: [&str; 8] = ["rad", "rad", "m/s^2", "m/s^2", "m", "m", "m", "m"];
+/// The measured channels (encoders, tip accelerometer, rigid estimate `yc`), then the truth.
+const CHANNELS: [(&str, &str); 8] = [
+    ("q1", "rad"),
+    ("q2", "rad"),
+    ("acc_x", "m/s^2"),
+    ("acc_y", "m/s^2"),
+    ("yc_x", "m"),
+    ("yc_y", "m"),
+    ("x", "m"),
+    ("y", "m"),
+];
 
 /// The elbow-down closed-form kinematics (joints in rad, tool in m, z = 0).
 #[derive(Debug, Clone, Copy)]
@@ -50,38 +43,18 @@ impl Kinematics for ArmKinematics {
         let [l1, l2] = self.l;
         let c2 = (p.x * p.x + p.y * p.y - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
         if !(-1.0..=1.0).contains(&c2) {
-            let reason = "outside the reachable annulus".into();
-            return Err(KinematicsError::Unreachable {
-                x: p.x,
-                y: p.y,
-                z: p.z,
-                chain: 1,
-                reason,
-            });
+            return Err(KinematicsError::unreachable(p, 1, "outside the reachable annulus"));
         }
         let q2 = c2.acos();
-        Ok(DVector::from_vec(vec![
-            p.y.atan2(p.x) - (l2 * q2.sin()).atan2(l1 + l2 * q2.cos()),
-            q2,
-        ]))
+        let q1 = p.y.atan2(p.x) - (l2 * q2.sin()).atan2(l1 + l2 * q2.cos());
+        Ok(DVector::from_vec(vec![q1, q2]))
     }
     fn forward(&self, q: &DVector<f64>) -> Result<Vector3<f64>, KinematicsError> {
         let ([l1, l2], a, b) = (self.l, q[0], q[0] + q[1]);
-        Ok(Vector3::new(
-            l1 * a.cos() + l2 * b.cos(),
-            l1 * a.sin() + l2 * b.sin(),
-            0.0,
-        ))
+        let (x, y) = (l1 * a.cos() + l2 * b.cos(), l1 * a.sin() + l2 * b.sin());
+        Ok(Vector3::new(x, y, 0.0))
     }
-    fn jacobian(&self, q: &DVector<f64>) -> Result<DMatrix<f64>, KinematicsError> {
-        let ([l1, l2], a, b) = (self.l, q[0], q[0] + q[1]);
-        let (dx2, dy2) = (-l2 * b.sin(), l2 * b.cos());
-        Ok(DMatrix::from_row_slice(
-            3,
-            2,
-            &[-l1 * a.sin() + dx2, dx2, l1 * a.cos() + dy2, dy2, 0.0, 0.0],
-        ))
-    }
+    // The Jacobian is the trait's default: central differences of `forward`.
 }
 
 /// The registry entry: `robot = "planar-arm"`.
@@ -96,16 +69,7 @@ impl RobotPlugin for PlanarArmPlugin {
         "two-link planar arm (simulated): servo loops, a 9 Hz tip mode, encoders, tip accelerometer"
     }
     fn load(&self, config: Option<&Path>) -> Result<Box<dyn Robot>, ConfigError> {
-        let p: Params = read_toml_or(config, DEFAULT_TOML, "planar_arm.toml")?;
-        let file = config.unwrap_or(Path::new("planar_arm.toml"));
-        for (key, v) in [("sample_time_s", p.sample_time_s), ("l1_m", p.l1_m), ("l2_m", p.l2_m)] {
-            require(v.is_finite() && v > 0.0, file, key, || format!("{v} must be positive"))?;
-        }
-        let (pole, delay) = (p.servo_pole, p.servo_delay);
-        require((0.0..1.0).contains(&pole), file, "servo_pole", || {
-            format!("{pole} must lie in [0, 1)")
-        })?;
-        require(delay >= 0, file, "servo_delay", || format!("{delay} must be ≥ 0"))?;
+        let p = Params::load(config)?;
         Ok(Box::new(PlanarArm {
             kin: ArmKinematics { l: [p.l1_m, p.l2_m] },
             p,
@@ -123,8 +87,7 @@ pub struct PlanarArm {
 }
 
 impl PlanarArm {
-    /// The joint references (rad) a command asks for, each sample checked reachable (the
-    /// framework's default [`Robot::motor_reference`]: the inverse kinematics).
+    /// The joint references (rad) a command asks for, each sample checked reachable by IK.
     fn joint_refs(&self, cmd: &TrialCommand) -> Result<Signals, PlantError> {
         let rm = self.motor_reference(&cmd.reference)?;
         match cmd.injection {
@@ -136,16 +99,12 @@ impl PlanarArm {
 
 impl Plant for PlanarArm {
     fn describe(&self) -> PlantInfo {
-        let specs = |n: &[&str], u: &[&str]| n.iter().zip(u).map(|(n, u)| ChannelSpec::new(*n, *u)).collect();
-        let (name, sample_time_s) = ("planar-arm".into(), self.p.sample_time_s);
-        let (measured, truth) = (specs(&MEASURED, &UNITS), specs(&["x", "y"], &UNITS[6..]));
-        let injection_points = vec![InjectionPoint::MotorReference, InjectionPoint::ToolReference];
         PlantInfo {
-            name,
-            sample_time_s,
-            injection_points,
-            measured,
-            truth,
+            name: "planar-arm".into(),
+            sample_time_s: self.p.sample_time_s,
+            injection_points: vec![InjectionPoint::MotorReference, InjectionPoint::ToolReference],
+            measured: ChannelSpec::list(&CHANNELS[..6]),
+            truth: ChannelSpec::list(&CHANNELS[6..]),
         }
     }
     /// Trial k's noise comes from `trial_seed(seed, k)`.
@@ -182,10 +141,11 @@ impl Plant for PlanarArm {
             ch.iter_mut().zip(v).for_each(|(c, v)| c.push(v));
             prev = [prev[1], tip];
         }
-        let names = MEASURED.iter().chain(&["x", "y"]).zip(UNITS);
-        let mut sig: Vec<Channel> = names.zip(ch).map(|((n, u), v)| Channel::new(*n, u, v)).collect();
-        let truth = sig.split_off(6);
-        Ok(TrialData::new(Signals::new(ts, sig)?, Some(Signals::new(ts, truth)?)))
+        let truth = Signals::from_columns(ts, &CHANNELS[6..], ch.split_off(6))?;
+        Ok(TrialData::new(
+            Signals::from_columns(ts, &CHANNELS[..6], ch)?,
+            Some(truth),
+        ))
     }
 }
 
@@ -230,9 +190,9 @@ impl Robot for PlanarArm {
         Box::new(move |cmd| arm.joint_refs(cmd).map(|_| ()))
     }
     fn identification(&self, injection: InjectionPoint) -> IdentPlan {
-        match injection {
-            InjectionPoint::MotorReference => IdentPlan::with_amplitude(0.01), // rad of joint
-            InjectionPoint::ToolReference => IdentPlan::with_amplitude(0.002), // m of tip
-        }
+        IdentPlan::with_amplitude(match injection {
+            InjectionPoint::MotorReference => 0.01, // rad of joint
+            InjectionPoint::ToolReference => 0.002, // m of tip
+        })
     }
 }
