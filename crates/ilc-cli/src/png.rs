@@ -29,6 +29,7 @@ pub fn render(svg_file: &Path) -> Result<PathBuf, String> {
     let mut pixmap = tiny_skia::Pixmap::new(size.width(), size.height()).ok_or("plot of zero size")?;
     resvg::render(&tree, tiny_skia::Transform::from_scale(2.0, 2.0), &mut pixmap.as_mut());
     let png = svg_file.with_extension("png");
-    pixmap.save_png(&png).map_err(|e| format!("{}: {e}", png.display()))?;
+    let bytes = pixmap.encode_png().map_err(|e| format!("{}: {e}", png.display()))?;
+    ilc_core::folder::write_atomic(&png, &bytes).map_err(|e| e.to_string())?;
     Ok(png)
 }

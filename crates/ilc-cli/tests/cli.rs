@@ -329,12 +329,24 @@ fn serve_takes_any_registered_robot() {
         .unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("flexible-link offers no simulated EGM controller"), "{err}");
+    assert!(
+        err.contains("flexible-link offers no simulated EGM controller"),
+        "{err}"
+    );
     let out = ilc().args(["serve", "--egm", "--robot", "gantry"]).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("unknown robot `gantry`"), "{err}");
     let out = ilc()
-        .args(["serve", "--egm", "--robot", "gantry-tau", "--to", "127.0.0.1:9", "--sessions", "1"])
+        .args([
+            "serve",
+            "--egm",
+            "--robot",
+            "gantry-tau",
+            "--to",
+            "127.0.0.1:9",
+            "--sessions",
+            "1",
+        ])
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout);

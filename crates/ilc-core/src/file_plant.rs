@@ -178,12 +178,7 @@ pub fn write_command(path: &Path, cmd: &TrialCommand, play: &Signals) -> Result<
 }
 
 fn write_atomically(path: &Path, text: &str) -> Result<(), FileError> {
-    if let Some(parent) = path.parent() {
-        std::fs::create_dir_all(parent).map_err(|e| FileError::new(parent, 0, None, e.to_string()))?;
-    }
-    let tmp = path.with_extension("csv.tmp");
-    std::fs::write(&tmp, text).map_err(|e| FileError::new(&tmp, 0, None, e.to_string()))?;
-    std::fs::rename(&tmp, path).map_err(|e| FileError::new(path, 0, None, e.to_string()))
+    crate::folder::write_atomic(path, text.as_bytes()).map_err(|e| FileError::new(path, 0, None, e.to_string()))
 }
 
 /// A parsed CSV with `# key = value` comment lines before its header.

@@ -1,5 +1,6 @@
 //! `report.json` (the contract of DESIGN.md) and CSV files of every iteration's signals.
 
+use crate::folder::write_atomic;
 use crate::{
     IterationRecord, IterationView, Observer, ObserverError, PerChannel, Problem, RunResult, Signals, StopReason,
 };
@@ -27,6 +28,18 @@ impl ReportError {
     }
 }
 
+impl From<crate::folder::FolderError> for ReportError {
+    fn from(e: crate::folder::FolderError) -> Self {
+        match e {
+            crate::folder::FolderError::Io { path, reason } => Self { path, reason },
+            e => Self {
+                path: PathBuf::new(),
+                reason: e.to_string(),
+            },
+        }
+    }
+}
+
 /// Writes `value` as pretty JSON to `path` atomically (a temporary file renamed into place, so
 /// a crash never leaves half a file), creating the parent folder.
 pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), ReportError> {
@@ -34,9 +47,7 @@ pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), ReportErro
         std::fs::create_dir_all(parent).map_err(|e| ReportError::at(parent, e))?;
     }
     let json = serde_json::to_string_pretty(value).map_err(|e| ReportError::at(path, e))?;
-    let tmp = path.with_extension("json.tmp");
-    std::fs::write(&tmp, json).map_err(|e| ReportError::at(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| ReportError::at(path, e))
+    write_atomic(path, json.as_bytes()).map_err(ReportError::from)
 }
 
 /// The eq. 8 criterion as reported: `max_ω |Q(1 − L(Fu + Fy Tuy))|` and whether it is below
@@ -121,7 +132,7 @@ impl Report {
         std::fs::create_dir_all(dir).map_err(|e| ReportError::at(dir, e))?;
         let path = dir.join("report.json");
         let json = serde_json::to_string_pretty(self).map_err(|e| ReportError::at(&path, e))?;
-        std::fs::write(&path, json).map_err(|e| ReportError::at(&path, e))?;
+        write_atomic(&path, json.as_bytes()).map_err(ReportError::from)?;
         Ok(path)
     }
 
@@ -154,8 +165,9 @@ type ColumnOf = fn(&IterationRecord) -> &PerChannel;
 /// Writes `iterations.csv`: one row per iteration with every per-channel number of the records.
 pub fn write_iterations_csv(dir: &Path, records: &[IterationRecord]) -> Result<PathBuf, ReportError> {
     let path = dir.join("iterations.csv");
-    let mut w = csv::Writer::from_path(&path).map_err(|e| ReportError::at(&path, e))?;
+    let mut w = csv::Writer::from_writer(Vec::new());
     let Some(first) = records.first() else {
+        write_atomic(&path, b"").map_err(ReportError::from)?;
         return Ok(path);
     };
     let mut header = vec!["k".to_owned(), "limited_samples".to_owned()];
@@ -186,7 +198,8 @@ pub fn write_iterations_csv(dir: &Path, records: &[IterationRecord]) -> Result<P
         row.extend(r.motor_error_percent.iter().map(|v| v.to_string()));
         w.write_record(&row).map_err(|e| ReportError::at(&path, e))?;
     }
-    w.flush().map_err(|e| ReportError::at(&path, e))?;
+    let bytes = w.into_inner().map_err(|e| ReportError::at(&path, e))?;
+    write_atomic(&path, &bytes).map_err(ReportError::from)?;
     Ok(path)
 }
 
@@ -199,10 +212,7 @@ pub fn write_signals_csv(path: &Path, groups: &[(&str, &Signals)]) -> Result<(),
     for (_, s) in groups {
         first.check_same_timing(s).map_err(|e| ReportError::at(path, e))?;
     }
-    if let Some(parent) = path.parent() {
-        std::fs::create_dir_all(parent).map_err(|e| ReportError::at(parent, e))?;
-    }
-    let mut w = csv::Writer::from_path(path).map_err(|e| ReportError::at(path, e))?;
+    let mut w = csv::Writer::from_writer(Vec::new());
     let mut header = vec!["t_s".to_owned()];
     for (prefix, s) in groups {
         header.extend(s.channels().iter().map(|c| format!("{prefix}.{} [{}]", c.name, c.unit)));
@@ -218,7 +228,8 @@ pub fn write_signals_csv(path: &Path, groups: &[(&str, &Signals)]) -> Result<(),
         }
         w.write_record(&row).map_err(|e| ReportError::at(path, e))?;
     }
-    w.flush().map_err(|e| ReportError::at(path, e))
+    let bytes = w.into_inner().map_err(|e| ReportError::at(path, e))?;
+    write_atomic(path, &bytes).map_err(ReportError::from)
 }
 
 /// Reads the named columns (full header text, e.g. `truth.x [m]`) of a CSV written by

@@ -95,7 +95,8 @@ pub struct Channel {
     pub name: String,
     /// Unit of the samples.
     pub unit: String,
-    /// The samples, one per sample time.
+    /// The samples, one per sample time (NaN and ±∞ kept in JSON: [`crate::nonfinite`]).
+    #[serde(with = "crate::nonfinite::vec")]
     pub values: Vec<f64>,
 }
 

@@ -169,7 +169,7 @@ pub fn compare_estimators(
             &series,
         );
         let file = out.join(format!("estimation_error_{axis}.svg"));
-        std::fs::write(&file, doc).map_err(|e| ReportError::at(&file, e))?;
+        ilc_core::folder::write_atomic(&file, doc.as_bytes()).map_err(ReportError::from)?;
     }
     Ok(summary)
 }

@@ -24,7 +24,7 @@ pub fn plots_from(
 ) -> Result<Vec<PathBuf>, ExperimentError> {
     let save = |name: &str, svg: String| -> Result<PathBuf, ExperimentError> {
         let p = out.join(name);
-        std::fs::write(&p, svg).map_err(|e| ReportError::at(&p, e))?;
+        ilc_core::folder::write_atomic(&p, svg.as_bytes()).map_err(ReportError::from)?;
         Ok(p)
     };
     let mut files = Vec::new();

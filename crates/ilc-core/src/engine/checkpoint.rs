@@ -3,7 +3,6 @@
 use super::EngineError;
 use crate::{IterationRecord, Signals, StopReason};
 use serde::{Deserialize, Serialize};
-use std::io::Write;
 use std::path::Path;
 
 /// Format version written into every checkpoint (2: the run identity).
@@ -83,12 +82,7 @@ impl Checkpoint {
             reason,
         };
         let json = serde_json::to_vec(self).map_err(|e| err(e.to_string()))?;
-        let tmp = path.with_extension("json.tmp");
-        let mut f = std::fs::File::create(&tmp).map_err(|e| err(e.to_string()))?;
-        f.write_all(&json).map_err(|e| err(e.to_string()))?;
-        f.sync_all().map_err(|e| err(e.to_string()))?;
-        std::fs::rename(&tmp, path).map_err(|e| err(e.to_string()))?;
-        Ok(())
+        crate::folder::write_atomic(path, &json).map_err(|e| err(e.to_string()))
     }
 }
 

@@ -13,25 +13,37 @@ pub struct IterationRecord {
     /// Iteration index (0 = first trial, `u_0`).
     pub k: usize,
     /// `‖r − z_k‖₂` per tool axis from the plant's truth, m (empty without truth).
+    #[serde(with = "crate::nonfinite::map")]
     pub tool_error_norm: PerChannel,
     /// Paper eq. 18: `100 · ‖r − z_k‖₂ / ‖r − z_0‖₂`, % (empty without truth).
+    #[serde(with = "crate::nonfinite::map")]
     pub tool_error_percent: PerChannel,
     /// `‖rm − θm,k‖₂` per motor, in the order of the motor reference.
+    #[serde(with = "crate::nonfinite::vec")]
     pub motor_error_norm: Vec<f64>,
     /// Paper eq. 17: `100 · ‖rm − θm,k‖₂ / ‖rm − θm,0‖₂` per motor, %.
+    #[serde(with = "crate::nonfinite::vec")]
     pub motor_error_percent: Vec<f64>,
     /// RMS of `ẑ_k − truth` for estimate channels the truth also has.
+    #[serde(with = "crate::nonfinite::map")]
     pub estimate_error_rms: PerChannel,
     /// `‖ε_k‖₂ = ‖target − ẑ_k‖₂` per channel: the error that drives learning.
+    #[serde(with = "crate::nonfinite::map")]
     pub control_error_norm: PerChannel,
     /// `100 · ‖ε_k‖₂ / ‖ε_0‖₂` per channel, %.
+    #[serde(with = "crate::nonfinite::map")]
     pub control_error_percent: PerChannel,
     /// RMS of `u_k` per channel.
+    #[serde(with = "crate::nonfinite::map")]
     pub input_rms: PerChannel,
     /// Samples of `u_k` that the input limits changed when it was formed.
     pub limited_samples: usize,
     /// The plant's own diagnostics of this trial ([`crate::TrialData::diagnostics`]).
-    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    #[serde(
+        default,
+        skip_serializing_if = "std::collections::BTreeMap::is_empty",
+        with = "crate::nonfinite::map"
+    )]
     pub plant: std::collections::BTreeMap<String, f64>,
 }
 

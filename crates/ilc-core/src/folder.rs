@@ -1,0 +1,470 @@
+//! Run folders that never lose or mix data: durable atomic writes, one writer at a time, a
+//! manifest of the files the run owns, and staged commits.
+//!
+//! What a folder guarantees:
+//! - **Atomic files.** Every file is written to a temporary name, flushed to disk, renamed into
+//!   place and the folder's entry flushed ([`write_atomic`]): a crash or a full disk leaves the
+//!   old file or the new one, never half of one.
+//! - **Atomic steps.** A command that changes several files stages them in `.ilc/stage/` and
+//!   commits them ([`RunFolder::commit`]): it writes the list of moves (`.ilc/stage/COMMIT`, the
+//!   commit point), renames each file into place with `checkpoint.json` last, then removes the
+//!   stage. The next command to open the folder finishes a commit that was cut short and drops a
+//!   stage that never reached its commit point: the folder holds the old step or the new one.
+//! - **One writer.** [`RunFolder::open`] takes an exclusive advisory lock on `.ilc/lock` for the
+//!   command's lifetime; a second command is refused at once, naming the holder (pid, command,
+//!   since when).
+//! - **Ownership.** `.ilc/manifest.json` lists every file the run wrote (relative paths).
+//!   [`RunFolder::remove_owned`] deletes those and nothing else; a file of the user's that has
+//!   the name of a run file is never overwritten ([`RunFolder::claim`] refuses).
+//!
+//! Crash testing: with `ILC_CRASH_AT=<point>` (or `<point>#<n>` for its n-th time) in the
+//! environment, the process aborts — no destructors, no flushes: what `kill -9` does — at that
+//! point. The points are `before <file>` (the temporary file is durable, not yet renamed) and
+//! `after <file>` (renamed), with `<file>` the path relative to the folder when written through
+//! a [`RunFolder`], else its file name; and `commit` (the commit point is durable, no file
+//! moved yet).
+
+use std::collections::BTreeSet;
+use std::fs::File;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use thiserror::Error;
+
+/// Why a folder could not be opened, written or cleaned.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum FolderError {
+    /// Another command holds the folder.
+    #[error("{}: in use by another ilc command ({holder}); wait for it to end", dir.display())]
+    Busy {
+        /// The folder.
+        dir: PathBuf,
+        /// Who holds it: pid, command, since.
+        holder: String,
+    },
+    /// A file the run would write exists and is not the run's.
+    #[error("{}: exists and was not written by this run; move it away (ilc never overwrites a file it did not write)", path.display())]
+    Foreign {
+        /// The file.
+        path: PathBuf,
+    },
+    /// The file system refused.
+    #[error("{}: {reason}", path.display())]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// What it said.
+        reason: String,
+    },
+}
+
+impl FolderError {
+    fn io(path: &Path, e: impl std::fmt::Display) -> Self {
+        Self::Io {
+            path: path.to_owned(),
+            reason: e.to_string(),
+        }
+    }
+}
+
+/// Aborts the process if `ILC_CRASH_AT` names this point (module docs): the crash tests' hook.
+pub fn crash_point(point: &str) {
+    static HITS: AtomicUsize = AtomicUsize::new(0);
+    let Ok(want) = std::env::var("ILC_CRASH_AT") else {
+        return;
+    };
+    let (name, nth) = match want.rsplit_once('#') {
+        Some((name, n)) => (name.to_owned(), n.parse().unwrap_or(1)),
+        None => (want, 1),
+    };
+    if name == point && HITS.fetch_add(1, Ordering::SeqCst) + 1 == nth {
+        eprintln!("ILC_CRASH_AT: aborting at `{point}`");
+        std::process::abort();
+    }
+}
+
+/// Writes `bytes` to `path` atomically and durably (module docs), creating its folder;
+/// `point` names the crash points around the rename.
+fn write_durable(path: &Path, bytes: &[u8], point: &str) -> Result<(), FolderError> {
+    let parent = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_owned(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent).map_err(|e| FolderError::io(&parent, e))?;
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = parent.join(format!(".{name}.{}.tmp", std::process::id()));
+    let written = (|| {
+        let mut f = File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()
+    })();
+    if let Err(e) = written {
+        // Ours, and half written: a full disk must not leave it behind.
+        let _ = std::fs::remove_file(&tmp);
+        return Err(FolderError::io(path, e));
+    }
+    crash_point(&format!("before {point}"));
+    if let Err(e) = std::fs::rename(&tmp, path) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(FolderError::io(path, e));
+    }
+    sync_dir(&parent)?;
+    crash_point(&format!("after {point}"));
+    Ok(())
+}
+
+/// Writes `bytes` to `path` atomically and durably: a temporary file flushed to disk, renamed
+/// into place, the folder entry flushed. A crash or a full disk leaves the old file or the new
+/// one; the temporary file of a failed write is removed.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FolderError> {
+    let point = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    write_durable(path, bytes, &point)
+}
+
+fn sync_dir(dir: &Path) -> Result<(), FolderError> {
+    // A rename is durable once the folder's entry is; on systems where a folder cannot be
+    // opened as a file this is a no-op.
+    if let Ok(d) = File::open(dir) {
+        d.sync_all().map_err(|e| FolderError::io(dir, e))?;
+    }
+    Ok(())
+}
+
+const META: &str = ".ilc";
+const MANIFEST: &str = "manifest.json";
+const STAGE: &str = "stage";
+const COMMIT: &str = "COMMIT";
+/// Committed last: the file whose rename ends a step.
+const LAST: &str = "checkpoint.json";
+
+/// A run folder opened for writing by one command (module docs).
+#[derive(Debug)]
+pub struct RunFolder {
+    dir: PathBuf,
+    owned: BTreeSet<String>,
+    // Held for the command's lifetime; the lock goes with the file.
+    _lock: File,
+}
+
+impl RunFolder {
+    /// Opens (creating) `dir` for `command` (e.g. `ilc run case2.toml`): takes the lock, reads
+    /// the manifest, and finishes or drops a commit that an earlier command left half done.
+    pub fn open(dir: &Path, command: &str) -> Result<Self, FolderError> {
+        let meta = dir.join(META);
+        std::fs::create_dir_all(&meta).map_err(|e| FolderError::io(&meta, e))?;
+        let lock_path = meta.join("lock");
+        let mut lock = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&lock_path)
+            .map_err(|e| FolderError::io(&lock_path, e))?;
+        match lock.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                let holder = std::fs::read_to_string(&lock_path).unwrap_or_default();
+                let holder = holder.trim();
+                return Err(FolderError::Busy {
+                    dir: dir.to_owned(),
+                    holder: if holder.is_empty() {
+                        "unknown holder".into()
+                    } else {
+                        holder.into()
+                    },
+                });
+            }
+            Err(std::fs::TryLockError::Error(e)) => return Err(FolderError::io(&lock_path, e)),
+        }
+        let since = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs());
+        let holder = format!("pid {}, `{command}`, since {since} s after 1970", std::process::id());
+        lock.set_len(0).map_err(|e| FolderError::io(&lock_path, e))?;
+        lock.write_all(holder.as_bytes())
+            .map_err(|e| FolderError::io(&lock_path, e))?;
+        let manifest = meta.join(MANIFEST);
+        let owned = match std::fs::read_to_string(&manifest) {
+            Ok(text) => serde_json::from_str(&text).map_err(|e| FolderError::io(&manifest, format!("corrupt: {e}")))?,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => BTreeSet::new(),
+            Err(e) => return Err(FolderError::io(&manifest, e)),
+        };
+        let mut folder = Self {
+            dir: dir.to_owned(),
+            owned,
+            _lock: lock,
+        };
+        folder.recover()?;
+        Ok(folder)
+    }
+
+    /// The folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// `rel` (a path relative to the folder) is one of the run's files.
+    pub fn owns(&self, rel: &str) -> bool {
+        self.owned.contains(rel)
+    }
+
+    /// Records `rels` as the run's files before they are written, so that a crash never leaves
+    /// a file of the run's the manifest does not name. Refused for a file that exists and is
+    /// not the run's.
+    pub fn claim<S: AsRef<str>>(&mut self, rels: impl IntoIterator<Item = S>) -> Result<(), FolderError> {
+        let mut added = false;
+        for rel in rels {
+            let rel = rel.as_ref();
+            if self.owned.contains(rel) {
+                continue;
+            }
+            let path = self.dir.join(rel);
+            if path.exists() {
+                return Err(FolderError::Foreign { path });
+            }
+            self.owned.insert(rel.to_owned());
+            added = true;
+        }
+        if added {
+            self.save_manifest()?;
+        }
+        Ok(())
+    }
+
+    fn save_manifest(&self) -> Result<(), FolderError> {
+        let json = serde_json::to_vec_pretty(&self.owned).map_err(|e| FolderError::io(&self.dir, e))?;
+        write_durable(&self.dir.join(META).join(MANIFEST), &json, ".ilc/manifest.json")
+    }
+
+    /// Writes the run's file `rel` atomically and durably (claiming it).
+    pub fn write(&mut self, rel: &str, bytes: &[u8]) -> Result<PathBuf, FolderError> {
+        self.claim([rel])?;
+        let path = self.dir.join(rel);
+        write_durable(&path, bytes, rel)?;
+        Ok(path)
+    }
+
+    /// Deletes the run's files (the manifest's, and the folders they leave empty) and nothing
+    /// else; returns how many files it removed.
+    pub fn remove_owned(&mut self) -> Result<usize, FolderError> {
+        let mut removed = 0;
+        let mut dirs = BTreeSet::new();
+        for rel in &self.owned {
+            let path = self.dir.join(rel);
+            match std::fs::remove_file(&path) {
+                Ok(()) => removed += 1,
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                Err(e) => return Err(FolderError::io(&path, e)),
+            }
+            let mut p = Path::new(rel).parent();
+            while let Some(d) = p.filter(|d| !d.as_os_str().is_empty()) {
+                dirs.insert(d.to_owned());
+                p = d.parent();
+            }
+        }
+        // Deepest first; a folder that holds anything else stays.
+        for d in dirs.iter().rev() {
+            let _ = std::fs::remove_dir(self.dir.join(d));
+        }
+        self.owned.clear();
+        self.save_manifest()?;
+        sync_dir(&self.dir)?;
+        Ok(removed)
+    }
+
+    /// An empty stage: files written under it become the run's in one [`RunFolder::commit`].
+    pub fn stage(&self) -> Result<PathBuf, FolderError> {
+        let stage = self.dir.join(META).join(STAGE);
+        if stage.exists() {
+            std::fs::remove_dir_all(&stage).map_err(|e| FolderError::io(&stage, e))?;
+        }
+        std::fs::create_dir_all(&stage).map_err(|e| FolderError::io(&stage, e))?;
+        Ok(stage)
+    }
+
+    /// Moves every file of the stage to the same place in the folder as one step (module docs):
+    /// `checkpoint.json` last, after every other file is in place.
+    pub fn commit(&mut self) -> Result<(), FolderError> {
+        let stage = self.dir.join(META).join(STAGE);
+        let mut files = Vec::new();
+        collect(&stage, Path::new(""), &mut files).map_err(|e| FolderError::io(&stage, e))?;
+        files.sort_by_key(|f| (f == LAST, f.clone()));
+        for f in &files {
+            // Durable before the commit point names it.
+            File::open(stage.join(f))
+                .and_then(|h| h.sync_all())
+                .map_err(|e| FolderError::io(&stage.join(f), e))?;
+        }
+        self.claim(&files)?;
+        let list = serde_json::to_vec(&files).map_err(|e| FolderError::io(&stage, e))?;
+        write_durable(&stage.join(COMMIT), &list, "COMMIT")?;
+        crash_point("commit");
+        self.finish_commit(&files)
+    }
+
+    fn finish_commit(&mut self, files: &[String]) -> Result<(), FolderError> {
+        let stage = self.dir.join(META).join(STAGE);
+        for f in files {
+            let (from, to) = (stage.join(f), self.dir.join(f));
+            if from.exists() {
+                if let Some(parent) = to.parent() {
+                    std::fs::create_dir_all(parent).map_err(|e| FolderError::io(parent, e))?;
+                }
+                crash_point(&format!("before {f}"));
+                std::fs::rename(&from, &to).map_err(|e| FolderError::io(&to, e))?;
+                if let Some(parent) = to.parent() {
+                    sync_dir(parent)?;
+                }
+                crash_point(&format!("after {f}"));
+            }
+        }
+        std::fs::remove_dir_all(&stage).map_err(|e| FolderError::io(&stage, e))?;
+        Ok(())
+    }
+
+    /// Finishes a commit past its commit point; drops a stage that never reached it.
+    fn recover(&mut self) -> Result<(), FolderError> {
+        let stage = self.dir.join(META).join(STAGE);
+        let commit = stage.join(COMMIT);
+        match std::fs::read(&commit) {
+            Ok(bytes) => {
+                let files: Vec<String> =
+                    serde_json::from_slice(&bytes).map_err(|e| FolderError::io(&commit, format!("corrupt: {e}")))?;
+                self.finish_commit(&files)
+            }
+            Err(_) if stage.exists() => std::fs::remove_dir_all(&stage).map_err(|e| FolderError::io(&stage, e)),
+            Err(_) => Ok(()),
+        }
+    }
+}
+
+/// Every file under `dir` (relative to the stage, `/`-separated) but the commit list.
+fn collect(dir: &Path, rel: &Path, out: &mut Vec<String>) -> std::io::Result<()> {
+    for e in std::fs::read_dir(dir.join(rel))? {
+        let e = e?;
+        let r = rel.join(e.file_name());
+        if e.file_type()?.is_dir() {
+            collect(dir, &r, out)?;
+        } else if r != Path::new(COMMIT) {
+            out.push(r.to_string_lossy().replace('\\', "/"));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_second_writer_is_refused_naming_the_first() {
+        let tmp = tempfile::tempdir().unwrap();
+        let first = RunFolder::open(tmp.path(), "ilc run a.toml").unwrap();
+        let err = RunFolder::open(tmp.path(), "ilc run b.toml").unwrap_err().to_string();
+        assert!(err.contains("in use") && err.contains("ilc run a.toml"), "{err}");
+        assert!(err.contains(&format!("pid {}", std::process::id())), "{err}");
+        drop(first);
+        RunFolder::open(tmp.path(), "ilc run b.toml").unwrap();
+    }
+
+    #[test]
+    fn only_the_runs_files_are_removed() {
+        let tmp = tempfile::tempdir().unwrap();
+        std::fs::write(tmp.path().join("thesis.txt"), "mine").unwrap();
+        std::fs::create_dir_all(tmp.path().join("sub")).unwrap();
+        let mut f = RunFolder::open(tmp.path(), "test").unwrap();
+        f.write("report.json", b"{}").unwrap();
+        f.write("signals/iter_0.csv", b"t_s\n0\n").unwrap();
+        std::fs::write(tmp.path().join("signals/mine.csv"), "mine").unwrap();
+        assert_eq!(f.remove_owned().unwrap(), 2);
+        for kept in ["thesis.txt", "sub", "signals/mine.csv"] {
+            assert!(tmp.path().join(kept).exists(), "{kept} must stay");
+        }
+        assert!(!tmp.path().join("report.json").exists());
+        // A file of the user's with a run file's name is never overwritten.
+        std::fs::write(tmp.path().join("report.json"), "mine").unwrap();
+        let err = f.write("report.json", b"{}").unwrap_err();
+        assert!(matches!(err, FolderError::Foreign { .. }), "{err}");
+        assert_eq!(std::fs::read_to_string(tmp.path().join("report.json")).unwrap(), "mine");
+    }
+
+    #[test]
+    fn a_commit_moves_the_stage_checkpoint_last_and_a_dropped_stage_changes_nothing() {
+        let tmp = tempfile::tempdir().unwrap();
+        let mut f = RunFolder::open(tmp.path(), "test").unwrap();
+        f.write("checkpoint.json", b"old").unwrap();
+        let stage = f.stage().unwrap();
+        std::fs::create_dir_all(stage.join("logs")).unwrap();
+        std::fs::write(stage.join("logs/log_0.csv"), "log").unwrap();
+        std::fs::write(stage.join("checkpoint.json"), "new").unwrap();
+        drop(f);
+        // Not committed: the next open drops the stage.
+        let mut f = RunFolder::open(tmp.path(), "test").unwrap();
+        assert!(!stage.exists());
+        assert_eq!(
+            std::fs::read_to_string(tmp.path().join("checkpoint.json")).unwrap(),
+            "old"
+        );
+        assert!(!tmp.path().join("logs/log_0.csv").exists());
+        let stage = f.stage().unwrap();
+        std::fs::create_dir_all(stage.join("logs")).unwrap();
+        std::fs::write(stage.join("logs/log_0.csv"), "log").unwrap();
+        std::fs::write(stage.join("checkpoint.json"), "new").unwrap();
+        f.commit().unwrap();
+        assert_eq!(
+            std::fs::read_to_string(tmp.path().join("checkpoint.json")).unwrap(),
+            "new"
+        );
+        assert!(f.owns("logs/log_0.csv") && !stage.exists());
+    }
+
+    #[test]
+    fn a_commit_cut_short_is_finished_by_the_next_open() {
+        let tmp = tempfile::tempdir().unwrap();
+        let mut f = RunFolder::open(tmp.path(), "test").unwrap();
+        f.write("checkpoint.json", b"old").unwrap();
+        let stage = f.stage().unwrap();
+        std::fs::write(stage.join("command_1.csv"), "cmd").unwrap();
+        std::fs::write(stage.join("checkpoint.json"), "new").unwrap();
+        // As if the process died after the commit point and the first rename.
+        f.claim(["command_1.csv"]).unwrap();
+        std::fs::write(stage.join(COMMIT), br#"["command_1.csv","checkpoint.json"]"#).unwrap();
+        std::fs::rename(stage.join("command_1.csv"), tmp.path().join("command_1.csv")).unwrap();
+        drop(f);
+        RunFolder::open(tmp.path(), "test").unwrap();
+        assert_eq!(
+            std::fs::read_to_string(tmp.path().join("checkpoint.json")).unwrap(),
+            "new"
+        );
+        assert_eq!(
+            std::fs::read_to_string(tmp.path().join("command_1.csv")).unwrap(),
+            "cmd"
+        );
+        assert!(!stage.exists());
+    }
+
+    #[test]
+    fn a_failed_write_leaves_the_old_file_and_no_temporary() {
+        let tmp = tempfile::tempdir().unwrap();
+        let path = tmp.path().join("a.json");
+        write_atomic(&path, b"old").unwrap();
+        // A folder where the file should be: the rename fails.
+        let blocked = tmp.path().join("b");
+        std::fs::create_dir_all(blocked.join("x")).unwrap();
+        assert!(write_atomic(&blocked, b"new").is_err());
+        assert_eq!(std::fs::read(&path).unwrap(), b"old");
+        let names: Vec<_> = std::fs::read_dir(tmp.path())
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name())
+            .collect();
+        assert_eq!(names.len(), 2, "{names:?}");
+    }
+}
