@@ -1,7 +1,9 @@
 //! The subcommands, generic over the registered robots.
 
 use crate::{Command, Failure, Registry, png, progress, step};
+use ilc_core::folder::RunFolder;
 use ilc_core::report::{Report, write_json};
+use ilc_core::{IterationView, Observer, ObserverError, RunResult, RunStart};
 use ilc_experiment::{
     Design, ExperimentError, Loaded, RobotPlugin, RunOptions, compare_estimators, compare_table, load, plots,
 };
@@ -64,7 +66,7 @@ pub(crate) fn dispatch(registry: &Registry, command: Command) -> Result<ExitCode
         ),
         Command::Robots => {
             for p in registry.plugins() {
-                println!("{:<16} {}", p.name(), p.description());
+                say!("{:<16} {}", p.name(), p.description());
             }
             Ok(ExitCode::SUCCESS)
         }
@@ -80,21 +82,38 @@ fn load_with_seed(registry: &Registry, file: &Path, seed: Option<u64>) -> Result
     Ok(loaded)
 }
 
-/// Files a run writes into its folder (a replaced run loses these and `signals/`, nothing else).
-const RUN_FILES: [&str; 12] = [
-    "report.json",
-    "checkpoint.json",
-    "iterations.csv",
-    "design.json",
-    "checkpoint.json.tmp",
-    "report.json.tmp",
-    "error_reduction.svg",
-    "error_reduction.png",
-    "xy_path.svg",
-    "xy_path.png",
-    "criterion.svg",
-    "criterion.png",
-];
+/// Every file `ilc run` writes: the pipeline's and a PNG beside each figure.
+fn run_files(iterations: usize) -> Vec<String> {
+    let mut files = ilc_experiment::run_files(iterations);
+    files.extend(plots::PLOT_FILES.iter().map(|f| f.replace(".svg", ".png")));
+    files
+}
+
+/// The observer that takes the folder over once the engine starts, i.e. once the new
+/// experiment has passed every check: only then are a replaced run's files removed and the new
+/// run's claimed.
+struct Takeover<'a> {
+    folder: &'a mut RunFolder,
+    replace: bool,
+    files: Vec<String>,
+    inner: &'a mut dyn Observer,
+}
+
+impl Observer for Takeover<'_> {
+    fn on_start(&mut self, s: &RunStart<'_>) -> Result<(), ObserverError> {
+        if std::mem::take(&mut self.replace) {
+            self.folder.remove_owned().map_err(|e| e.to_string())?;
+        }
+        self.folder.claim(&self.files).map_err(|e| e.to_string())?;
+        self.inner.on_start(s)
+    }
+    fn on_iteration(&mut self, v: &IterationView<'_>) -> Result<(), ObserverError> {
+        self.inner.on_iteration(v)
+    }
+    fn on_finish(&mut self, r: &RunResult) -> Result<(), ObserverError> {
+        self.inner.on_finish(r)
+    }
+}
 
 fn run(
     registry: &Registry,
@@ -114,30 +133,29 @@ fn run(
         .into());
     }
     let out = out.unwrap_or(loaded.output.clone());
-    let has_run = RUN_FILES[..2].iter().any(|f| out.join(f).exists());
+    // One writer per folder, for the whole command.
+    let mut folder = RunFolder::open(&out, &format!("ilc run {}", file.display()))?;
+    let has_run = ["checkpoint.json", "report.json"].iter().any(|f| out.join(f).exists());
     if options.resume && !out.join("checkpoint.json").exists() {
         return Err(format!("{}: no checkpoint.json to resume from", out.display()).into());
     }
-    if has_run && !options.resume {
-        if !replace {
-            return Err(format!(
-                "{} already holds a run: --resume continues it, --replace replaces it",
-                out.display()
-            )
-            .into());
-        }
-        for f in RUN_FILES {
-            let p = out.join(f);
-            if p.exists() {
-                std::fs::remove_file(&p).map_err(|e| format!("{}: {e}", p.display()))?;
-            }
-        }
-        let signals = out.join("signals");
-        if signals.exists() {
-            std::fs::remove_dir_all(&signals).map_err(|e| format!("{}: {e}", signals.display()))?;
-        }
+    if has_run && !options.resume && !replace {
+        return Err(format!(
+            "{} already holds a run: --resume continues it, --replace replaces it",
+            out.display()
+        )
+        .into());
     }
+    let files = run_files(loaded.spec.engine.iterations);
+    // A file of the user's where the run would write is refused now, not after identification.
+    folder.check_claim(&files)?;
     let mut progress = progress::Progress::new(mode);
+    let mut takeover = Takeover {
+        folder: &mut folder,
+        replace: replace && has_run,
+        files,
+        inner: &mut progress,
+    };
     let explain = |e: ExperimentError| match e {
         ExperimentError::Engine(ilc_core::EngineError::UnstableDesign { .. }) | ExperimentError::NoStableQ { .. } => {
             format!("{} (--allow-failing-design runs it anyway)", loaded.explain(&e))
@@ -150,7 +168,7 @@ fn run(
         &loaded.path,
         &out,
         options,
-        &mut progress,
+        &mut takeover,
     )
     .map_err(explain)?;
     for p in plots::write_plots(&run, &out)? {
@@ -158,25 +176,25 @@ fn run(
     }
     if mode != progress::Mode::Json {
         if mode == progress::Mode::Bar {
-            println!(
+            say!(
                 "{} on {}: {}",
                 loaded.spec.label,
                 loaded.robot.name(),
                 run.design.learning
             );
-            print!("{}", plots::table(&run.result.records, run.result.stop));
+            say_raw!("{}", plots::table(&run.result.records, run.result.stop));
         }
-        println!("report: {}", out.join("report.json").display());
+        say!("report: {}", out.join("report.json").display());
     }
     Ok(ExitCode::SUCCESS)
 }
 
 fn print_design(design: &Design) {
-    println!("estimator: {}\nlearning:  {}", design.estimator, design.learning);
+    say!("estimator: {}\nlearning:  {}", design.estimator, design.learning);
     let id = &design.identified;
     for (i, ch) in id.channels.iter().enumerate() {
         let m = &id.models[i];
-        println!(
+        say!(
             "  {ch}: identified order {} delay {} (cross-validated fit {:.1} %)",
             m.a().len() - 1,
             -m.shift(),
@@ -184,7 +202,7 @@ fn print_design(design: &Design) {
         );
     }
     let s = &design.stability;
-    println!(
+    say!(
         "eq. 8 on independent data: max |Q(1 - L T)| = {:.3} at {:.1} Hz (threshold {}): {}",
         s.max_magnitude,
         s.argmax_hz,
@@ -197,7 +215,7 @@ fn check(registry: &Registry, file: &Path, seed: Option<u64>) -> Result<ExitCode
     let loaded = load_with_seed(registry, file, seed)?;
     let robot = loaded.robot.as_ref();
     let (design, summary) = ilc_experiment::check(&loaded.spec, robot, &loaded.path).map_err(|e| loaded.explain(&e))?;
-    println!(
+    say!(
         "{}: {} {}: {summary}",
         file.display(),
         robot.name(),
@@ -209,7 +227,7 @@ fn check(registry: &Registry, file: &Path, seed: Option<u64>) -> Result<ExitCode
     match ilc_experiment::lifted_check(loaded.spec.law, &design, n, fs)? {
         Some(lifted) => {
             for (ch, c) in lifted {
-                println!(
+                say!(
                     "  {ch}: lifted ‖Q(I - L T)‖₂ over {n} samples = {:.3} ({})",
                     c.spectral_norm,
                     if c.monotone() {
@@ -220,7 +238,7 @@ fn check(registry: &Registry, file: &Path, seed: Option<u64>) -> Result<ExitCode
                 );
             }
         }
-        None => println!("  norm-optimal ILC: monotone on its model by construction"),
+        None => say!("  norm-optimal ILC: monotone on its model by construction"),
     }
     if design.stability.satisfied {
         Ok(ExitCode::SUCCESS)
@@ -243,7 +261,7 @@ fn ident(registry: &Registry, file: &Path, seed: Option<u64>, out: &Path) -> Res
     let id = ilc_experiment::identify(plant.as_mut(), robot, spec, est.as_mut()).map_err(explain)?;
     for (i, ch) in id.channels.iter().enumerate() {
         let m = &id.models[i];
-        println!(
+        say!(
             "{ch}: q^-{} B/A, B = {:?}, A = {:?} (cross-validated fit {:.1} %)",
             -m.shift(),
             m.b(),
@@ -254,7 +272,7 @@ fn ident(registry: &Registry, file: &Path, seed: Option<u64>, out: &Path) -> Res
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let file = out.join("ident.json");
     write_json(&file, &id)?;
-    println!("wrote {}", file.display());
+    say!("wrote {}", file.display());
     Ok(ExitCode::SUCCESS)
 }
 
@@ -283,15 +301,23 @@ fn compare(
     let path = robot.default_path();
     let seeds: Vec<u64> = (0..seeds.max(1)).map(|i| seed + i).collect();
     let summary = compare_estimators(robot.as_ref(), &path, &seeds, out)?;
-    print!("{}", compare_table(&summary));
+    say_raw!("{}", compare_table(&summary));
     for axis in robot.sensors().learned_axes {
         png::render(&out.join(format!("estimation_error_{axis}.svg")))?;
     }
-    println!("wrote {}", out.join("estimators.json").display());
+    say!("wrote {}", out.join("estimators.json").display());
     Ok(ExitCode::SUCCESS)
 }
 
 fn report(dir: &Path) -> Result<ExitCode, Failure> {
+    if !dir.join("report.json").exists() {
+        return Err(format!("{}: no report.json: not a finished run's folder", dir.display()).into());
+    }
+    let mut folder = RunFolder::open(dir, &format!("ilc report {}", dir.display()))?;
+    let figures = plots::PLOT_FILES
+        .iter()
+        .flat_map(|f| [f.to_string(), f.replace(".svg", ".png")]);
+    folder.claim(figures)?;
     let read = |name: &str| -> Result<String, Failure> {
         let p = dir.join(name);
         std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()).into())
@@ -304,7 +330,7 @@ fn report(dir: &Path) -> Result<ExitCode, Failure> {
     for p in &files {
         png::render(p)?;
     }
-    println!(
+    say!(
         "{} ({}): {} iterations, stop {}, best k = {}",
         report.case,
         report.robot,
@@ -312,13 +338,13 @@ fn report(dir: &Path) -> Result<ExitCode, Failure> {
         report.stop,
         report.best_k
     );
-    println!("estimator: {}\nlearning:  {}", report.estimator, report.learning);
+    say!("estimator: {}\nlearning:  {}", report.estimator, report.learning);
     let t3: Vec<String> = report
         .table3
         .iter()
         .map(|(a, v)| format!("{} {v:.2} %", a.to_uppercase()))
         .collect();
-    println!("Table 3 (mean of eq. 18 over iterations 5-10): {}", t3.join(", "));
-    println!("plots: {} SVG + PNG in {}", files.len(), dir.display());
+    say!("Table 3 (mean of eq. 18 over iterations 5-10): {}", t3.join(", "));
+    say!("plots: {} SVG + PNG in {}", files.len(), dir.display());
     Ok(ExitCode::SUCCESS)
 }

@@ -11,6 +11,23 @@
 //! }
 //! ```
 
+/// `println!` that a closed stdout does not stop (`ilc check x.toml | head -1`): the command
+/// goes on, finishes its files and exits normally.
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($t)*);
+    }};
+}
+
+/// `print!` that a closed stdout does not stop.
+macro_rules! say_raw {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = write!(std::io::stdout(), $($t)*);
+    }};
+}
+
 mod commands;
 mod png;
 mod progress;

@@ -105,7 +105,7 @@ pub(crate) fn serve(registry: &Registry, s: Serve) -> Result<ExitCode, Failure> 
     cfg.seed = s.seed;
     let controller = SimController::new(model, cfg)?;
     let stream = s.sensor_stream.map_or("none".to_owned(), |a| a.to_string());
-    println!(
+    say!(
         "simulated EGM controller of {} ({}) sending to {}, sensor stream {stream}, {cycles} cycles of {cycle_ms} ms per session",
         robot.name(),
         if s.joint { "EGMRunJoint" } else { "EGMRunPose" },
@@ -121,7 +121,7 @@ pub(crate) fn serve(registry: &Registry, s: Serve) -> Result<ExitCode, Failure> 
             // Printed under the lock: the controller takes it only once per session.
             let Ok(t) = truth.lock() else { break };
             for session in &t[shown..] {
-                println!(
+                say!(
                     "session {}: {} cycles, {}, {} cycles without a reply",
                     session.session,
                     session.data.measured.len(),

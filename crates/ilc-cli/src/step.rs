@@ -2,6 +2,7 @@
 
 use crate::{Failure, Registry};
 use ilc_core::file_plant::FilePlant;
+use ilc_core::folder::{RunFolder, write_atomic};
 use ilc_core::report::{Report, RunLabels, SignalCsvWriter, write_iterations_csv};
 use ilc_core::{Checkpoint, Engine, EngineConfig, EngineError, PlantError, fnv1a};
 use ilc_experiment::{Controlled, EstimatorChoice, ExperimentError, load};
@@ -55,14 +56,15 @@ pub fn step(registry: &Registry, file: &Path, state: &Path, o: StepOptions<'_>) 
     let mut estimator =
         ilc_experiment::build_estimator(robot, spec.controlled, spec.seed, &loaded.path).map_err(explain)?;
 
+    // One writer per folder; everything this step writes is staged and committed at the end,
+    // so a refusal, a crash or a full disk leaves the folder as it was.
+    let mut folder = RunFolder::open(state, &format!("ilc step {}", file.display()))?;
     let checkpoint = state.join("checkpoint.json");
-    let started = checkpoint.exists() || state.join("command_0.csv").exists();
+    // A run is here if the folder's manifest says so: a user's file of the same name is not one.
+    let started = folder.owns("checkpoint.json") || folder.owns("command_0.csv");
     if o.init {
         if started && !o.restart {
             return Err(format!("{} already holds a run: --restart starts over", state.display()).into());
-        }
-        if state.exists() && o.restart {
-            std::fs::remove_dir_all(state).map_err(|e| format!("{}: {e}", state.display()))?;
         }
     } else if !started {
         return Err(format!(
@@ -71,101 +73,127 @@ pub fn step(registry: &Registry, file: &Path, state: &Path, o: StepOptions<'_>) 
         )
         .into());
     }
-    let next_k = if checkpoint.exists() {
-        Checkpoint::load(&checkpoint)?.next_k
+    let resume = checkpoint.exists() && !o.init;
+    let prior = if resume {
+        Some(Checkpoint::load(&checkpoint)?)
     } else {
-        0
+        None
     };
-
-    let info = robot.plant_info()?;
-    let mut plant = FilePlant::new(state, info.clone()).with_check(robot.command_check());
-    for axis in robot.sensors().tool.iter() {
-        if let Some(m) = &axis.measured {
-            // A tool sensor reads NaN out of its range; the estimator says if that matters.
-            plant = plant.with_missing_allowed(m.clone());
+    let next_k = prior.as_ref().map_or(0, |c| c.next_k);
+    if let Some(stop) = prior.as_ref().and_then(|c| c.stop) {
+        return Err(format!(
+            "{}: the run has ended ({stop}, {next_k} iterations): no trial awaits a log",
+            state.display()
+        )
+        .into());
+    }
+    let stage = folder.stage()?;
+    if resume {
+        std::fs::copy(&checkpoint, stage.join("checkpoint.json"))
+            .map_err(|e| format!("{}: {e}", checkpoint.display()))?;
+    }
+    let result = (|| -> Result<ExitCode, Failure> {
+        let info = robot.plant_info()?;
+        let mut plant = FilePlant::new(&stage, info.clone()).with_check(robot.command_check());
+        for axis in robot.sensors().tool.iter() {
+            if let Some(m) = &axis.measured {
+                // A tool sensor reads NaN out of its range; the estimator says if that matters.
+                plant = plant.with_missing_allowed(m.clone());
+            }
         }
-    }
-    if let Some(rm) = &problem.motor_reference {
-        plant = plant.with_motor_reference(rm.clone());
-    }
-    let logs = state.join("logs");
-    let mut bytes = Vec::new();
-    if let Some(log) = o.trial {
-        bytes = std::fs::read(log).map_err(|e| format!("{}: {e}", log.display()))?;
-        let fp = fnv1a(&bytes);
-        if let Ok(entries) = std::fs::read_dir(&logs) {
-            for e in entries.flatten() {
-                if std::fs::read(e.path()).is_ok_and(|b| fnv1a(&b) == fp) {
+        if let Some(rm) = &problem.motor_reference {
+            plant = plant.with_motor_reference(rm.clone());
+        }
+        let logs = state.join("logs");
+        let mut bytes = Vec::new();
+        if let Some(log) = o.trial {
+            bytes = std::fs::read(log).map_err(|e| format!("{}: {e}", log.display()))?;
+            let fp = fnv1a(&bytes);
+            // The logs of the committed iterations, and nothing else in the folder.
+            for j in 0..next_k {
+                let used = logs.join(format!("log_{j}.csv"));
+                if std::fs::read(&used).is_ok_and(|b| fnv1a(&b) == fp) {
                     return Err(format!(
                         "{}: this log was already used ({}): a repeated log",
                         log.display(),
-                        e.path().display()
+                        used.display()
                     )
                     .into());
                 }
             }
+            plant.provide_log(next_k, log);
         }
-        plant.provide_log(next_k, log);
-    }
 
-    let config = EngineConfig {
-        iterations: spec.engine.iterations,
-        ..EngineConfig::default()
-    };
-    let identity = BTreeMap::from([
-        ("seed".to_string(), spec.seed.to_string()),
-        ("robot".to_string(), robot.name().to_string()),
-        ("law".to_string(), law.name()),
-        ("estimator".to_string(), estimator.name()),
-    ]);
-    let engine = Engine::new(problem.clone(), config)?
-        .with_design_check(stability, o.allow_failing_design)
-        .map_err(|e| format!("{}: law: {e}", file.display()))?
-        .with_identity(identity)
-        .with_checkpoint(&checkpoint)
-        .resuming(checkpoint.exists());
-    let outcome = engine.run(
-        &mut plant,
-        estimator.as_mut(),
-        law.as_mut(),
-        &mut SignalCsvWriter::new(state),
-    );
-    let next_command = match outcome {
-        Err(EngineError::Plant {
-            source: PlantError::AwaitingLog { command, .. },
-            ..
-        }) => Some(command),
-        Ok(_) => None,
-        Err(e) => return Err(e.into()),
-    };
-    if o.trial.is_some() {
-        let kept = logs.join(format!("log_{next_k}.csv"));
-        std::fs::create_dir_all(&logs).map_err(|e| format!("{}: {e}", logs.display()))?;
-        std::fs::write(&kept, &bytes).map_err(|e| format!("{}: {e}", kept.display()))?;
-    }
-    if checkpoint.exists() {
-        let result = Checkpoint::load(&checkpoint)?.result();
-        let labels = RunLabels {
-            robot: info.name.clone(),
-            case: spec.label.clone(),
-            estimator: estimator.name(),
-            learning: law.name(),
-            seed: spec.seed,
+        let config = EngineConfig {
+            iterations: spec.engine.iterations,
+            ..EngineConfig::default()
         };
-        Report::new(labels, &problem, &result, Some(stability)).write(state)?;
-        write_iterations_csv(state, &result.records)?;
-        if let Some(r) = result.records.last() {
+        let identity = BTreeMap::from([
+            ("seed".to_string(), spec.seed.to_string()),
+            ("robot".to_string(), robot.name().to_string()),
+            ("law".to_string(), law.name()),
+            ("estimator".to_string(), estimator.name()),
+        ]);
+        let engine = Engine::new(problem.clone(), config)?
+            .with_design_check(stability, o.allow_failing_design)
+            .map_err(|e| format!("{}: law: {e}", file.display()))?
+            .with_identity(identity)
+            .with_checkpoint(stage.join("checkpoint.json"))
+            .resuming(resume);
+        let outcome = engine.run(
+            &mut plant,
+            estimator.as_mut(),
+            law.as_mut(),
+            &mut SignalCsvWriter::new(&stage),
+        );
+        let next_command = match outcome {
+            Err(EngineError::Plant {
+                source: PlantError::AwaitingLog { command, .. },
+                ..
+            }) => Some(command),
+            Ok(_) => None,
+            Err(e) => return Err(e.into()),
+        };
+        if o.trial.is_some() {
+            write_atomic(&stage.join("logs").join(format!("log_{next_k}.csv")), &bytes)?;
+        }
+        let staged_checkpoint = stage.join("checkpoint.json");
+        let mut recorded = None;
+        if staged_checkpoint.exists() {
+            let result = Checkpoint::load(&staged_checkpoint)?.result();
+            let labels = RunLabels {
+                robot: info.name.clone(),
+                case: spec.label.clone(),
+                estimator: estimator.name(),
+                learning: law.name(),
+                seed: spec.seed,
+            };
+            Report::new(labels, &problem, &result, Some(stability)).write(&stage)?;
+            write_iterations_csv(&stage, &result.records)?;
+            recorded = result.records.last().cloned();
+        }
+        // Every check has passed: only now does a restart remove the old run's files.
+        if o.restart {
+            folder.remove_owned()?;
+        }
+        folder.commit()?;
+        if let Some(r) = recorded {
             let errors: Vec<String> = r
                 .tool_error_percent
                 .iter()
                 .map(|(a, v)| format!("tool {} {v:.2} %", a.to_uppercase()))
                 .collect();
-            println!("iteration {} recorded: {} of iteration 0", r.k, errors.join(", "));
+            say!("iteration {} recorded: {} of iteration 0", r.k, errors.join(", "));
         }
+        match next_command.as_deref().and_then(Path::file_name) {
+            Some(c) => say!("next: play {} and log it", state.join(c).display()),
+            None => say!("the run is complete: {}", state.join("report.json").display()),
+        }
+        Ok(ExitCode::SUCCESS)
+    })();
+    if result.is_err() {
+        // The stage is this command's own, and nothing of it was committed.
+        let _ = std::fs::remove_dir_all(&stage);
     }
-    match next_command {
-        Some(c) => println!("next: play {} and log it", c.display()),
-        None => println!("the run is complete: {}", state.join("report.json").display()),
-    }
-    Ok(ExitCode::SUCCESS)
+    result
 }

@@ -59,7 +59,8 @@ fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
             let p = e.path();
             if p.is_dir() {
                 stack.push(p);
-            } else {
+            } else if !p.ends_with(".ilc/lock") {
+                // (The lock file holds who last held the folder: not the run's state.)
                 out.push((p.clone(), std::fs::read(&p).unwrap()));
             }
         }
@@ -261,4 +262,150 @@ fn bad_logs_are_refused_with_file_line_and_column_and_leave_the_state_alone() {
     assert!(!again.status.success() && String::from_utf8_lossy(&again.stderr).contains("already used"));
     // --init on a running state needs --restart.
     assert!(!step(&exp, &state, None).status.success());
+}
+
+/// A log edited column by column: `f(header, row)` rewrites each data row's fields.
+fn edited(log: &Path, out: &Path, f: &dyn Fn(&[String], &mut Vec<String>)) -> PathBuf {
+    let text = std::fs::read_to_string(log).unwrap();
+    let mut header: Vec<String> = Vec::new();
+    let mut lines = Vec::new();
+    for l in text.lines() {
+        if l.starts_with('#') {
+            lines.push(l.to_owned());
+        } else if header.is_empty() {
+            header = l.split(',').map(str::to_owned).collect();
+            lines.push(l.to_owned());
+        } else {
+            let mut row: Vec<String> = l.split(',').map(str::to_owned).collect();
+            f(&header, &mut row);
+            lines.push(row.join(","));
+        }
+    }
+    std::fs::write(out, lines.join("\n") + "\n").unwrap();
+    out.to_owned()
+}
+
+fn column(header: &[String], prefix: &str) -> usize {
+    header.iter().position(|h| h.starts_with(prefix)).unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Issue 16, defect 2: a log whose next command is refused changes nothing, and the corrected
+/// log then goes through (the checkpoint used to advance before the command was checked).
+#[test]
+fn a_refused_next_command_leaves_the_state_for_the_corrected_log() {
+    let tmp = tempfile::tempdir().unwrap();
+    let exp = tmp.path().join("lab.toml");
+    std::fs::write(&exp, EXPERIMENT).unwrap();
+    let state = tmp.path().join("state");
+    assert!(step(&exp, &state, None).status.success());
+    let good = lab(&state, 0, tmp.path());
+    // The controller's estimate 3 m off along X: the learned command leaves the workspace.
+    let off = edited(&good, &tmp.path().join("off.csv"), &|h, row| {
+        let c = column(h, "yc_x");
+        row[c] = (row[c].parse::<f64>().unwrap() + 3.0).to_string();
+    });
+    let before = snapshot(&state);
+    let o = step(&exp, &state, Some(&off));
+    assert!(!o.status.success(), "accepted");
+    assert!(stderr(&o).contains("refused"), "{}", stderr(&o));
+    assert_eq!(snapshot(&state), before, "a refused step changed the state");
+    let o = step(&exp, &state, Some(&good));
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(state.join("command_1.csv").exists() && state.join("logs/log_0.csv").exists());
+}
+
+/// Issue 16, defect 3 and the smaller ones: NaN in a truth column survives the checkpoint; a log
+/// with a byte-order mark and CRLF line ends is read; a log shifted in time is refused; after
+/// the last iteration no log is stored.
+#[test]
+fn nan_truth_bom_crlf_shifted_logs_and_logs_after_the_end() {
+    let tmp = tempfile::tempdir().unwrap();
+    let exp = tmp.path().join("lab.toml");
+    std::fs::write(&exp, EXPERIMENT.replace("iterations = 4", "iterations = 1")).unwrap();
+    let state = tmp.path().join("state");
+    assert!(step(&exp, &state, None).status.success());
+    let log0 = lab(&state, 0, tmp.path());
+    let nan = edited(&log0, &tmp.path().join("nan.csv"), &|h, row| {
+        if row[0] == "0.4" {
+            row[column(h, "truth.x")] = "NaN".into();
+        }
+    });
+    let o = step(&exp, &state, Some(&nan));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let checkpoint = std::fs::read_to_string(state.join("checkpoint.json")).unwrap();
+    assert!(checkpoint.contains(r#""NaN""#), "NaN kept as the string NaN");
+    let log1 = lab(&state, 1, tmp.path());
+    let shifted = edited(&log1, &tmp.path().join("shifted.csv"), &|_, row| {
+        row[0] = (row[0].parse::<f64>().unwrap() + 0.5).to_string();
+    });
+    let o = step(&exp, &state, Some(&shifted));
+    assert!(
+        !o.status.success() && stderr(&o).contains("starts at 0.5 s"),
+        "{}",
+        stderr(&o)
+    );
+    let text = std::fs::read_to_string(&log1).unwrap();
+    let bom = tmp.path().join("bom.csv");
+    std::fs::write(&bom, format!("\u{feff}{}", text.replace('\n', "\r\n"))).unwrap();
+    // The checkpoint after a NaN is readable: the next step works.
+    let o = step(&exp, &state, Some(&bom));
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("complete"));
+    let before = snapshot(&state);
+    let late = edited(&log1, &tmp.path().join("late.csv"), &|_, _| {});
+    let late_text = std::fs::read_to_string(&late)
+        .unwrap()
+        .replace("# iteration = 1", "# iteration = 2");
+    std::fs::write(&late, late_text).unwrap();
+    let o = step(&exp, &state, Some(&late));
+    assert!(
+        !o.status.success() && stderr(&o).contains("the run has ended"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(snapshot(&state), before);
+}
+
+/// Issue 16, defect 1: `--init --restart` removes the run's files and nothing else.
+#[test]
+fn a_restart_removes_only_the_runs_files() {
+    let tmp = tempfile::tempdir().unwrap();
+    let exp = tmp.path().join("lab.toml");
+    std::fs::write(&exp, EXPERIMENT).unwrap();
+    let state = tmp.path().join("state");
+    std::fs::create_dir_all(state.join("sub")).unwrap();
+    std::fs::write(state.join("thesis.txt"), "mine").unwrap();
+    std::fs::write(state.join("sub/notes.txt"), "mine").unwrap();
+    assert!(step(&exp, &state, None).status.success());
+    let log0 = lab(&state, 0, tmp.path());
+    assert!(step(&exp, &state, Some(&log0)).status.success());
+    std::fs::write(state.join("logs/mine.txt"), "mine").unwrap();
+    let o = ilc(&[
+        "step",
+        exp.to_str().unwrap(),
+        "--state",
+        state.to_str().unwrap(),
+        "--init",
+        "--restart",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for kept in ["thesis.txt", "sub/notes.txt", "logs/mine.txt"] {
+        assert_eq!(std::fs::read_to_string(state.join(kept)).unwrap(), "mine", "{kept}");
+    }
+    for gone in ["logs/log_0.csv", "command_1.csv", "checkpoint.json", "report.json"] {
+        assert!(!state.join(gone).exists(), "{gone} must be gone");
+    }
+    assert!(state.join("command_0.csv").exists());
+    // A file of the user's where the run writes is never overwritten.
+    let other = tmp.path().join("other");
+    std::fs::create_dir_all(&other).unwrap();
+    std::fs::write(other.join("command_0.csv"), "mine").unwrap();
+    let o = step(&exp, &other, None);
+    assert!(!o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("not written by this run"), "{}", stderr(&o));
+    assert_eq!(std::fs::read_to_string(other.join("command_0.csv")).unwrap(), "mine");
 }

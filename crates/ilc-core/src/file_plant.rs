@@ -195,21 +195,34 @@ struct Table {
 
 fn parse_table(path: &Path) -> Result<Table, FileError> {
     let text = std::fs::read_to_string(path).map_err(|e| FileError::new(path, 0, None, e.to_string()))?;
+    // Spreadsheet exports start with a byte-order mark.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
     let mut meta = BTreeMap::new();
-    let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l));
-    let (header_line, header) = loop {
-        match lines.next() {
-            None => return Err(FileError::new(path, 0, None, "no header line")),
-            Some((n, l)) if l.trim_start().starts_with('#') => {
-                if let Some((k, v)) = l.trim_start().trim_start_matches('#').split_once('=') {
-                    meta.insert(k.trim().to_owned(), (n, v.trim().to_owned()));
-                }
+    let (mut offset, mut header_line) = (0, 0);
+    for (i, l) in text.split_inclusive('\n').enumerate() {
+        let t = l.trim();
+        if let Some(c) = t.strip_prefix('#') {
+            if let Some((k, v)) = c.split_once('=') {
+                meta.insert(k.trim().to_owned(), (i + 1, v.trim().to_owned()));
             }
-            Some((_, l)) if l.trim().is_empty() => {}
-            Some((n, l)) => break (n, l),
+        } else if !t.is_empty() {
+            header_line = i + 1;
+            break;
         }
-    };
-    let mut names = header.split(',').map(str::trim);
+        offset += l.len();
+    }
+    if header_line == 0 {
+        return Err(FileError::new(path, 0, None, "no header line"));
+    }
+    // The table itself is CSV (quoting, CRLF line ends); line numbers count from the file's top.
+    let mut reader = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .flexible(true)
+        .from_reader(&text.as_bytes()[offset..]);
+    let file_line = |p: Option<&csv::Position>| p.map_or(header_line, |p| header_line + p.line() as usize - 1);
+    let csv_err = |e: csv::Error| FileError::new(path, file_line(e.position()), None, e.to_string());
+    let header = reader.headers().map_err(csv_err)?.clone();
+    let mut names = header.iter();
     if names.next() != Some("t_s") {
         return Err(FileError::new(
             path,
@@ -237,23 +250,24 @@ fn parse_table(path: &Path) -> Result<Table, FileError> {
         columns.push((name, unit));
     }
     let (mut times, mut rows, mut row_lines) = (Vec::new(), Vec::new(), Vec::new());
-    for (n, line) in lines {
-        if line.trim().is_empty() {
+    for rec in reader.records() {
+        let rec = rec.map_err(csv_err)?;
+        let n = file_line(rec.position());
+        if rec.iter().all(str::is_empty) {
             continue;
         }
-        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-        if fields.len() != columns.len() + 1 {
+        if rec.len() != columns.len() + 1 {
             return Err(FileError::new(
                 path,
                 n,
                 None,
-                format!("{} fields, the header has {}", fields.len(), columns.len() + 1),
+                format!("{} fields, the header has {}", rec.len(), columns.len() + 1),
             ));
         }
         let parse = |i: usize, col: &str| {
-            fields[i]
+            rec[i]
                 .parse::<f64>()
-                .map_err(|e| FileError::new(path, n, Some(col), format!("`{}`: {e}", fields[i])))
+                .map_err(|e| FileError::new(path, n, Some(col), format!("`{}`: {e}", &rec[i])))
         };
         row_lines.push(n);
         times.push(parse(0, "t_s")?);
@@ -312,7 +326,16 @@ impl Table {
                 format!("{} samples, the trial has {n}", self.rows.len()),
             ));
         }
+        // The trial starts at t = 0: a log shifted in time is another trial's timing.
         let t0 = self.times.first().copied().unwrap_or(0.0);
+        if t0.abs() > tol * ts {
+            return Err(FileError::new(
+                path,
+                self.line(0),
+                Some("t_s"),
+                format!("the log starts at {t0} s, the trial at 0 s: shift its time stamps to start at 0"),
+            ));
+        }
         for (i, t) in self.times.iter().enumerate() {
             if i > 0 && *t <= self.times[i - 1] {
                 return Err(FileError::new(
@@ -322,7 +345,7 @@ impl Table {
                     format!("time {t} s does not advance (previous {} s)", self.times[i - 1]),
                 ));
             }
-            let expected = t0 + i as f64 * ts;
+            let expected = i as f64 * ts;
             if (t - expected).abs() > tol * ts {
                 return Err(FileError::new(
                     path,

@@ -215,6 +215,19 @@ impl RunFolder {
         self.owned.contains(rel)
     }
 
+    /// Refuses, as [`RunFolder::claim`] would, a file of `rels` that exists and is not the
+    /// run's, without claiming anything (a check before the work starts).
+    pub fn check_claim<S: AsRef<str>>(&self, rels: impl IntoIterator<Item = S>) -> Result<(), FolderError> {
+        for rel in rels {
+            let rel = rel.as_ref();
+            let path = self.dir.join(rel);
+            if !self.owned.contains(rel) && path.exists() {
+                return Err(FolderError::Foreign { path });
+            }
+        }
+        Ok(())
+    }
+
     /// Records `rels` as the run's files before they are written, so that a crash never leaves
     /// a file of the run's the manifest does not name. Refused for a file that exists and is
     /// not the run's.
@@ -329,8 +342,35 @@ impl RunFolder {
         Ok(())
     }
 
-    /// Finishes a commit past its commit point; drops a stage that never reached it.
+    /// Finishes a commit past its commit point; drops a stage that never reached it and the
+    /// temporaries of the run's files that a crash left (`.NAME.PID.tmp` beside a file the
+    /// manifest names: ours by name and by claim).
     fn recover(&mut self) -> Result<(), FolderError> {
+        let mut parents: BTreeSet<PathBuf> = BTreeSet::new();
+        for rel in &self.owned {
+            parents.insert(self.dir.join(rel).parent().map(Path::to_owned).unwrap_or_default());
+        }
+        for parent in parents {
+            let Ok(entries) = std::fs::read_dir(&parent) else {
+                continue;
+            };
+            for e in entries.flatten() {
+                let name = e.file_name().to_string_lossy().into_owned();
+                let Some(base) = name.strip_prefix('.').and_then(|n| n.strip_suffix(".tmp")) else {
+                    continue;
+                };
+                let Some((file, pid)) = base.rsplit_once('.') else {
+                    continue;
+                };
+                let rel = e.path().with_file_name(file);
+                let rel = rel
+                    .strip_prefix(&self.dir)
+                    .map(|r| r.to_string_lossy().replace('\\', "/"));
+                if pid.chars().all(|c| c.is_ascii_digit()) && rel.is_ok_and(|r| self.owned.contains(&r)) {
+                    let _ = std::fs::remove_file(e.path());
+                }
+            }
+        }
         let stage = self.dir.join(META).join(STAGE);
         let commit = stage.join(COMMIT);
         match std::fs::read(&commit) {

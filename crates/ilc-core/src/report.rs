@@ -269,6 +269,11 @@ pub struct SignalCsvWriter {
     dir: PathBuf,
 }
 
+/// The file of iteration `k`'s signals under `signals/`.
+pub fn signal_file(k: usize) -> String {
+    format!("iter_{k}.csv")
+}
+
 impl SignalCsvWriter {
     /// Writes under `dir/signals/`.
     pub fn new(dir: impl Into<PathBuf>) -> Self {
@@ -278,7 +283,7 @@ impl SignalCsvWriter {
 
 impl Observer for SignalCsvWriter {
     fn on_iteration(&mut self, v: &IterationView<'_>) -> Result<(), ObserverError> {
-        let path = self.dir.join("signals").join(format!("iter_{}.csv", v.record.k));
+        let path = self.dir.join("signals").join(signal_file(v.record.k));
         let mut groups = vec![
             ("r", &v.command.reference),
             ("u", &v.command.input),

@@ -631,6 +631,18 @@ pub struct Plants<'a> {
     pub identification: Option<&'a mut dyn Plant>,
 }
 
+/// Every file [`run_on`] and [`crate::plots::write_plots`] write into a run folder of a run of
+/// at most `iterations` iterations (paths relative to the folder): what the run owns.
+pub fn run_files(iterations: usize) -> Vec<String> {
+    let mut files: Vec<String> = ["checkpoint.json", "report.json", "design.json", "iterations.csv"]
+        .iter()
+        .chain(&crate::plots::PLOT_FILES)
+        .map(|f| f.to_string())
+        .collect();
+    files.extend((0..=iterations).map(|k| format!("signals/{}", ilc_core::report::signal_file(k))));
+    files
+}
+
 /// [`run`] on given [`Plants`]. Writes `report.json`, `iterations.csv`, `signals/iter_K.csv`,
 /// `design.json` and a checkpoint into `out`; nothing is written before the design has passed
 /// its checks.

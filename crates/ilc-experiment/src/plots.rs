@@ -14,6 +14,9 @@ pub fn write_plots(run: &RunOutcome, out: &Path) -> Result<Vec<PathBuf>, Experim
     plots_from(&run.spec.label, &run.result.records, &run.design, out)
 }
 
+/// The figures [`write_plots`] writes (SVG; `ilc` renders a PNG beside each).
+pub const PLOT_FILES: [&str; 3] = ["error_reduction.svg", "xy_path.svg", "criterion.svg"];
+
 /// [`write_plots`] from the pieces a finished run leaves in its folder (`report.json`'s
 /// iterations, `design.json`, `signals/`): what `ilc report DIR` re-renders.
 pub fn plots_from(
