@@ -21,8 +21,8 @@
 //! environment, the process aborts — no destructors, no flushes: what `kill -9` does — at that
 //! point. The points are `before <file>` (the temporary file is durable, not yet renamed) and
 //! `after <file>` (renamed), with `<file>` the path relative to the folder when written through
-//! a [`RunFolder`], else its file name; and `commit` (the commit point is durable, no file
-//! moved yet).
+//! a [`RunFolder`], else its file name; `commit` (the commit point is durable, no file moved
+//! yet); and `move <file>` / `moved <file>` around each move of a commit.
 
 use std::collections::BTreeSet;
 use std::fs::File;
@@ -330,12 +330,12 @@ impl RunFolder {
                 if let Some(parent) = to.parent() {
                     std::fs::create_dir_all(parent).map_err(|e| FolderError::io(parent, e))?;
                 }
-                crash_point(&format!("before {f}"));
+                crash_point(&format!("move {f}"));
                 std::fs::rename(&from, &to).map_err(|e| FolderError::io(&to, e))?;
                 if let Some(parent) = to.parent() {
                     sync_dir(parent)?;
                 }
-                crash_point(&format!("after {f}"));
+                crash_point(&format!("moved {f}"));
             }
         }
         std::fs::remove_dir_all(&stage).map_err(|e| FolderError::io(&stage, e))?;
@@ -346,8 +346,9 @@ impl RunFolder {
     /// temporaries of the run's files that a crash left (`.NAME.PID.tmp` beside a file the
     /// manifest names: ours by name and by claim).
     fn recover(&mut self) -> Result<(), FolderError> {
+        let manifest = format!("{META}/{MANIFEST}");
         let mut parents: BTreeSet<PathBuf> = BTreeSet::new();
-        for rel in &self.owned {
+        for rel in self.owned.iter().chain([&manifest]) {
             parents.insert(self.dir.join(rel).parent().map(Path::to_owned).unwrap_or_default());
         }
         for parent in parents {
@@ -366,7 +367,8 @@ impl RunFolder {
                 let rel = rel
                     .strip_prefix(&self.dir)
                     .map(|r| r.to_string_lossy().replace('\\', "/"));
-                if pid.chars().all(|c| c.is_ascii_digit()) && rel.is_ok_and(|r| self.owned.contains(&r)) {
+                let ours = |r: &String| self.owned.contains(r) || *r == manifest;
+                if pid.chars().all(|c| c.is_ascii_digit()) && rel.is_ok_and(|r| ours(&r)) {
                     let _ = std::fs::remove_file(e.path());
                 }
             }

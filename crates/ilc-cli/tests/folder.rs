@@ -1,0 +1,322 @@
+//! What a run folder guarantees (issue 16), through the `ilc` binary: one writer at a time, a
+//! replaced run kept until the new one has passed every check, quiet ends on a closed stdout,
+//! and crashes at every write of `run` and `step` that leave a folder from which the run
+//! resumes to the report of an uninterrupted run.
+
+use gantry_tau::cases::Setup;
+use ilc_core::Plant;
+use ilc_core::file_plant::{read_command, write_log};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn ilc() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_ilc"))
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn arg(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// Case 1 on the Gantry-Tau with two learning iterations: the cheapest full run.
+fn short_case1(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/gantry-tau/experiments/case1.toml"),
+    )
+    .unwrap()
+    .replace("iterations = 10", "iterations = 2");
+    let f = dir.join("c1.toml");
+    std::fs::write(&f, text).unwrap();
+    f
+}
+
+fn run(file: &Path, out: &Path, extra: &[&str]) -> Output {
+    ilc()
+        .args(["run", arg(file), "--out", arg(out), "--quiet"])
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+/// Every file under `dir` with its bytes, but the lock (who last held the folder).
+fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_owned()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if !p.ends_with(".ilc/lock") {
+                out.push((p.strip_prefix(dir).unwrap().to_owned(), std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// Defects 5 and 6: a second command on a folder in use is refused at once naming the first;
+/// `--replace` with a design that fails its check leaves the finished run as it was.
+#[test]
+fn one_writer_and_a_replace_that_fails_its_checks_keeps_the_old_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = short_case1(tmp.path());
+    let out = tmp.path().join("run");
+    let mut first = ilc()
+        .args(["run", arg(&file), "--out", arg(&out), "--quiet"])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let lock = out.join(".ilc/lock");
+    let t0 = Instant::now();
+    while std::fs::read_to_string(&lock).map_or(true, |s| s.is_empty()) {
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "the first run never took the folder"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let second = run(&file, &out, &["--replace"]);
+    assert!(!second.status.success(), "a second writer was let in");
+    let err = stderr(&second);
+    assert!(err.contains("in use by another ilc command"), "{err}");
+    assert!(
+        err.contains(&format!("pid {}", first.id())) && err.contains("ilc run"),
+        "{err}"
+    );
+    assert!(first.wait().unwrap().success());
+    let step = ilc()
+        .args(["step", arg(&file), "--state", arg(&out), "--init"])
+        .output()
+        .unwrap();
+    assert!(!step.status.success(), "step into a run's folder");
+
+    // A replacement whose design fails eq. 8 is refused before anything of the old run goes.
+    let before = snapshot(&out);
+    let unstable = tmp.path().join("unstable.toml");
+    let text = std::fs::read_to_string(&file)
+        .unwrap()
+        .replace("kind = \"model-inverse\"", "kind = \"p-type\"")
+        .replace("q_cutoff_hz = 10.0", "q_cutoff_hz = 30.0");
+    std::fs::write(&unstable, text).unwrap();
+    let o = run(&unstable, &out, &["--replace"]);
+    assert!(!o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("law"), "{}", stderr(&o));
+    assert_eq!(snapshot(&out), before, "the finished run changed");
+
+    // A replacement that passes: the user's files in the folder stay.
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    std::fs::write(out.join("signals/mine.csv"), "mine").unwrap();
+    let o = run(&file, &out, &["--replace", "--seed", "2"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(std::fs::read_to_string(out.join("notes.txt")).unwrap(), "mine");
+    assert_eq!(std::fs::read_to_string(out.join("signals/mine.csv")).unwrap(), "mine");
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["seed"], 2);
+
+    // Defect 7: a closed stdout ends the command quietly, its work done.
+    for args in [vec!["check", arg(&file)], vec!["report", arg(&out)]] {
+        let mut child = ilc()
+            .args(&args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let o = child.wait_with_output().unwrap();
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        assert!(!stderr(&o).contains("panicked"), "{args:?}: {}", stderr(&o));
+    }
+}
+
+/// Runs `cmd` with `ILC_CRASH_AT=point`: it must die at that point (SIGABRT), as `kill -9`
+/// would leave it.
+fn crash(mut cmd: Command, point: &str) {
+    let o = cmd.env("ILC_CRASH_AT", point).output().unwrap();
+    assert!(!o.status.success(), "`{point}`: never reached ({})", stderr(&o));
+    assert!(
+        stderr(&o).contains(&format!("aborting at `{}`", point.split('#').next().unwrap())),
+        "`{point}`: {}",
+        stderr(&o)
+    );
+}
+
+/// No temporary file is left beside the run's files once a command has opened the folder.
+fn assert_no_temporaries(dir: &Path) {
+    for (p, _) in snapshot(dir) {
+        let name = p.file_name().unwrap().to_string_lossy().into_owned();
+        assert!(!name.ends_with(".tmp"), "left behind: {}", p.display());
+    }
+    assert!(!dir.join(".ilc/stage").exists(), "stage left behind");
+}
+
+/// Item 5: a crash at every write of `ilc run` (each temporary durable, then each rename), then
+/// `--resume`: the folder is readable and the final report and checkpoint equal an
+/// uninterrupted run's, bit for bit.
+#[test]
+fn a_crash_at_every_write_of_run_resumes_to_the_uninterrupted_report() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = short_case1(tmp.path());
+    let whole = tmp.path().join("whole");
+    assert!(run(&file, &whole, &[]).status.success());
+    // Every write of a run of iterations 0..=2, in order (`#n`: its n-th time).
+    let mut points = vec!["before .ilc/manifest.json".to_string()];
+    for k in 0..=2 {
+        for when in ["before", "after"] {
+            points.push(format!("{when} iter_{k}.csv"));
+            points.push(format!("{when} checkpoint.json#{}", k + 1));
+        }
+    }
+    for f in ["design.json", "report.json", "iterations.csv"] {
+        points.extend([format!("before {f}"), format!("after {f}")]);
+    }
+    for f in ["error_reduction", "xy_path", "criterion"] {
+        for ext in ["svg", "png"] {
+            points.extend([format!("before {f}.{ext}"), format!("after {f}.{ext}")]);
+        }
+    }
+    let chunks: Vec<Vec<String>> = points.chunks(points.len().div_ceil(2)).map(|c| c.to_vec()).collect();
+    std::thread::scope(|s| {
+        for (i, chunk) in chunks.iter().enumerate() {
+            let (tmp, file, whole) = (tmp.path(), &file, &whole);
+            s.spawn(move || {
+                for (j, point) in chunk.iter().enumerate() {
+                    let out = tmp.join(format!("crash_{i}_{j}"));
+                    let mut cmd = ilc();
+                    cmd.args(["run", arg(file), "--out", arg(&out), "--quiet"]);
+                    crash(cmd, point);
+                    // Resume if a checkpoint made it, else start over: both must give the same run.
+                    let again = if out.join("checkpoint.json").exists() {
+                        run(file, &out, &["--resume"])
+                    } else {
+                        run(file, &out, &[])
+                    };
+                    assert!(again.status.success(), "after `{point}`: {}", stderr(&again));
+                    for f in ["report.json", "checkpoint.json", "iterations.csv", "signals/iter_2.csv"] {
+                        let (a, b) = (
+                            std::fs::read(whole.join(f)).unwrap(),
+                            std::fs::read(out.join(f)).unwrap(),
+                        );
+                        assert!(a == b, "after `{point}`: {f} differs from the uninterrupted run");
+                    }
+                    assert_no_temporaries(&out);
+                    std::fs::remove_dir_all(&out).unwrap();
+                }
+            });
+        }
+    });
+}
+
+const LAB: &str = r#"
+robot = "gantry-tau"
+case = "case2"
+estimator = "complementary"
+complementary_cutoff_hz = 4.5
+seed = 3
+iterations = 1
+
+[law]
+kind = "p-type"
+gamma = 0.9
+delta = 5
+q_cutoff_hz = 10.0
+model = { b = [0.03], a = [1.0, -0.97], shift = -5 }
+"#;
+
+/// The lab: plays `command_k.csv` of `state` on the simulated robot and logs the trial in `logs`.
+fn lab(state: &Path, k: usize, logs: &Path) -> PathBuf {
+    let cmd = read_command(&state.join(format!("command_{k}.csv"))).unwrap();
+    let data = Setup::default().sim(3).unwrap().run_trial(&cmd).unwrap();
+    let log = logs.join(format!("log_{k}.csv"));
+    write_log(&log, k, &data).unwrap();
+    log
+}
+
+fn step(exp: &Path, state: &Path, log: Option<&Path>) -> Output {
+    let mut cmd = ilc();
+    cmd.args(["step", arg(exp), "--state", arg(state)]);
+    match log {
+        Some(l) => cmd.args(["--trial", arg(l)]),
+        None => cmd.arg("--init"),
+    };
+    cmd.output().unwrap()
+}
+
+/// Item 5 for `ilc step`: a crash at every write of a step (the staged files, the commit point,
+/// each move into place), then the same step again: it either goes through (the crash came
+/// before the commit point) or finds its log already used (after it) — never a stuck or mixed
+/// folder — and the run ends with the uninterrupted run's report.
+#[test]
+fn a_crash_at_every_write_of_step_leaves_the_old_step_or_the_new() {
+    let tmp = tempfile::tempdir().unwrap();
+    let exp = tmp.path().join("lab.toml");
+    std::fs::write(&exp, LAB).unwrap();
+    let logs = tmp.path().join("logs");
+    std::fs::create_dir_all(&logs).unwrap();
+    let whole = tmp.path().join("whole");
+    assert!(step(&exp, &whole, None).status.success());
+    for k in 0..=1 {
+        let log = lab(&whole, k, &logs);
+        assert!(step(&exp, &whole, Some(&log)).status.success());
+    }
+    // The writes of step 0 (trial 0 in, command 1 out), in order.
+    let staged = [
+        "iter_0.csv",
+        "checkpoint.json",
+        "command_1.csv",
+        "log_0.csv",
+        "report.json",
+        "iterations.csv",
+    ];
+    let moved = [
+        "command_1.csv",
+        "iterations.csv",
+        "logs/log_0.csv",
+        "report.json",
+        "signals/iter_0.csv",
+        "checkpoint.json",
+    ];
+    let mut points: Vec<String> = staged
+        .iter()
+        .flat_map(|f| [format!("before {f}"), format!("after {f}")])
+        .collect();
+    points.extend([
+        "before .ilc/manifest.json".into(),
+        "before COMMIT".into(),
+        "commit".into(),
+    ]);
+    points.extend(moved.iter().flat_map(|f| [format!("move {f}"), format!("moved {f}")]));
+    for point in &points {
+        let state = tmp.path().join("state");
+        assert!(step(&exp, &state, None).status.success());
+        let log0 = lab(&state, 0, &logs);
+        let mut cmd = ilc();
+        cmd.args(["step", arg(&exp), "--state", arg(&state), "--trial", arg(&log0)]);
+        crash(cmd, point);
+        let again = step(&exp, &state, Some(&log0));
+        if !again.status.success() {
+            assert!(
+                stderr(&again).contains("already used"),
+                "after `{point}`: {}",
+                stderr(&again)
+            );
+        }
+        assert_no_temporaries(&state);
+        let log1 = lab(&state, 1, &logs);
+        let o = step(&exp, &state, Some(&log1));
+        assert!(o.status.success(), "after `{point}`: {}", stderr(&o));
+        for f in ["report.json", "checkpoint.json", "logs/log_1.csv", "signals/iter_1.csv"] {
+            let (a, b) = (
+                std::fs::read(whole.join(f)).unwrap(),
+                std::fs::read(state.join(f)).unwrap(),
+            );
+            assert!(a == b, "after `{point}`: {f} differs from the uninterrupted run");
+        }
+        std::fs::remove_dir_all(&state).unwrap();
+    }
+}
