@@ -36,4 +36,4 @@ pub use controller::{ControllerModel, Feedback, FeedbackMap, LoopLaw, Reference}
 pub use plant::{EgmConfig, EgmPlant, SensorConfig};
 pub use safety::{AxisLimits, Limits};
 pub use server::{Disconnect, Faults, ServerConfig, ServerHandle, SimController, TrialTruth};
-pub use socket::{EgmSocket, Received};
+pub use socket::{EgmSocket, Peer, Received};

@@ -8,7 +8,7 @@ use crate::proto::egm::{
     egm_rapid_ctrl_exec_state::RapidCtrlExecStateType,
 };
 use crate::safety::Limits;
-use crate::socket::{EgmSocket, Received};
+use crate::socket::{EgmSocket, Peer, Received};
 use crate::timing::CycleStats;
 use crate::units::{AxisKind, MM_PER_M};
 use ilc_core::file_plant::CommandCheck;
@@ -40,6 +40,10 @@ pub struct SensorConfig {
 pub struct EgmConfig {
     /// Address the adapter listens on (the controller's UCdevice points here).
     pub bind: String,
+    /// The controller: `IP` (any port) or `IP:PORT`. Messages from any other sender are
+    /// skipped and counted (`egm_foreign_datagrams`): only the controller starts a session.
+    #[serde(default = "default_controller")]
+    pub controller: String,
     /// The controller's EGM cycle, s (nominally 0.004; measured ≈ 0.004032).
     pub sample_time_s: f64,
     /// The robot's joints in EGM order: the measured channel each becomes (and the motor
@@ -65,6 +69,10 @@ pub struct EgmConfig {
     pub max_consecutive_lost: usize,
 }
 
+fn default_controller() -> String {
+    "127.0.0.1".into()
+}
+
 impl EgmConfig {
     /// Defaults for a robot with these joints, pose and tool channels: listen on
     /// 127.0.0.1:6510, 4 ms, start within 10 s, link lost after 250 ms of silence, at most
@@ -72,6 +80,7 @@ impl EgmConfig {
     pub fn new(joints: Vec<(String, AxisKind)>, pose: [String; 3], tool: [String; 3]) -> Self {
         Self {
             bind: "127.0.0.1:6510".into(),
+            controller: default_controller(),
             sample_time_s: 0.004,
             joints,
             pose,
@@ -88,6 +97,12 @@ impl EgmConfig {
 
     fn validate(&self) -> Result<(), PlantError> {
         let bad = |r: String| Err(PlantError::Failed(format!("EGM config: {r}")));
+        if Peer::parse(&self.controller).is_none() {
+            return bad(format!(
+                "controller: `{}` is neither an IP address nor IP:PORT",
+                self.controller
+            ));
+        }
         if !(self.sample_time_s.is_finite() && self.sample_time_s > 0.0) {
             return bad(format!("sample_time_s must be positive, is {}", self.sample_time_s));
         }
@@ -183,8 +198,10 @@ impl EgmPlant {
     /// Binds the sockets of `cfg`.
     pub fn new(cfg: EgmConfig) -> Result<Self, PlantError> {
         cfg.validate()?;
+        let peer = Peer::parse(&cfg.controller).expect("validated");
         let socket = EgmSocket::bind(&cfg.bind)
-            .map_err(|e| PlantError::Failed(format!("EGM: cannot bind {}: {e}", cfg.bind)))?;
+            .map_err(|e| PlantError::Failed(format!("EGM: cannot bind {}: {e}", cfg.bind)))?
+            .accept_only(peer);
         let sensor = match &cfg.sensor {
             Some(s) => {
                 let sock = UdpSocket::bind(&s.bind)
@@ -396,9 +413,17 @@ impl EgmPlant {
                 Some(m) if (m.seqno() as usize) <= self.cfg.max_consecutive_lost => return Ok(m),
                 Some(_) => continue,
                 None => {
+                    let foreign = match self.socket.foreign() {
+                        (0, _) => String::new(),
+                        (n, last) => format!(
+                            "; {n} messages from other senders were ignored (last from {}): is `controller` = \"{}\" right?",
+                            last.map_or("?".into(), |a| a.to_string()),
+                            self.cfg.controller
+                        ),
+                    };
                     return Err(PlantError::Failed(format!(
-                        "EGM: no session started within {} s on {} (is the RAPID EGM instruction running?)",
-                        self.cfg.start_timeout_s, self.cfg.bind
+                        "EGM: no session started within {} s on {} from {} (is the RAPID EGM instruction running?){foreign}",
+                        self.cfg.start_timeout_s, self.cfg.bind, self.cfg.controller
                     )));
                 }
             }
@@ -475,6 +500,7 @@ impl Plant for EgmPlant {
         self.drain_sensor(&mut log);
         log.sensor.clear();
         let rejected_before = self.socket.rejected();
+        let foreign_before = self.socket.foreign().0;
 
         let first = self.await_start()?;
         let peer = first.from;
@@ -659,7 +685,8 @@ impl Plant for EgmPlant {
             self.drain_sensor(&mut log);
         }
         let rejected = self.socket.rejected() - rejected_before;
-        let data = self.assemble(log, rejected, ts)?;
+        let foreign = self.socket.foreign().0 - foreign_before;
+        let data = self.assemble(log, rejected, foreign, ts)?;
         if let Ok(t) = data.measured.get("egm_time") {
             self.sessions.push((cmd.iteration, t[0]));
         }
@@ -670,7 +697,7 @@ impl Plant for EgmPlant {
 impl EgmPlant {
     /// Turns the log into measurements: lost samples interpolated (they are few and in short
     /// runs, by the limits), the sensor aligned to the feedback time stamps.
-    fn assemble(&self, log: Log, rejected: usize, ts: f64) -> Result<TrialData, PlantError> {
+    fn assemble(&self, log: Log, rejected: usize, foreign: usize, ts: f64) -> Result<TrialData, PlantError> {
         let n = log.n;
         let nj = self.cfg.joints.len();
         let width = nj + 3 + 1;
@@ -721,6 +748,7 @@ impl EgmPlant {
             ("egm_unanswered", log.unanswered as f64),
             ("egm_resynced", log.resynced as f64),
             ("egm_rejected_datagrams", rejected as f64),
+            ("egm_foreign_datagrams", foreign as f64),
             (
                 "egm_slow_cycles",
                 log.periods.iter().filter(|&&p| p > 1.5 * ts).count() as f64,

@@ -32,6 +32,33 @@ pub struct EgmSocket {
     buf: Vec<u8>,
     rejected: usize,
     last_rejection: Option<DecodeError>,
+    peer: Option<Peer>,
+    foreign: usize,
+    last_foreign: Option<SocketAddr>,
+}
+
+/// Who may send: one host (any port) or one address.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Peer {
+    /// Any port of this host.
+    Host(std::net::IpAddr),
+    /// This address only.
+    Addr(SocketAddr),
+}
+
+impl Peer {
+    /// Parses `IP` or `IP:PORT`.
+    pub fn parse(s: &str) -> Option<Self> {
+        s.parse().map(Self::Addr).or_else(|_| s.parse().map(Self::Host)).ok()
+    }
+
+    /// `from` is this peer.
+    pub fn admits(&self, from: SocketAddr) -> bool {
+        match self {
+            Self::Host(ip) => from.ip() == *ip,
+            Self::Addr(a) => from == *a,
+        }
+    }
 }
 
 impl EgmSocket {
@@ -42,7 +69,22 @@ impl EgmSocket {
             buf: vec![0; RECV_BUFFER],
             rejected: 0,
             last_rejection: None,
+            peer: None,
+            foreign: 0,
+            last_foreign: None,
         })
+    }
+
+    /// Accepts messages from `peer` only; others are counted ([`EgmSocket::foreign`]) and
+    /// skipped, so a stray sender can neither start nor join a session.
+    pub fn accept_only(mut self, peer: Peer) -> Self {
+        self.peer = Some(peer);
+        self
+    }
+
+    /// Valid messages from other senders skipped so far, and the last such sender.
+    pub fn foreign(&self) -> (usize, Option<SocketAddr>) {
+        (self.foreign, self.last_foreign)
     }
 
     /// The bound address.
@@ -71,6 +113,10 @@ impl EgmSocket {
             self.socket
                 .set_read_timeout(Some((deadline - now).max(Duration::from_micros(1))))?;
             match self.socket.recv_from(&mut self.buf) {
+                Ok((_, from)) if self.peer.is_some_and(|p| !p.admits(from)) => {
+                    self.foreign += 1;
+                    self.last_foreign = Some(from);
+                }
                 Ok((len, from)) => match codec::decode_robot(&self.buf[..len]) {
                     Ok(robot) => {
                         return Ok(Some(Received {

@@ -334,8 +334,17 @@ fn fake(
     cycles: usize,
     script: impl Fn(u32) -> Option<Vec<u8>> + Send + 'static,
 ) -> std::thread::JoinHandle<Vec<EgmSensor>> {
+    fake_on(UdpSocket::bind("127.0.0.1:0").unwrap(), to, cycles, script)
+}
+
+/// [`fake`] sending from `sock`.
+fn fake_on(
+    sock: UdpSocket,
+    to: SocketAddr,
+    cycles: usize,
+    script: impl Fn(u32) -> Option<Vec<u8>> + Send + 'static,
+) -> std::thread::JoinHandle<Vec<EgmSensor>> {
     std::thread::spawn(move || {
-        let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
         sock.set_nonblocking(true).unwrap();
         let mut replies = Vec::new();
         let mut buf = [0u8; 4096];
@@ -496,4 +505,42 @@ fn a_session_that_ends_early_aborts_the_trial_instead_of_mixing_sessions() {
     let (out, replies) = scripted(|i| Some(message(if i < 30 { i } else { i - 30 }, START, true)), 50);
     assert_aborted(out, 30, "new EGM session");
     assert_held(&replies);
+}
+
+/// Issue 16: a session is accepted only from the configured controller. A stray sender's
+/// seqno-0 messages neither start the trial nor join it; alone, they are named in the timeout.
+#[test]
+fn a_stray_sender_neither_starts_nor_joins_a_session() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let controller = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let mut cfg = config();
+    cfg.sensor = None;
+    cfg.controller = controller.local_addr().unwrap().to_string();
+    let mut plant = EgmPlant::new(cfg.clone()).unwrap();
+    let to = plant.local_addr().unwrap();
+    // The stray sender starts first and keeps sending a session of its own.
+    let stray = fake(to, 70, |i| Some(message(i, START, true)));
+    std::thread::sleep(Duration::from_millis(40));
+    let robot = fake_on(controller, to, 70, |i| Some(message(i, START, true)));
+    let data = plant.run_trial(&command(60, 0.001)).unwrap();
+    assert!(robot.join().unwrap().len() >= 60, "the controller was answered");
+    assert!(stray.join().unwrap().is_empty(), "the stray sender got no reply");
+    let d = &data.diagnostics;
+    assert!(d["egm_foreign_datagrams"] >= 10.0, "{d:?}");
+    assert_eq!(d["egm_lost"], 0.0, "{d:?}");
+
+    // Alone, the stray sender starts nothing: the timeout says what was ignored.
+    cfg.start_timeout_s = 0.5;
+    cfg.controller = "127.0.0.2".into();
+    let mut plant = EgmPlant::new(cfg.clone()).unwrap();
+    let stray = fake(plant.local_addr().unwrap(), 60, |i| Some(message(i, START, true)));
+    let err = plant.run_trial(&command(60, 0.001)).unwrap_err().to_string();
+    stray.join().unwrap();
+    assert!(
+        err.contains("no session started") && err.contains("ignored") && err.contains("127.0.0.2"),
+        "{err}"
+    );
+    cfg.controller = "the robot".into();
+    let err = EgmPlant::new(cfg).err().unwrap().to_string();
+    assert!(err.contains("controller: `the robot`"), "{err}");
 }

@@ -124,12 +124,17 @@ impl NormOptimal {
 
 fn check_weights(w: &NormOptimalWeights) -> Result<(), LearnError> {
     let ok = |v: f64| v.is_finite() && v >= 0.0;
-    if !(ok(w.error) && w.error > 0.0 && ok(w.input) && ok(w.change)) {
-        return Err(LearnError::Failed(format!(
-            "norm-optimal weights must be finite, error > 0, input and change >= 0 (got {w:?})"
-        )));
+    let bad = [
+        ("error", w.error, ok(w.error) && w.error > 0.0, "> 0"),
+        ("input", w.input, ok(w.input), ">= 0"),
+        ("change", w.change, ok(w.change), ">= 0"),
+    ];
+    match bad.iter().find(|b| !b.2) {
+        Some((key, v, _, rule)) => Err(LearnError::Failed(format!(
+            "weights.{key}: the norm-optimal weight {v} must be finite and {rule}"
+        ))),
+        None => Ok(()),
     }
-    Ok(())
 }
 
 /// `TᵀT` of a lower-triangular Toeplitz `T` (`T[i, j] = c[i − j]`, c its first column), by

@@ -63,7 +63,7 @@ impl QLearning {
     ) -> Result<Self, LearnError> {
         if !(gamma.is_finite() && gamma > 0.0 && gamma <= 2.0) {
             return Err(LearnError::Failed(format!(
-                "model-inverse gain γ = {gamma} must lie in (0, 2]"
+                "gamma: the model-inverse gain γ = {gamma} must lie in (0, 2]"
             )));
         }
         let inv = Scaled {
@@ -175,5 +175,33 @@ impl LearningFilter for QLearning {
             }
         }
         Ok(next)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Range errors name the parameter they are about (issue 16).
+    #[test]
+    fn a_bad_gain_or_weight_is_refused_naming_it() {
+        let model = TransferOperator::gain_shift(1.0, 0).unwrap();
+        for g in [f64::NAN, 0.0, 2.5] {
+            let e = QLearning::model_inverse(&model, g, None, 250.0)
+                .err()
+                .unwrap()
+                .to_string();
+            assert!(e.starts_with("gamma: ") && e.contains(&g.to_string()), "{e}");
+        }
+        let w = crate::NormOptimalWeights {
+            error: 1.0,
+            input: f64::NAN,
+            change: 0.0,
+        };
+        let e = crate::NormOptimal::per_channel(&[model], 10, w)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("weights.input") && e.contains("NaN"), "{e}");
     }
 }
