@@ -192,8 +192,7 @@ pub fn step(registry: &Registry, file: &Path, state: &Path, o: StepOptions<'_>) 
         Ok(ExitCode::SUCCESS)
     })();
     if result.is_err() {
-        // The stage is this command's own, and nothing of it was committed.
-        let _ = std::fs::remove_dir_all(&stage);
+        folder.discard_stage();
     }
     result
 }

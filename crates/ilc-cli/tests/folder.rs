@@ -6,6 +6,9 @@
 use gantry_tau::cases::Setup;
 use ilc_core::Plant;
 use ilc_core::file_plant::{read_command, write_log};
+mod common;
+
+use common::{assert_same, snapshot};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -42,24 +45,6 @@ fn run(file: &Path, out: &Path, extra: &[&str]) -> Output {
         .unwrap()
 }
 
-/// Every file under `dir` with its bytes, but the lock (who last held the folder).
-fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
-    let mut out = Vec::new();
-    let mut stack = vec![dir.to_owned()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap().flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if !p.ends_with(".ilc/lock") {
-                out.push((p.strip_prefix(dir).unwrap().to_owned(), std::fs::read(&p).unwrap()));
-            }
-        }
-    }
-    out.sort();
-    out
-}
-
 /// Defects 5 and 6: a second command on a folder in use is refused at once naming the first;
 /// `--replace` with a design that fails its check leaves the finished run as it was.
 #[test]
@@ -69,6 +54,7 @@ fn one_writer_and_a_replace_that_fails_its_checks_keeps_the_old_run() {
     let out = tmp.path().join("run");
     let mut first = ilc()
         .args(["run", arg(&file), "--out", arg(&out), "--quiet"])
+        .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
@@ -107,7 +93,7 @@ fn one_writer_and_a_replace_that_fails_its_checks_keeps_the_old_run() {
     let o = run(&unstable, &out, &["--replace"]);
     assert!(!o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("law"), "{}", stderr(&o));
-    assert_eq!(snapshot(&out), before, "the finished run changed");
+    assert_same(&snapshot(&out), &before, "the finished run changed");
 
     // A replacement that passes: the user's files in the folder stay.
     std::fs::write(out.join("notes.txt"), "mine").unwrap();
@@ -164,7 +150,7 @@ fn a_crash_at_every_write_of_run_resumes_to_the_uninterrupted_report() {
     let file = short_case1(tmp.path());
     let whole = tmp.path().join("whole");
     assert!(run(&file, &whole, &[]).status.success());
-    // Every write of a run of iterations 0..=2, in order (`#n`: its n-th time).
+    // Every write of a run of iterations 0..=2, in order (`#n`: its n-th time): 31 points.
     let mut points = vec!["before .ilc/manifest.json".to_string()];
     for k in 0..=2 {
         for when in ["before", "after"] {
@@ -181,6 +167,7 @@ fn a_crash_at_every_write_of_run_resumes_to_the_uninterrupted_report() {
         }
     }
     let chunks: Vec<Vec<String>> = points.chunks(points.len().div_ceil(2)).map(|c| c.to_vec()).collect();
+    assert_eq!(points.len(), 31);
     std::thread::scope(|s| {
         for (i, chunk) in chunks.iter().enumerate() {
             let (tmp, file, whole) = (tmp.path(), &file, &whole);
@@ -274,6 +261,7 @@ fn a_crash_at_every_write_of_step_leaves_the_old_step_or_the_new() {
         "iterations.csv",
     ];
     let moved = [
+        ".ilc/manifest.json",
         "command_1.csv",
         "iterations.csv",
         "logs/log_0.csv",
@@ -281,6 +269,7 @@ fn a_crash_at_every_write_of_step_leaves_the_old_step_or_the_new() {
         "signals/iter_0.csv",
         "checkpoint.json",
     ];
+    // 29 points.
     let mut points: Vec<String> = staged
         .iter()
         .flat_map(|f| [format!("before {f}"), format!("after {f}")])
@@ -291,6 +280,7 @@ fn a_crash_at_every_write_of_step_leaves_the_old_step_or_the_new() {
         "commit".into(),
     ]);
     points.extend(moved.iter().flat_map(|f| [format!("move {f}"), format!("moved {f}")]));
+    assert_eq!(points.len(), 29);
     for point in &points {
         let state = tmp.path().join("state");
         assert!(step(&exp, &state, None).status.success());
@@ -319,4 +309,118 @@ fn a_crash_at_every_write_of_step_leaves_the_old_step_or_the_new() {
         }
         std::fs::remove_dir_all(&state).unwrap();
     }
+}
+
+/// The files a step writes, by the names the full-disk hook takes.
+const STEP_WRITES: [&str; 8] = [
+    "iter_0.csv",
+    "checkpoint.json",
+    "command_1.csv",
+    "log_0.csv",
+    "report.json",
+    "iterations.csv",
+    ".ilc/manifest.json",
+    "COMMIT",
+];
+
+/// Item 5, full disk through the hook: a step whose disk fills at any of its writes is refused
+/// saying so and leaves the folder as it was; the same step then goes through. A run whose
+/// disk fills mid-way resumes to the uninterrupted run's report.
+#[test]
+fn a_full_disk_at_any_write_changes_nothing_then_the_work_goes_on() {
+    let tmp = tempfile::tempdir().unwrap();
+    let exp = tmp.path().join("lab.toml");
+    std::fs::write(&exp, LAB).unwrap();
+    let state = tmp.path().join("state");
+    assert!(step(&exp, &state, None).status.success());
+    let log0 = lab(&state, 0, tmp.path());
+    let before = snapshot(&state);
+    for f in STEP_WRITES {
+        let mut cmd = ilc();
+        cmd.args(["step", arg(&exp), "--state", arg(&state), "--trial", arg(&log0)]);
+        let o = cmd.env("ILC_FULL_AT", f).output().unwrap();
+        assert!(!o.status.success(), "full at {f}: accepted");
+        assert!(stderr(&o).contains("No space left"), "full at {f}: {}", stderr(&o));
+        assert_same(&snapshot(&state), &before, &format!("full at {f}"));
+    }
+    let o = step(&exp, &state, Some(&log0));
+    assert!(o.status.success(), "{}", stderr(&o));
+
+    let file = short_case1(tmp.path());
+    let (whole, cut) = (tmp.path().join("whole"), tmp.path().join("cut"));
+    assert!(run(&file, &whole, &[]).status.success());
+    let o = ilc()
+        .args(["run", arg(&file), "--out", arg(&cut), "--quiet"])
+        .env("ILC_FULL_AT", "iter_1.csv")
+        .output()
+        .unwrap();
+    assert!(
+        !o.status.success() && stderr(&o).contains("No space left"),
+        "{}",
+        stderr(&o)
+    );
+    assert_no_temporaries(&cut);
+    let o = run(&file, &cut, &["--resume"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read(whole.join("report.json")).unwrap(),
+        std::fs::read(cut.join("report.json")).unwrap()
+    );
+}
+
+/// A tmpfs of `size` mounted at `at` for the test's life (root on Linux only; `None` elsewhere).
+struct SmallDisk(PathBuf);
+
+impl SmallDisk {
+    fn mount(at: &Path, size: &str) -> Option<Self> {
+        std::fs::create_dir_all(at).ok()?;
+        let ok = Command::new("mount")
+            .args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs", arg(at)])
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success());
+        ok.then(|| Self(at.to_owned()))
+    }
+}
+
+impl Drop for SmallDisk {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(&self.0).status();
+    }
+}
+
+/// Item 5 on a real full disk, where a small file system can be mounted: a step on a disk with
+/// a few kB left is refused with the system's own error, the folder as it was; with room again
+/// it goes through.
+#[test]
+fn a_real_full_disk_changes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let Some(disk) = SmallDisk::mount(&tmp.path().join("disk"), "8m") else {
+        eprintln!("skipped: no small file system can be mounted here (the hook test covers it)");
+        return;
+    };
+    let exp = tmp.path().join("lab.toml");
+    std::fs::write(&exp, LAB).unwrap();
+    let state = disk.0.join("state");
+    assert!(step(&exp, &state, None).status.success());
+    let log0 = lab(&state, 0, tmp.path());
+    // Fill the disk, then give back 64 kB: less than the step needs.
+    let filler = disk.0.join("filler");
+    {
+        use std::io::Write;
+        let mut f = std::fs::File::create(&filler).unwrap();
+        let chunk = vec![0u8; 16 * 1024];
+        while f.write_all(&chunk).is_ok() {}
+        let len = f.metadata().unwrap().len();
+        f.set_len(len.saturating_sub(64 * 1024)).unwrap();
+    }
+    let before = snapshot(&state);
+    let o = step(&exp, &state, Some(&log0));
+    assert!(!o.status.success(), "accepted on a full disk");
+    assert!(stderr(&o).contains("No space left"), "{}", stderr(&o));
+    assert_same(&snapshot(&state), &before, "the folder changed");
+    std::fs::remove_file(&filler).unwrap();
+    let o = step(&exp, &state, Some(&log0));
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(state.join("command_1.csv").exists());
 }

@@ -7,6 +7,9 @@ use gantry_tau::cases::Setup;
 use ilc_core::file_plant::{read_command, write_log};
 use ilc_core::{Engine, EngineConfig, Plant};
 use ilc_experiment::{Controlled, EstimatorChoice, ExperimentSpec, LawChoice, Robot};
+mod common;
+
+use common::{assert_same, snapshot};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -49,24 +52,6 @@ fn step(exp: &Path, state: &Path, log: Option<&Path>) -> Output {
         None => args.push("--init"),
     }
     ilc(&args)
-}
-
-fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
-    let mut out = Vec::new();
-    let mut stack = vec![dir.to_owned()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap().flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if !p.ends_with(".ilc/lock") {
-                // (The lock file holds who last held the folder: not the run's state.)
-                out.push((p.clone(), std::fs::read(&p).unwrap()));
-            }
-        }
-    }
-    out.sort();
-    out
 }
 
 #[test]
@@ -250,7 +235,7 @@ fn bad_logs_are_refused_with_file_line_and_column_and_leave_the_state_alone() {
         );
         assert!(err.contains(expected), "{what}: {err}");
         assert!(!err.contains("panicked"), "{what}: {err}");
-        assert_eq!(snapshot(&state), before, "{what}: state changed");
+        assert_same(&snapshot(&state), &before, what);
     }
     // The line is named: the NaN sits on file line header + 52.
     let f = tmp.path().join("NaN.csv");
@@ -312,7 +297,7 @@ fn a_refused_next_command_leaves_the_state_for_the_corrected_log() {
     let o = step(&exp, &state, Some(&off));
     assert!(!o.status.success(), "accepted");
     assert!(stderr(&o).contains("refused"), "{}", stderr(&o));
-    assert_eq!(snapshot(&state), before, "a refused step changed the state");
+    assert_same(&snapshot(&state), &before, "a refused step changed the state");
     let o = step(&exp, &state, Some(&good));
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(state.join("command_1.csv").exists() && state.join("logs/log_0.csv").exists());
@@ -367,7 +352,7 @@ fn nan_truth_bom_crlf_shifted_logs_and_logs_after_the_end() {
         "{}",
         stderr(&o)
     );
-    assert_eq!(snapshot(&state), before);
+    assert_same(&snapshot(&state), &before, "");
 }
 
 /// Issue 16, defect 1: `--init --restart` removes the run's files and nothing else.

@@ -17,6 +17,9 @@
 //!   [`RunFolder::remove_owned`] deletes those and nothing else; a file of the user's that has
 //!   the name of a run file is never overwritten ([`RunFolder::claim`] refuses).
 //!
+//! Full-disk testing: with `ILC_FULL_AT=<file>` the write of that file fails as on a full disk
+//! after half its bytes (same `<file>` names and `#<n>` as below).
+//!
 //! Crash testing: with `ILC_CRASH_AT=<point>` (or `<point>#<n>` for its n-th time) in the
 //! environment, the process aborts — no destructors, no flushes: what `kill -9` does — at that
 //! point. The points are `before <file>` (the temporary file is durable, not yet renamed) and
@@ -68,20 +71,33 @@ impl FolderError {
     }
 }
 
+/// `point` is the one the environment variable `var` names (`<point>` or `<point>#<n>`, its
+/// n-th time), counting hits in `hits`.
+fn hit(var: &str, point: &str, hits: &AtomicUsize) -> bool {
+    let Ok(want) = std::env::var(var) else {
+        return false;
+    };
+    let (name, nth) = match want.rsplit_once('#') {
+        Some((name, n)) => (name, n.parse().unwrap_or(1)),
+        None => (want.as_str(), 1),
+    };
+    name == point && hits.fetch_add(1, Ordering::SeqCst) + 1 == nth
+}
+
 /// Aborts the process if `ILC_CRASH_AT` names this point (module docs): the crash tests' hook.
 pub fn crash_point(point: &str) {
     static HITS: AtomicUsize = AtomicUsize::new(0);
-    let Ok(want) = std::env::var("ILC_CRASH_AT") else {
-        return;
-    };
-    let (name, nth) = match want.rsplit_once('#') {
-        Some((name, n)) => (name.to_owned(), n.parse().unwrap_or(1)),
-        None => (want, 1),
-    };
-    if name == point && HITS.fetch_add(1, Ordering::SeqCst) + 1 == nth {
+    if hit("ILC_CRASH_AT", point, &HITS) {
         eprintln!("ILC_CRASH_AT: aborting at `{point}`");
         std::process::abort();
     }
+}
+
+/// With `ILC_FULL_AT=<file>` (or `<file>#<n>`), the write of that file finds the disk full
+/// after half its bytes: the full-disk tests' hook where no small file system can be made.
+fn disk_full(point: &str) -> bool {
+    static HITS: AtomicUsize = AtomicUsize::new(0);
+    hit("ILC_FULL_AT", point, &HITS)
 }
 
 /// Writes `bytes` to `path` atomically and durably (module docs), creating its folder;
@@ -99,6 +115,13 @@ fn write_durable(path: &Path, bytes: &[u8], point: &str) -> Result<(), FolderErr
     let tmp = parent.join(format!(".{name}.{}.tmp", std::process::id()));
     let written = (|| {
         let mut f = File::create(&tmp)?;
+        if disk_full(point) {
+            f.write_all(&bytes[..bytes.len() / 2])?;
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::StorageFull,
+                "No space left on device (ILC_FULL_AT)",
+            ));
+        }
         f.write_all(bytes)?;
         f.sync_all()
     })();
@@ -190,12 +213,7 @@ impl RunFolder {
         lock.set_len(0).map_err(|e| FolderError::io(&lock_path, e))?;
         lock.write_all(holder.as_bytes())
             .map_err(|e| FolderError::io(&lock_path, e))?;
-        let manifest = meta.join(MANIFEST);
-        let owned = match std::fs::read_to_string(&manifest) {
-            Ok(text) => serde_json::from_str(&text).map_err(|e| FolderError::io(&manifest, format!("corrupt: {e}")))?,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => BTreeSet::new(),
-            Err(e) => return Err(FolderError::io(&manifest, e)),
-        };
+        let owned = read_manifest(&meta.join(MANIFEST))?;
         let mut folder = Self {
             dir: dir.to_owned(),
             owned,
@@ -308,18 +326,36 @@ impl RunFolder {
         let stage = self.dir.join(META).join(STAGE);
         let mut files = Vec::new();
         collect(&stage, Path::new(""), &mut files).map_err(|e| FolderError::io(&stage, e))?;
-        files.sort_by_key(|f| (f == LAST, f.clone()));
+        self.check_claim(&files)?;
+        // The new manifest travels with the step: moved first, so that it names every file
+        // before the file appears.
+        let mut owned = self.owned.clone();
+        owned.extend(files.iter().cloned());
+        let manifest = format!("{META}/{MANIFEST}");
+        let json = serde_json::to_vec_pretty(&owned).map_err(|e| FolderError::io(&self.dir, e))?;
+        write_durable(&stage.join(&manifest), &json, &manifest)?;
+        files.push(manifest.clone());
+        files.sort_by_key(|f| (*f != manifest, f == LAST, f.clone()));
         for f in &files {
             // Durable before the commit point names it.
             File::open(stage.join(f))
                 .and_then(|h| h.sync_all())
                 .map_err(|e| FolderError::io(&stage.join(f), e))?;
         }
-        self.claim(&files)?;
         let list = serde_json::to_vec(&files).map_err(|e| FolderError::io(&stage, e))?;
         write_durable(&stage.join(COMMIT), &list, "COMMIT")?;
         crash_point("commit");
+        self.owned = owned;
         self.finish_commit(&files)
+    }
+
+    /// Drops the stage of a step that failed before its commit point; a stage past it is left
+    /// for the next command to finish.
+    pub fn discard_stage(&self) {
+        let stage = self.dir.join(META).join(STAGE);
+        if !stage.join(COMMIT).exists() {
+            let _ = std::fs::remove_dir_all(&stage);
+        }
     }
 
     fn finish_commit(&mut self, files: &[String]) -> Result<(), FolderError> {
@@ -379,11 +415,21 @@ impl RunFolder {
             Ok(bytes) => {
                 let files: Vec<String> =
                     serde_json::from_slice(&bytes).map_err(|e| FolderError::io(&commit, format!("corrupt: {e}")))?;
-                self.finish_commit(&files)
+                self.finish_commit(&files)?;
+                self.owned = read_manifest(&self.dir.join(META).join(MANIFEST))?;
+                Ok(())
             }
             Err(_) if stage.exists() => std::fs::remove_dir_all(&stage).map_err(|e| FolderError::io(&stage, e)),
             Err(_) => Ok(()),
         }
+    }
+}
+
+fn read_manifest(path: &Path) -> Result<BTreeSet<String>, FolderError> {
+    match std::fs::read_to_string(path) {
+        Ok(text) => serde_json::from_str(&text).map_err(|e| FolderError::io(path, format!("corrupt: {e}"))),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(BTreeSet::new()),
+        Err(e) => Err(FolderError::io(path, e)),
     }
 }
 
