@@ -309,6 +309,36 @@ fn compare(
     Ok(ExitCode::SUCCESS)
 }
 
+/// What the report counts is what the checkpoint committed, and every iteration's signals are
+/// there: a report never draws a mix of two states of a folder.
+fn verify(dir: &Path, report: &Report) -> Result<(), Failure> {
+    let checkpoint = dir.join("checkpoint.json");
+    if checkpoint.exists() {
+        let c = ilc_core::Checkpoint::load(&checkpoint)?;
+        if c.next_k != report.iterations.len() {
+            return Err(format!(
+                "{}: {} iterations, the checkpoint {}: the report is of an earlier state; `ilc run --resume` brings it up to date",
+                dir.join("report.json").display(),
+                report.iterations.len(),
+                c.next_k,
+            )
+            .into());
+        }
+    }
+    for r in &report.iterations {
+        let p = dir.join("signals").join(ilc_core::report::signal_file(r.k));
+        if !p.exists() {
+            return Err(format!(
+                "{}: missing: iteration {} of the report has no signals",
+                p.display(),
+                r.k
+            )
+            .into());
+        }
+    }
+    Ok(())
+}
+
 fn report(dir: &Path) -> Result<ExitCode, Failure> {
     if !dir.join("report.json").exists() {
         return Err(format!("{}: no report.json: not a finished run's folder", dir.display()).into());
@@ -326,6 +356,7 @@ fn report(dir: &Path) -> Result<ExitCode, Failure> {
         .map_err(|e| format!("{}: {e}", dir.join("report.json").display()))?;
     let design: Design = serde_json::from_str(&read("design.json")?)
         .map_err(|e| format!("{}: {e}", dir.join("design.json").display()))?;
+    verify(dir, &report)?;
     let files = plots::plots_from(&report.case, &report.iterations, &design, dir)?;
     for p in &files {
         png::render(p)?;

@@ -105,6 +105,17 @@ fn one_writer_and_a_replace_that_fails_its_checks_keeps_the_old_run() {
     let report: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
     assert_eq!(report["seed"], 2);
 
+    // Readers verify what the checkpoint committed: a report over a missing iteration is refused.
+    let kept = tmp.path().join("iter_1.csv");
+    std::fs::rename(out.join("signals/iter_1.csv"), &kept).unwrap();
+    let o = ilc().args(["report", arg(&out)]).output().unwrap();
+    assert!(
+        !o.status.success() && stderr(&o).contains("iter_1.csv: missing"),
+        "{}",
+        stderr(&o)
+    );
+    std::fs::rename(&kept, out.join("signals/iter_1.csv")).unwrap();
+
     // Defect 7: a closed stdout ends the command quietly, its work done.
     for args in [vec!["check", arg(&file)], vec!["report", arg(&out)]] {
         let mut child = ilc()
