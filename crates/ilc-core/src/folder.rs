@@ -206,10 +206,10 @@ impl RunFolder {
             }
             Err(std::fs::TryLockError::Error(e)) => return Err(FolderError::io(&lock_path, e)),
         }
-        let since = std::time::SystemTime::now()
+        let now = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map_or(0, |d| d.as_secs());
-        let holder = format!("pid {}, `{command}`, since {since} s after 1970", std::process::id());
+        let holder = format!("pid {}, `{command}`, since {}", std::process::id(), utc(now));
         lock.set_len(0).map_err(|e| FolderError::io(&lock_path, e))?;
         lock.write_all(holder.as_bytes())
             .map_err(|e| FolderError::io(&lock_path, e))?;
@@ -425,6 +425,24 @@ impl RunFolder {
     }
 }
 
+/// `secs` after 1970-01-01 00:00 UTC as `YYYY-MM-DD hh:mm:ss UTC` (the proleptic Gregorian
+/// calendar, by days since the epoch).
+fn utc(secs: u64) -> String {
+    let (days, rem) = ((secs / 86_400) as i64, secs % 86_400);
+    // Civil date from days since 1970-01-01 (eras of 400 years, March-based years).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    let (h, m, s) = (rem / 3600, rem % 3600 / 60, rem % 60);
+    format!("{year:04}-{month:02}-{day:02} {h:02}:{m:02}:{s:02} UTC")
+}
+
 fn read_manifest(path: &Path) -> Result<BTreeSet<String>, FolderError> {
     match std::fs::read_to_string(path) {
         Ok(text) => serde_json::from_str(&text).map_err(|e| FolderError::io(path, format!("corrupt: {e}"))),
@@ -450,6 +468,14 @@ fn collect(dir: &Path, rel: &Path, out: &mut Vec<String>) -> std::io::Result<()>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn utc_dates_match_known_instants() {
+        assert_eq!(utc(0), "1970-01-01 00:00:00 UTC");
+        assert_eq!(utc(951_782_400), "2000-02-29 00:00:00 UTC");
+        assert_eq!(utc(1_797_433_337), "2026-12-16 15:02:17 UTC");
+        assert_eq!(utc(4_102_444_799), "2099-12-31 23:59:59 UTC");
+    }
 
     #[test]
     fn a_second_writer_is_refused_naming_the_first() {
