@@ -3,12 +3,9 @@
 //! and crashes at every write of `run` and `step` that leave a folder from which the run
 //! resumes to the report of an uninterrupted run.
 
-use gantry_tau::cases::Setup;
-use ilc_core::Plant;
-use ilc_core::file_plant::{read_command, write_log};
 mod common;
 
-use common::{assert_same, snapshot};
+use common::{assert_same, assert_same_files, lab, lab_experiment, snapshot, step};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -195,13 +192,8 @@ fn a_crash_at_every_write_of_run_resumes_to_the_uninterrupted_report() {
                         run(file, &out, &[])
                     };
                     assert!(again.status.success(), "after `{point}`: {}", stderr(&again));
-                    for f in ["report.json", "checkpoint.json", "iterations.csv", "signals/iter_2.csv"] {
-                        let (a, b) = (
-                            std::fs::read(whole.join(f)).unwrap(),
-                            std::fs::read(out.join(f)).unwrap(),
-                        );
-                        assert!(a == b, "after `{point}`: {f} differs from the uninterrupted run");
-                    }
+                    let files = ["report.json", "checkpoint.json", "iterations.csv", "signals/iter_2.csv"];
+                    assert_same_files(whole, &out, &files, &format!("after `{point}`"));
                     assert_no_temporaries(&out);
                     std::fs::remove_dir_all(&out).unwrap();
                 }
@@ -210,40 +202,18 @@ fn a_crash_at_every_write_of_run_resumes_to_the_uninterrupted_report() {
     });
 }
 
-const LAB: &str = r#"
-robot = "gantry-tau"
-case = "case2"
-estimator = "complementary"
-complementary_cutoff_hz = 4.5
-seed = 3
-iterations = 1
-
-[law]
-kind = "p-type"
-gamma = 0.9
-delta = 5
-q_cutoff_hz = 10.0
-model = { b = [0.03], a = [1.0, -0.97], shift = -5 }
-"#;
-
-/// The lab: plays `command_k.csv` of `state` on the simulated robot and logs the trial in `logs`.
-fn lab(state: &Path, k: usize, logs: &Path) -> PathBuf {
-    let cmd = read_command(&state.join(format!("command_{k}.csv"))).unwrap();
-    let data = Setup::default().sim(3).unwrap().run_trial(&cmd).unwrap();
-    let log = logs.join(format!("log_{k}.csv"));
-    write_log(&log, k, &data).unwrap();
-    log
-}
-
-fn step(exp: &Path, state: &Path, log: Option<&Path>) -> Output {
-    let mut cmd = ilc();
-    cmd.args(["step", arg(exp), "--state", arg(state)]);
-    match log {
-        Some(l) => cmd.args(["--trial", arg(l)]),
-        None => cmd.arg("--init"),
-    };
-    cmd.output().unwrap()
-}
+/// The files a step writes, in order, by the names the crash and full-disk hooks take: the
+/// staged files, then the new manifest and the commit list.
+const STEP_WRITES: [&str; 8] = [
+    "iter_0.csv",
+    "checkpoint.json",
+    "command_1.csv",
+    "log_0.csv",
+    "report.json",
+    "iterations.csv",
+    ".ilc/manifest.json",
+    "COMMIT",
+];
 
 /// Item 5 for `ilc step`: a crash at every write of a step (the staged files, the commit point,
 /// each move into place), then the same step again: it either goes through (the crash came
@@ -252,8 +222,7 @@ fn step(exp: &Path, state: &Path, log: Option<&Path>) -> Output {
 #[test]
 fn a_crash_at_every_write_of_step_leaves_the_old_step_or_the_new() {
     let tmp = tempfile::tempdir().unwrap();
-    let exp = tmp.path().join("lab.toml");
-    std::fs::write(&exp, LAB).unwrap();
+    let exp = lab_experiment(tmp.path(), 1);
     let logs = tmp.path().join("logs");
     std::fs::create_dir_all(&logs).unwrap();
     let whole = tmp.path().join("whole");
@@ -263,14 +232,7 @@ fn a_crash_at_every_write_of_step_leaves_the_old_step_or_the_new() {
         assert!(step(&exp, &whole, Some(&log)).status.success());
     }
     // The writes of step 0 (trial 0 in, command 1 out), in order.
-    let staged = [
-        "iter_0.csv",
-        "checkpoint.json",
-        "command_1.csv",
-        "log_0.csv",
-        "report.json",
-        "iterations.csv",
-    ];
+    let staged = &STEP_WRITES[..6];
     let moved = [
         ".ilc/manifest.json",
         "command_1.csv",
@@ -311,28 +273,11 @@ fn a_crash_at_every_write_of_step_leaves_the_old_step_or_the_new() {
         let log1 = lab(&state, 1, &logs);
         let o = step(&exp, &state, Some(&log1));
         assert!(o.status.success(), "after `{point}`: {}", stderr(&o));
-        for f in ["report.json", "checkpoint.json", "logs/log_1.csv", "signals/iter_1.csv"] {
-            let (a, b) = (
-                std::fs::read(whole.join(f)).unwrap(),
-                std::fs::read(state.join(f)).unwrap(),
-            );
-            assert!(a == b, "after `{point}`: {f} differs from the uninterrupted run");
-        }
+        let files = ["report.json", "checkpoint.json", "logs/log_1.csv", "signals/iter_1.csv"];
+        assert_same_files(&whole, &state, &files, &format!("after `{point}`"));
         std::fs::remove_dir_all(&state).unwrap();
     }
 }
-
-/// The files a step writes, by the names the full-disk hook takes.
-const STEP_WRITES: [&str; 8] = [
-    "iter_0.csv",
-    "checkpoint.json",
-    "command_1.csv",
-    "log_0.csv",
-    "report.json",
-    "iterations.csv",
-    ".ilc/manifest.json",
-    "COMMIT",
-];
 
 /// Item 5, full disk through the hook: a step whose disk fills at any of its writes is refused
 /// saying so and leaves the folder as it was; the same step then goes through. A run whose
@@ -340,8 +285,7 @@ const STEP_WRITES: [&str; 8] = [
 #[test]
 fn a_full_disk_at_any_write_changes_nothing_then_the_work_goes_on() {
     let tmp = tempfile::tempdir().unwrap();
-    let exp = tmp.path().join("lab.toml");
-    std::fs::write(&exp, LAB).unwrap();
+    let exp = lab_experiment(tmp.path(), 1);
     let state = tmp.path().join("state");
     assert!(step(&exp, &state, None).status.success());
     let log0 = lab(&state, 0, tmp.path());
@@ -410,8 +354,7 @@ fn a_real_full_disk_changes_nothing() {
         eprintln!("skipped: no small file system can be mounted here (the hook test covers it)");
         return;
     };
-    let exp = tmp.path().join("lab.toml");
-    std::fs::write(&exp, LAB).unwrap();
+    let exp = lab_experiment(tmp.path(), 1);
     let state = disk.0.join("state");
     assert!(step(&exp, &state, None).status.success());
     let log0 = lab(&state, 0, tmp.path());

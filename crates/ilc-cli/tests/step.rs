@@ -4,12 +4,11 @@
 //! line and column, and leave the state folder as it was.
 
 use gantry_tau::cases::Setup;
-use ilc_core::file_plant::{read_command, write_log};
-use ilc_core::{Engine, EngineConfig, Plant};
+use ilc_core::{Engine, EngineConfig};
 use ilc_experiment::{Controlled, EstimatorChoice, ExperimentSpec, LawChoice, Robot};
 mod common;
 
-use common::{assert_same, snapshot};
+use common::{assert_same, lab, lab_experiment, snapshot, step};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -17,48 +16,10 @@ fn ilc(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_ilc")).args(args).output().unwrap()
 }
 
-const EXPERIMENT: &str = r#"
-robot = "gantry-tau"
-case = "case2"
-estimator = "complementary"
-complementary_cutoff_hz = 4.5
-seed = 3
-iterations = 4
-threshold = 0.95
-
-[law]
-kind = "p-type"
-gamma = 0.9
-delta = 5
-q_cutoff_hz = 10.0
-model = { b = [0.03], a = [1.0, -0.97], shift = -5 }
-"#;
-
-/// The lab: plays command_k.csv on the simulated robot and logs the trial.
-fn lab(state: &Path, k: usize, out: &Path) -> PathBuf {
-    let cmd = read_command(&state.join(format!("command_{k}.csv"))).unwrap();
-    assert_eq!(cmd.iteration, k);
-    let mut robot = Setup::default().sim(3).unwrap();
-    let data = robot.run_trial(&cmd).unwrap();
-    let log = out.join(format!("log_{k}.csv"));
-    write_log(&log, k, &data).unwrap();
-    log
-}
-
-fn step(exp: &Path, state: &Path, log: Option<&Path>) -> Output {
-    let mut args = vec!["step", exp.to_str().unwrap(), "--state", state.to_str().unwrap()];
-    match log {
-        Some(l) => args.extend(["--trial", l.to_str().unwrap()]),
-        None => args.push("--init"),
-    }
-    ilc(&args)
-}
-
 #[test]
 fn the_file_loop_equals_the_in_process_loop() {
     let tmp = tempfile::tempdir().unwrap();
-    let exp = tmp.path().join("lab.toml");
-    std::fs::write(&exp, EXPERIMENT).unwrap();
+    let exp = lab_experiment(tmp.path(), 4);
     let state = tmp.path().join("state");
     let logs = tmp.path().join("logs");
     std::fs::create_dir_all(&logs).unwrap();
@@ -152,8 +113,7 @@ fn compare(a: &serde_json::Value, b: &serde_json::Value, at: &str) {
 #[test]
 fn bad_logs_are_refused_with_file_line_and_column_and_leave_the_state_alone() {
     let tmp = tempfile::tempdir().unwrap();
-    let exp = tmp.path().join("lab.toml");
-    std::fs::write(&exp, EXPERIMENT).unwrap();
+    let exp = lab_experiment(tmp.path(), 4);
     let state = tmp.path().join("state");
     let logs = tmp.path().join("logs");
     std::fs::create_dir_all(&logs).unwrap();
@@ -283,8 +243,7 @@ fn stderr(o: &Output) -> String {
 #[test]
 fn a_refused_next_command_leaves_the_state_for_the_corrected_log() {
     let tmp = tempfile::tempdir().unwrap();
-    let exp = tmp.path().join("lab.toml");
-    std::fs::write(&exp, EXPERIMENT).unwrap();
+    let exp = lab_experiment(tmp.path(), 4);
     let state = tmp.path().join("state");
     assert!(step(&exp, &state, None).status.success());
     let good = lab(&state, 0, tmp.path());
@@ -309,8 +268,7 @@ fn a_refused_next_command_leaves_the_state_for_the_corrected_log() {
 #[test]
 fn nan_truth_bom_crlf_shifted_logs_and_logs_after_the_end() {
     let tmp = tempfile::tempdir().unwrap();
-    let exp = tmp.path().join("lab.toml");
-    std::fs::write(&exp, EXPERIMENT.replace("iterations = 4", "iterations = 1")).unwrap();
+    let exp = lab_experiment(tmp.path(), 1);
     let state = tmp.path().join("state");
     assert!(step(&exp, &state, None).status.success());
     let log0 = lab(&state, 0, tmp.path());
@@ -359,8 +317,7 @@ fn nan_truth_bom_crlf_shifted_logs_and_logs_after_the_end() {
 #[test]
 fn a_restart_removes_only_the_runs_files() {
     let tmp = tempfile::tempdir().unwrap();
-    let exp = tmp.path().join("lab.toml");
-    std::fs::write(&exp, EXPERIMENT).unwrap();
+    let exp = lab_experiment(tmp.path(), 4);
     let state = tmp.path().join("state");
     std::fs::create_dir_all(state.join("sub")).unwrap();
     std::fs::write(state.join("thesis.txt"), "mine").unwrap();
