@@ -250,20 +250,12 @@ impl RunFolder {
     /// a file of the run's the manifest does not name. Refused for a file that exists and is
     /// not the run's.
     pub fn claim<S: AsRef<str>>(&mut self, rels: impl IntoIterator<Item = S>) -> Result<(), FolderError> {
-        let mut added = false;
-        for rel in rels {
-            let rel = rel.as_ref();
-            if self.owned.contains(rel) {
-                continue;
-            }
-            let path = self.dir.join(rel);
-            if path.exists() {
-                return Err(FolderError::Foreign { path });
-            }
-            self.owned.insert(rel.to_owned());
-            added = true;
-        }
-        if added {
+        let rels: Vec<S> = rels.into_iter().collect();
+        // All or nothing: a refused claim leaves the manifest as it was.
+        self.check_claim(&rels)?;
+        let before = self.owned.len();
+        self.owned.extend(rels.iter().map(|r| r.as_ref().to_owned()));
+        if self.owned.len() > before {
             self.save_manifest()?;
         }
         Ok(())
