@@ -72,6 +72,12 @@ pub enum DspError {
         /// Entries given.
         got: usize,
     },
+    /// State-space matrices of inconsistent sizes, not finite, or a model with no realisation.
+    #[error("state-space model: {reason}")]
+    BadStateSpace {
+        /// Why.
+        reason: String,
+    },
     /// The model has no stable inverse.
     #[error("the model cannot be inverted: {reason}")]
     NotInvertible {

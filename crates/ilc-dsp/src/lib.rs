@@ -1,5 +1,5 @@
 //! Signal processing for ILC: transfer operators in the shift operator q, Butterworth design,
-//! causal and zero-phase filtering, frequency responses and lifted matrices.
+//! causal and zero-phase filtering, frequency responses, lifted matrices and state-space models.
 //!
 //! Everything here works on plain `&[f64]` sample vectors at one sample time and does no I/O.
 //! The filters reproduce SciPy (`butter`, `lfilter`, `lfilter_zi`, `filtfilt`) and MATLAB's
@@ -23,6 +23,7 @@ mod inverse;
 mod lfilter;
 mod lifted;
 mod operator;
+mod state_space;
 mod zero_phase;
 
 pub use butter::{BandType, butter};
@@ -32,4 +33,5 @@ pub use lfilter::{Recursion, lfilter, lfilter_with_state, lfilter_zi};
 pub use lifted::{lifted_from_map, lifted_matrix, lifted_operator, spectral_norm};
 pub use nalgebra::Complex;
 pub use operator::{LinearOperator, TransferOperator, frequency_grid};
+pub use state_space::StateSpace;
 pub use zero_phase::{Padding, ZeroPhase, filtfilt};

@@ -2,7 +2,10 @@
 //!
 //! - [`QLearning`]: the paper's `u_{k+1} = Q(u_k + L ε_k)` (eq. 3) with any linear operator L
 //!   (`γ q^δ`, a non-causal transfer operator, or a stable model inverse) and a zero-phase Q.
-//! - [`NormOptimal`]: lifted norm-optimal ILC, factorised once with faer.
+//! - [`RiccatiNormOptimal`]: norm-optimal ILC on a state-space model, O(N) per design and per
+//!   update, with time-varying weights ([`WeightProfile`]).
+//! - [`NormOptimal`]: the same optimum by lifted matrices (O(N²) memory), factorised once with
+//!   faer: the reference for small N and for models given as matrices.
 //! - [`Criterion`]: `max_ω |Q(1 − L T)|` (eq. 8) on a frequency grid, SISO or MIMO.
 //! - [`lifted`]: the finite-trial monotone-convergence check `‖Q(I − L T)‖₂ < 1`.
 //!
@@ -21,7 +24,9 @@ mod criterion;
 pub mod lifted;
 mod norm_optimal;
 mod q_l;
+mod riccati;
 
 pub use criterion::Criterion;
 pub use norm_optimal::{NormOptimal, NormOptimalWeights, toeplitz_gram};
 pub use q_l::QLearning;
+pub use riccati::{RiccatiNormOptimal, WeightProfile};

@@ -122,7 +122,7 @@ impl NormOptimal {
     }
 }
 
-fn check_weights(w: &NormOptimalWeights) -> Result<(), LearnError> {
+pub(crate) fn check_weights(w: &NormOptimalWeights) -> Result<(), LearnError> {
     let ok = |v: f64| v.is_finite() && v >= 0.0;
     let bad = [
         ("error", w.error, ok(w.error) && w.error > 0.0, "> 0"),
