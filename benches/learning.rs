@@ -1,15 +1,17 @@
-//! Norm-optimal ILC over N = 1500 and 3000 samples: the one-time cost (lifted model, `TᵀT`,
-//! Cholesky) and the Cholesky alone (compare with LAPACK's `cho_factor` timed by
-//! `benches/peers.py`), one O(N²) update, and the whole paper case 2 on the simulated
-//! Gantry-Tau (PRBS identification, design, 11 trials with estimation and learning).
-//! Run: `cargo bench --bench learning`.
+//! Norm-optimal ILC, lifted over N = 1500 and 3000 samples: the one-time cost (lifted model,
+//! `TᵀT`, Cholesky) and the Cholesky alone (compare with LAPACK's `cho_factor` timed by
+//! `benches/peers.py`) and one O(N²) update; by Riccati over N = 1.5·10³ … 1.5·10⁶ on three
+//! distinct case-1 motor models (eq. 20 with poles 0.965, 0.97, 0.975): the design sweep and
+//! one update; and the whole paper case 2 on the simulated Gantry-Tau (PRBS identification,
+//! design, 11 trials with estimation and learning).
+//! Run: `cargo bench --bench learning` (peak memory: `cargo run --release --example optimal_ilc_scaling`).
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use faer::{Mat, Side};
 use gantry_tau::cases::{CASE2, run_case, shipped};
 use ilc::core::{Channel, LearningFilter, Signals};
 use ilc::dsp::{TransferOperator, lifted_matrix};
-use ilc::learn::{NormOptimal, NormOptimalWeights};
+use ilc::learn::{NormOptimal, NormOptimalWeights, RiccatiNormOptimal, WeightProfile};
 use std::hint::black_box;
 
 const W: NormOptimalWeights = NormOptimalWeights {
@@ -53,6 +55,47 @@ fn bench_norm_optimal(c: &mut Criterion) {
     g.finish();
 }
 
+/// The paper's three case-1 motor loops, each a little different so no gains are shared.
+fn case1_models() -> Vec<TransferOperator> {
+    [0.965, 0.97, 0.975]
+        .iter()
+        .map(|p| TransferOperator::new(&[1.0 - p], &[1.0, -p], -5).unwrap())
+        .collect()
+}
+
+fn three_channels(n: usize) -> (Signals, Signals) {
+    let sig = |f: &dyn Fn(f64) -> f64| {
+        let chans = (0..3)
+            .map(|c| {
+                Channel::new(
+                    format!("m{c}"),
+                    "rad",
+                    (0..n).map(|i| f(i as f64 * 0.004 + c as f64)).collect(),
+                )
+            })
+            .collect();
+        Signals::new(0.004, chans).unwrap()
+    };
+    (sig(&|t| (2.0 * t).sin()), sig(&|t| (5.0 * t).cos()))
+}
+
+fn bench_riccati(c: &mut Criterion) {
+    let mut g = c.benchmark_group("norm_optimal_riccati_3ch");
+    g.sample_size(10);
+    for n in [1_500usize, 15_000, 150_000, 1_500_000] {
+        let profile = WeightProfile::uniform(W, 3, n).unwrap();
+        g.bench_with_input(BenchmarkId::new("design", n), &n, |b, _| {
+            b.iter(|| black_box(RiccatiNormOptimal::per_channel(&case1_models(), &profile).unwrap()))
+        });
+        let mut law = RiccatiNormOptimal::per_channel(&case1_models(), &profile).unwrap();
+        let (u, e) = three_channels(n);
+        g.bench_with_input(BenchmarkId::new("update", n), &n, |b, _| {
+            b.iter(|| black_box(law.update(&u, &e).unwrap()))
+        });
+    }
+    g.finish();
+}
+
 fn bench_case2(c: &mut Criterion) {
     let dir = tempfile::tempdir().unwrap();
     let spec = shipped(CASE2, 1);
@@ -64,5 +107,5 @@ fn bench_case2(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_norm_optimal, bench_case2);
+criterion_group!(benches, bench_norm_optimal, bench_riccati, bench_case2);
 criterion_main!(benches);

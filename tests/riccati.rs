@@ -263,17 +263,45 @@ fn riccati_equals_the_lifted_solve_with_time_varying_weights() {
 }
 
 #[test]
-fn identical_channels_share_their_gains() {
-    let n = 1000;
+fn identical_channels_share_their_gains_and_constant_weights_keep_only_the_transient() {
+    let n = 100_000;
     let profile = WeightProfile::uniform(W, 3, n).unwrap();
     let shared = RiccatiNormOptimal::per_channel(&[gm(), gm(), gm()], &profile).unwrap();
     let distinct = RiccatiNormOptimal::per_channel(&[gm(), resonant(1), gm()], &profile).unwrap();
-    // eq. 20 realises with 5 states, one input: N·(5 + 1) numbers per distinct model.
-    assert_eq!(shared.gain_len(), n * 6);
-    assert_eq!(
-        distinct.gain_len(),
-        n * 6 + n * (StateSpace::from_operator(&resonant(1)).unwrap().states() + 1)
+    assert_eq!((shared.designs(), distinct.designs()), (1, 2));
+    // One u32 index per sample plus the gains of the transient at the trial's end.
+    let bytes = shared.gain_bytes();
+    assert!(bytes >= 4 * n && bytes < 4 * n + 200_000, "{bytes} bytes");
+    // Time-varying weights keep a gain per sample: K (5 numbers) and H⁻¹ (1) for eq. 20.
+    let varying = WeightProfile::from_fn(1, 2000, |_, t| NormOptimalWeights {
+        error: 1.0 + (t % 2) as f64,
+        ..W
+    })
+    .unwrap();
+    let law = RiccatiNormOptimal::per_channel(&[gm()], &varying).unwrap();
+    assert_eq!(law.gain_bytes(), 2000 * (8 * 6 + 4));
+}
+
+/// Over a long trial the stationary gains stand in for the sweep: the update still equals the
+/// lifted solve where that one can run, with the transient at the end and the start of the trial.
+#[test]
+fn stationary_gains_reproduce_the_full_sweep() {
+    let n = 3000;
+    let model = resonant(2);
+    let uk = signals(vec![signal(n, 7).iter().map(|v| 0.1 * v).collect()]);
+    let ek = signals(vec![signal(n, 8)]);
+    let want = NormOptimal::per_channel(std::slice::from_ref(&model), n, W)
+        .unwrap()
+        .update(&uk, &ek)
+        .unwrap();
+    let profile = WeightProfile::uniform(W, 1, n).unwrap();
+    let law = RiccatiNormOptimal::per_channel(std::slice::from_ref(&model), &profile).unwrap();
+    assert!(
+        law.gain_bytes() < 4 * n + 8 * 7 * 1500,
+        "the sweep never turned stationary"
     );
+    let got = { law }.update(&uk, &ek).unwrap();
+    assert_close(&got, &want, 1e-9);
 }
 
 #[test]

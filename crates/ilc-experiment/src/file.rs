@@ -117,7 +117,7 @@ pub enum LawKind {
     PType,
     /// Stable model inversion.
     ModelInverse,
-    /// Lifted norm-optimal ILC.
+    /// Norm-optimal ILC (Riccati on the identified state-space model).
     NormOptimal,
 }
 

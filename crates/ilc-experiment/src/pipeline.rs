@@ -13,7 +13,7 @@ use ilc_estimate::{
     AxisChannels, ComplementaryFilter, EkfChannels, KalmanAxis, KinematicEkf, ToolKalman, ToolKalmanParams, tune_cutoff,
 };
 use ilc_ident::{Experiment, FrequencyResponse, Structure, output_error, record, select_model, welch_response};
-use ilc_learn::{Criterion, NormOptimal, QLearning};
+use ilc_learn::{Criterion, QLearning, RiccatiNormOptimal, WeightProfile};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -483,7 +483,9 @@ pub fn design_law(
                     (n.clone(), Criterion::norm_optimal(&grid, weights, &d, &truth[i]))
                 })
                 .collect();
-            let law = NormOptimal::per_channel(&identified.models, samples, weights)?;
+            // Riccati: the lifted optimum in O(N), so any trial length designs in linear time.
+            let profile = WeightProfile::uniform(weights, identified.models.len(), samples)?;
+            let law = RiccatiNormOptimal::per_channel(&identified.models, &profile)?;
             Ok(DesignedLaw {
                 law: Box::new(law),
                 criteria,

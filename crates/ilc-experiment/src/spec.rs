@@ -92,7 +92,7 @@ pub enum LawChoice {
         /// Q cutoff, Hz; `None`: the highest candidate that passes eq. 8.
         q_cutoff_hz: Option<f64>,
     },
-    /// Lifted norm-optimal ILC on the identified model per channel.
+    /// Norm-optimal ILC on the identified model per channel, solved by Riccati in O(N).
     NormOptimal {
         /// Cost weights (error weight 1 means metres² or rad²).
         weights: NormOptimalWeights,

@@ -16,7 +16,9 @@
 //!   `ξ_t = CᵀW_tε_k[t] + Aᵀξ_{t+1} − K_tᵀ s_t`, `ξ_N = 0`;
 //! - trial, forward: `v[t] = H_t⁻¹ s_t − K_t x[t]`, `x[t+1] = A x[t] + B v[t]`, `x[0] = 0`.
 //!
-//! Design costs O(N·n³), each update O(N·(n² + n·m)), and the gains take N·m·(n + m) numbers.
+//! Design costs O(N·n³) at most, each update O(N·(nnz + n·m)). With constant weights the sweep
+//! turns stationary after its transient, which is all it computes and stores beyond one index
+//! per sample; time-varying weights keep N·m·(n + m) numbers.
 
 use crate::NormOptimalWeights;
 use ilc_core::{LearnError, LearningFilter, Signals};
@@ -29,8 +31,9 @@ use std::sync::Arc;
 pub struct WeightProfile {
     channels: usize,
     samples: usize,
-    /// `[t · channels + c]`, one triple per sample and channel.
+    /// One row of `channels` triples when uniform, else `[t · channels + c]`.
     values: Vec<NormOptimalWeights>,
+    uniform: bool,
 }
 
 impl WeightProfile {
@@ -40,7 +43,8 @@ impl WeightProfile {
         Ok(Self {
             channels,
             samples,
-            values: vec![weights; channels * samples],
+            values: vec![weights; channels],
+            uniform: true,
         })
     }
 
@@ -69,6 +73,7 @@ impl WeightProfile {
             channels,
             samples,
             values,
+            uniform: false,
         })
     }
 
@@ -79,7 +84,16 @@ impl WeightProfile {
     #[track_caller]
     pub fn at(&self, c: usize, t: usize) -> NormOptimalWeights {
         assert!(c < self.channels && t < self.samples, "weight index out of range");
-        self.values[t * self.channels + c]
+        self.row(t)[c]
+    }
+
+    /// The weights of every channel at sample `t`.
+    fn row(&self, t: usize) -> &[NormOptimalWeights] {
+        if self.uniform {
+            &self.values
+        } else {
+            &self.values[t * self.channels..(t + 1) * self.channels]
+        }
     }
 
     /// Channels.
@@ -94,34 +108,78 @@ impl WeightProfile {
 
     /// The profile of the channels `cs` only, in that order.
     fn select(&self, cs: &[usize]) -> Self {
-        let values = (0..self.samples)
-            .flat_map(|t| cs.iter().map(move |&c| (t, c)))
-            .map(|(t, c)| self.at(c, t))
+        let rows = if self.uniform { 1 } else { self.samples };
+        let values = (0..rows)
+            .flat_map(|t| cs.iter().map(move |&c| self.row(t)[c]))
             .collect();
         Self {
             channels: cs.len(),
             samples: self.samples,
             values,
+            uniform: self.uniform,
         }
     }
 }
 
-/// The model and its time-varying gains, flat and row-major so a trial allocates nothing but
-/// its output.
+/// The non-zero entries of a model matrix: realisations are sparse (a companion block has
+/// 2n − 1 of n² entries), and a trial spends most of its time in these products.
+#[derive(Debug)]
+struct Sparse {
+    entries: Vec<(usize, usize, f64)>,
+}
+
+impl Sparse {
+    fn new(m: &DMatrix<f64>) -> Self {
+        let mut entries = Vec::new();
+        for i in 0..m.nrows() {
+            for j in 0..m.ncols() {
+                if m[(i, j)] != 0.0 {
+                    entries.push((i, j, m[(i, j)]));
+                }
+            }
+        }
+        Self { entries }
+    }
+
+    /// `y += M x`.
+    fn mul_add(&self, x: &[f64], y: &mut [f64]) {
+        for &(i, j, v) in &self.entries {
+            y[i] += v * x[j];
+        }
+    }
+
+    /// `y += Mᵀ x`.
+    fn tmul_add(&self, x: &[f64], y: &mut [f64]) {
+        for &(i, j, v) in &self.entries {
+            y[j] += v * x[i];
+        }
+    }
+}
+
+/// The model and its gains, flat and row-major so a trial allocates nothing but its work
+/// buffers. Where the weights stay constant the Riccati recursion reaches its stationary
+/// solution within a few time constants, so sample `t` points (`slot[t]`) into a short list of
+/// distinct gains instead of holding its own: memory O(N) indexes plus the transients.
 #[derive(Debug)]
 struct Gains {
     n: usize,
     m: usize,
-    a: Vec<f64>,
-    b: Vec<f64>,
-    c: Vec<f64>,
-    d: Vec<f64>,
-    /// `K_t`, m×n per sample.
+    a: Sparse,
+    b: Sparse,
+    c: Sparse,
+    d: Sparse,
+    /// `K`, m×n per distinct gain.
     k: Vec<f64>,
-    /// `H_t⁻¹`, m×m per sample.
+    /// `H⁻¹`, m×m per distinct gain.
     h_inv: Vec<f64>,
+    /// The gain of each sample.
+    slot: Vec<u32>,
     profile: WeightProfile,
 }
+
+/// Relative change of `P` per step below which the sweep is stationary (a few ulps: the gains
+/// kept are those the full sweep would compute, to rounding).
+const STATIONARY: f64 = 8.0 * f64::EPSILON;
 
 fn flat(m: &DMatrix<f64>) -> Vec<f64> {
     let mut v = Vec::with_capacity(m.len());
@@ -133,109 +191,119 @@ fn flat(m: &DMatrix<f64>) -> Vec<f64> {
     v
 }
 
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
 impl Gains {
     /// The backward Riccati sweep.
     fn design(model: &StateSpace, profile: WeightProfile) -> Result<Self, LearnError> {
         let (n, m) = (model.states(), model.inputs());
         let (a, b, c, d) = (model.a(), model.b(), model.c(), model.d());
         let samples = profile.samples;
-        let mut k = vec![0.0; samples * m * n];
-        let mut h_inv = vec![0.0; samples * m * m];
+        let (mut k, mut h_inv) = (Vec::new(), Vec::new());
+        let mut slot = vec![0u32; samples];
         let mut p = DMatrix::<f64>::zeros(n, n);
+        let mut stationary = false;
         for t in (0..samples).rev() {
+            let same_weights = t + 1 < samples && profile.row(t) == profile.row(t + 1);
+            if stationary && same_weights {
+                slot[t] = slot[t + 1];
+                continue;
+            }
             let diag = |f: fn(&NormOptimalWeights) -> f64| {
-                DMatrix::from_fn(m, m, |i, j| if i == j { f(&profile.at(i, t)) } else { 0.0 })
+                DMatrix::from_fn(m, m, |i, j| if i == j { f(&profile.row(t)[i]) } else { 0.0 })
             };
             let w = diag(|w| w.error);
             let sr = diag(|w| w.input + w.change);
             let pb = &p * b;
             let h = d.transpose() * &w * d + sr + b.transpose() * &pb;
             let mm = c.transpose() * &w * d + a.transpose() * &pb;
-            let chol = nalgebra::Cholesky::new(h.clone()).ok_or_else(|| {
+            let chol = nalgebra::Cholesky::new(h).ok_or_else(|| {
                 LearnError::Failed(format!(
                     "norm-optimal (Riccati): the step matrix DᵀWD + S + R + BᵀPB is not positive definite at sample {t}: raise the input or change weight"
                 ))
             })?;
             let hi = chol.inverse();
             let kt = &hi * mm.transpose();
-            p = c.transpose() * &w * c + a.transpose() * &p * a - &mm * &kt;
+            let mut next = c.transpose() * &w * c + a.transpose() * &p * a - &mm * &kt;
             // Rounding breaks the symmetry of P a little every step; it would grow over 10⁵ steps.
-            p = (&p + p.transpose()) * 0.5;
-            k[t * m * n..(t + 1) * m * n].copy_from_slice(&flat(&kt));
-            h_inv[t * m * m..(t + 1) * m * m].copy_from_slice(&flat(&hi));
+            next = (&next + next.transpose()) * 0.5;
+            let change = (&next - &p).amax();
+            stationary = same_weights && change <= STATIONARY * next.amax();
+            p = next;
+            slot[t] = u32::try_from(h_inv.len() / (m * m))
+                .map_err(|_| LearnError::Failed("norm-optimal (Riccati): more than 2³² distinct gains".into()))?;
+            k.extend_from_slice(&flat(&kt));
+            h_inv.extend_from_slice(&flat(&hi));
         }
         Ok(Self {
             n,
             m,
-            a: flat(a),
-            b: flat(b),
-            c: flat(c),
-            d: flat(d),
+            a: Sparse::new(a),
+            b: Sparse::new(b),
+            c: Sparse::new(c),
+            d: Sparse::new(d),
             k,
             h_inv,
+            slot,
             profile,
         })
     }
 
+    /// Heap bytes of the gains and their index.
+    fn bytes(&self) -> usize {
+        8 * (self.k.len() + self.h_inv.len()) + 4 * self.slot.len()
+    }
+
     /// One trial: `u_{k+1}` of this group's channels from `u_k` and `ε_k`, each `[channel][t]`,
-    /// written to `out`. `g` (N·m) and `xi`, `x`, `s`, `tmp` (n or m) are work buffers.
+    /// written to `out`.
     fn update(&self, u: &[&[f64]], e: &[&[f64]], out: &mut [&mut [f64]]) {
         let (n, m) = (self.n, self.m);
         let samples = self.profile.samples;
+        // H_t⁻¹ s_t per sample: all the forward pass needs from the backward one.
         let mut g = vec![0.0; samples * m];
-        let mut xi = vec![0.0; n];
-        let mut xi_next = vec![0.0; n];
-        let mut s = vec![0.0; m];
-        let mut we = vec![0.0; m];
+        let (mut xi, mut xi_next) = (vec![0.0; n], vec![0.0; n]);
+        let (mut s, mut we) = (vec![0.0; m], vec![0.0; m]);
         for t in (0..samples).rev() {
+            let w = self.profile.row(t);
+            let at = self.slot[t] as usize;
             for i in 0..m {
-                let w = self.profile.values[t * m + i];
-                we[i] = w.error * e[i][t];
-                s[i] = -w.input * u[i][t];
+                we[i] = w[i].error * e[i][t];
+                s[i] = -w[i].input * u[i][t];
             }
             // s = DᵀWε − S u + Bᵀξ
-            for (j, sj) in s.iter_mut().enumerate() {
-                let mut acc = 0.0;
-                for i in 0..m {
-                    acc += self.d[i * m + j] * we[i];
-                }
-                for i in 0..n {
-                    acc += self.b[i * m + j] * xi[i];
-                }
-                *sj += acc;
+            self.d.tmul_add(&we, &mut s);
+            self.b.tmul_add(&xi, &mut s);
+            let hi = &self.h_inv[at * m * m..(at + 1) * m * m];
+            let gt = &mut g[t * m..(t + 1) * m];
+            for (i, gi) in gt.iter_mut().enumerate() {
+                *gi = dot(&hi[i * m..(i + 1) * m], &s);
             }
-            let hi = &self.h_inv[t * m * m..(t + 1) * m * m];
-            for i in 0..m {
-                g[t * m + i] = (0..m).map(|j| hi[i * m + j] * s[j]).sum();
-            }
-            // ξ_t = CᵀWε + Aᵀξ − Kᵀ s
-            let kt = &self.k[t * m * n..(t + 1) * m * n];
-            for (j, out) in xi_next.iter_mut().enumerate() {
-                let mut acc = 0.0;
-                for i in 0..m {
-                    acc += self.c[i * n + j] * we[i] - kt[i * n + j] * s[i];
+            // ξ_t = Aᵀξ + CᵀWε − Kᵀ s
+            xi_next.fill(0.0);
+            self.a.tmul_add(&xi, &mut xi_next);
+            self.c.tmul_add(&we, &mut xi_next);
+            let kt = &self.k[at * m * n..(at + 1) * m * n];
+            for (row, &si) in kt.chunks_exact(n.max(1)).zip(&s) {
+                for (x, &kij) in xi_next.iter_mut().zip(row) {
+                    *x -= kij * si;
                 }
-                for i in 0..n {
-                    acc += self.a[i * n + j] * xi[i];
-                }
-                *out = acc;
             }
             std::mem::swap(&mut xi, &mut xi_next);
         }
         let (mut x, mut x_next) = (vec![0.0; n], vec![0.0; n]);
         let mut v = vec![0.0; m];
         for t in 0..samples {
-            let kt = &self.k[t * m * n..(t + 1) * m * n];
+            let at = self.slot[t] as usize;
+            let kt = &self.k[at * m * n..(at + 1) * m * n];
             for i in 0..m {
-                let kx: f64 = (0..n).map(|j| kt[i * n + j] * x[j]).sum();
-                v[i] = g[t * m + i] - kx;
+                v[i] = g[t * m + i] - dot(&kt[i * n..(i + 1) * n], &x);
                 out[i][t] = u[i][t] + v[i];
             }
-            for (i, xn) in x_next.iter_mut().enumerate() {
-                let ax: f64 = (0..n).map(|j| self.a[i * n + j] * x[j]).sum();
-                let bv: f64 = (0..m).map(|j| self.b[i * m + j] * v[j]).sum();
-                *xn = ax + bv;
-            }
+            x_next.fill(0.0);
+            self.a.mul_add(&x, &mut x_next);
+            self.b.mul_add(&v, &mut x_next);
             std::mem::swap(&mut x, &mut x_next);
         }
     }
@@ -323,18 +391,24 @@ impl RiccatiNormOptimal {
         self.samples
     }
 
-    /// Numbers held by the gains (for memory accounting): Σ N·m·(n + m) over distinct groups.
-    pub fn gain_len(&self) -> usize {
-        let mut seen: Vec<*const Gains> = Vec::new();
-        let mut total = 0;
+    /// Distinct gain designs (channels with equal models and weights share one).
+    pub fn designs(&self) -> usize {
+        self.distinct().len()
+    }
+
+    /// Heap bytes held by the gains of all designs.
+    pub fn gain_bytes(&self) -> usize {
+        self.distinct().iter().map(|g| g.bytes()).sum()
+    }
+
+    fn distinct(&self) -> Vec<&Gains> {
+        let mut seen: Vec<&Gains> = Vec::new();
         for g in &self.groups {
-            let p = Arc::as_ptr(&g.gains);
-            if !seen.contains(&p) {
-                seen.push(p);
-                total += g.gains.k.len() + g.gains.h_inv.len();
+            if !seen.iter().any(|s| std::ptr::eq(*s, &*g.gains)) {
+                seen.push(&g.gains);
             }
         }
-        total
+        seen
     }
 }
 
@@ -344,20 +418,22 @@ fn state_space(model: &TransferOperator) -> Result<StateSpace, LearnError> {
 
 impl LearningFilter for RiccatiNormOptimal {
     fn name(&self) -> String {
-        let w = self.groups[0].gains.profile.values.first().copied();
+        let first = &self.groups[0].gains.profile;
         let uniform = self
             .groups
             .iter()
-            .all(|g| g.gains.profile.values.iter().all(|v| Some(*v) == w));
-        match (w, uniform) {
-            (Some(w), true) => format!(
+            .all(|g| g.gains.profile.uniform && g.gains.profile.values.iter().all(|v| *v == first.values[0]));
+        if uniform {
+            let w = first.values[0];
+            format!(
                 "norm-optimal (Riccati, {}, N = {}): W = {}, S = {}, R = {}",
                 self.label, self.samples, w.error, w.input, w.change
-            ),
-            _ => format!(
+            )
+        } else {
+            format!(
                 "norm-optimal (Riccati, {}, N = {}): time-varying weights",
                 self.label, self.samples
-            ),
+            )
         }
     }
 
@@ -372,23 +448,27 @@ impl LearningFilter for RiccatiNormOptimal {
                 u.len()
             )));
         }
-        let mut next = u.clone();
+        let mut outs: Vec<Vec<f64>> = vec![Vec::new(); self.channels];
         for g in &self.groups {
-            let us: Vec<&[f64]> = g.channels.iter().map(|&c| u.channels()[c].values.as_slice()).collect();
-            let es: Vec<&[f64]> = g
-                .channels
-                .iter()
-                .map(|&c| error.channels()[c].values.as_slice())
-                .collect();
-            let mut outs: Vec<Vec<f64>> = vec![vec![0.0; self.samples]; g.channels.len()];
-            {
-                let mut views: Vec<&mut [f64]> = outs.iter_mut().map(Vec::as_mut_slice).collect();
-                g.gains.update(&us, &es, &mut views);
+            fn pick<'a>(s: &'a Signals, cs: &[usize]) -> Vec<&'a [f64]> {
+                cs.iter().map(|&c| s.channels()[c].values.as_slice()).collect()
             }
-            for (&c, values) in g.channels.iter().zip(outs) {
-                next.values_mut(c).copy_from_slice(&values);
+            let mut mine: Vec<Vec<f64>> = vec![vec![0.0; self.samples]; g.channels.len()];
+            {
+                let mut views: Vec<&mut [f64]> = mine.iter_mut().map(Vec::as_mut_slice).collect();
+                g.gains
+                    .update(&pick(u, &g.channels), &pick(error, &g.channels), &mut views);
+            }
+            for (&c, values) in g.channels.iter().zip(mine) {
+                outs[c] = values;
             }
         }
-        Ok(next)
+        let channels = u
+            .channels()
+            .iter()
+            .zip(outs)
+            .map(|(c, values)| ilc_core::Channel::new(c.name.clone(), c.unit.clone(), values))
+            .collect();
+        Ok(Signals::new(u.sample_time_s(), channels)?)
     }
 }
