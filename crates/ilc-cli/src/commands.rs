@@ -222,7 +222,8 @@ fn check(registry: &Registry, file: &Path, seed: Option<u64>) -> Result<ExitCode
         loaded.spec.controlled.case()
     );
     print_design(&design);
-    let n = loaded.path.len().min(500);
+    // The whole trial: the check is matrix-free, O(N) per power-iteration step.
+    let n = loaded.path.len();
     let fs = 1.0 / robot.sample_time_s();
     match ilc_experiment::lifted_check(loaded.spec.law, &design, n, fs)? {
         Some(lifted) => {

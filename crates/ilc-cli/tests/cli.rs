@@ -191,6 +191,10 @@ fn check_ident_and_compare_estimators_run() {
         text.contains("eq. 8") && text.contains("lifted") && text.contains("closest links"),
         "{text}"
     );
+    let g = run(&["check", experiments().join("case2_gradient.toml").to_str().unwrap()]);
+    assert!(g.status.success(), "{}", stderr(&g));
+    let text = String::from_utf8_lossy(&g.stdout);
+    assert!(text.contains("gradient") && text.contains("eq. 8"), "{text}");
     let out = tmp.path().join("ident");
     let case1 = experiments().join("case1.toml");
     let i = run(&["ident", case1.to_str().unwrap(), "--out", out.to_str().unwrap()]);

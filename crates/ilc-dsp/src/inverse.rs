@@ -109,6 +109,31 @@ impl LinearOperator for StableInverse {
         crate::operator::shift_into(&scratch[..n], y, self.shift);
     }
 
+    /// `(S·U·C)ᵀ = Cᵀ Uᵀ Sᵀ = J C U S₋ J`: the opposite shift, then the anti-causal and the
+    /// causal pass in swapped order on the reversed signal (the two do not commute at the
+    /// trial's edges).
+    fn apply_transpose_into(&self, x: &[f64], y: &mut [f64], scratch: &mut Vec<f64>) {
+        assert_eq!(
+            x.len(),
+            y.len(),
+            "apply_transpose_into: input and output lengths differ"
+        );
+        crate::operator::shift_into(x, y, -self.shift);
+        scratch.clear();
+        scratch.extend(y.iter().rev());
+        if let Some(a) = &self.anticausal {
+            let mut a = a.clone();
+            a.reset();
+            a.run_backward(scratch);
+        }
+        let mut c = self.causal.clone();
+        c.reset();
+        c.run_forward(scratch);
+        for (out, v) in y.iter_mut().zip(scratch.iter().rev()) {
+            *out = *v;
+        }
+    }
+
     fn response_at(&self, freq_hz: f64, fs_hz: f64) -> Complex<f64> {
         1.0 / self.model.response_at(freq_hz, fs_hz)
     }

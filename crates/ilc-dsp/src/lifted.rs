@@ -86,3 +86,44 @@ pub fn spectral_norm(m: faer::MatRef<'_, f64>, rel_tol: f64, max_iter: usize) ->
     }
     (sigma, false)
 }
+
+/// Largest singular value `‖M‖₂` of a linear map given only by its products `y = M x` and
+/// `y = Mᵀ x` over `n` samples: the matrix-free [`spectral_norm`], O(N) memory and O(cost of
+/// two products) per step, so it runs at N = 10⁵ and beyond. Same start, same stopping rule and
+/// the same guarantee (the estimate is a lower bound that converged to `rel_tol`).
+///
+/// Returns `(estimate, converged)`, or the first error a product returned.
+pub fn spectral_norm_matrix_free<E>(
+    n: usize,
+    mut apply: impl FnMut(&[f64], &mut [f64]) -> Result<(), E>,
+    mut apply_transpose: impl FnMut(&[f64], &mut [f64]) -> Result<(), E>,
+    rel_tol: f64,
+    max_iter: usize,
+) -> Result<(f64, bool), E> {
+    if n == 0 {
+        return Ok((0.0, true));
+    }
+    let norm = |x: &[f64]| x.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let mut v: Vec<f64> = (0..n).map(|i| 1.0 + (i as f64 * 0.618_033_988_75).fract()).collect();
+    let s = norm(&v);
+    v.iter_mut().for_each(|x| *x /= s);
+    let (mut mv, mut w) = (vec![0.0; n], vec![0.0; n]);
+    let mut sigma = 0.0;
+    for _ in 0..max_iter {
+        apply(&v, &mut mv)?;
+        let new_sigma = norm(&mv);
+        apply_transpose(&mv, &mut w)?;
+        let wn = norm(&w);
+        if wn == 0.0 {
+            return Ok((0.0, true));
+        }
+        for (vi, wi) in v.iter_mut().zip(&w) {
+            *vi = wi / wn;
+        }
+        if (new_sigma - sigma).abs() <= rel_tol * new_sigma {
+            return Ok((new_sigma, true));
+        }
+        sigma = new_sigma;
+    }
+    Ok((sigma, false))
+}

@@ -113,6 +113,30 @@ impl TransferOperator {
         shift_into(&scratch[..n], y, self.shift);
     }
 
+    /// `y = Hᵀ x`: the transpose of the finite-trial operator (of [`crate::lifted_matrix`]) in
+    /// O(N). With `H = S·F` (F the causal recursion from rest, lower-triangular Toeplitz; S the
+    /// zero-filled shift), `Hᵀ = Fᵀ Sᵀ = J F J S₋` (J the time reversal, S₋ the opposite shift).
+    ///
+    /// # Panics
+    /// If `x` and `y` differ in length (a caller bug).
+    #[track_caller]
+    pub fn apply_transpose_into(&self, x: &[f64], y: &mut [f64], scratch: &mut Vec<f64>) {
+        assert_eq!(
+            x.len(),
+            y.len(),
+            "apply_transpose_into: input and output lengths differ"
+        );
+        shift_into(x, y, -self.shift);
+        scratch.clear();
+        scratch.extend(y.iter().rev());
+        let mut r = self.recursion.clone();
+        r.reset();
+        r.run_forward(scratch);
+        for (out, v) in y.iter_mut().zip(scratch.iter().rev()) {
+            *out = *v;
+        }
+    }
+
     /// Causal impulse response of `B/A` (without the shift), `len` samples.
     pub fn impulse_response(&self, len: usize) -> Vec<f64> {
         let mut h = vec![0.0; len];
@@ -165,6 +189,12 @@ pub trait LinearOperator: std::fmt::Debug + Send + Sync {
     /// # Panics
     /// If `x` and `y` differ in length (a caller bug).
     fn apply_into(&self, x: &[f64], y: &mut [f64], scratch: &mut Vec<f64>);
+    /// `y = Hᵀ x`, the transpose of the same finite-trial map (what matrix-free analysis and
+    /// gradient ILC need), O(N).
+    ///
+    /// # Panics
+    /// If `x` and `y` differ in length (a caller bug).
+    fn apply_transpose_into(&self, x: &[f64], y: &mut [f64], scratch: &mut Vec<f64>);
     /// `H(e^{iωTs})` at `freq_hz` for sample rate `fs_hz`.
     fn response_at(&self, freq_hz: f64, fs_hz: f64) -> Complex<f64>;
 }
@@ -173,8 +203,29 @@ impl LinearOperator for TransferOperator {
     fn apply_into(&self, x: &[f64], y: &mut [f64], scratch: &mut Vec<f64>) {
         TransferOperator::apply_into(self, x, y, scratch)
     }
+    fn apply_transpose_into(&self, x: &[f64], y: &mut [f64], scratch: &mut Vec<f64>) {
+        TransferOperator::apply_transpose_into(self, x, y, scratch)
+    }
     fn response_at(&self, freq_hz: f64, fs_hz: f64) -> Complex<f64> {
         TransferOperator::response_at(self, freq_hz, fs_hz)
+    }
+}
+
+/// The adjoint `Hᵀ` of a transfer operator over one finite trial (the transpose of
+/// [`crate::lifted_matrix`], O(N)); its frequency response is the conjugate `H(e^{iωTs})*`.
+/// Gradient ILC learns through the adjoint of the model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Adjoint(pub TransferOperator);
+
+impl LinearOperator for Adjoint {
+    fn apply_into(&self, x: &[f64], y: &mut [f64], scratch: &mut Vec<f64>) {
+        self.0.apply_transpose_into(x, y, scratch);
+    }
+    fn apply_transpose_into(&self, x: &[f64], y: &mut [f64], scratch: &mut Vec<f64>) {
+        self.0.apply_into(x, y, scratch);
+    }
+    fn response_at(&self, freq_hz: f64, fs_hz: f64) -> Complex<f64> {
+        self.0.response_at(freq_hz, fs_hz).conj()
     }
 }
 

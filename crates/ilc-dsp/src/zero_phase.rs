@@ -103,6 +103,57 @@ impl ZeroPhase {
         Ok(())
     }
 
+    /// `y = Qᵀ x`, the transpose of [`ZeroPhase::filter_into`] as a linear map over one trial,
+    /// O(N): what matrix-free convergence analysis needs (with edge padding Q is not symmetric).
+    ///
+    /// With `Q = Trim · Bk · Fw · Ext` — odd extension, the forward pass `F₀ + f·e₀ᵀ` (F₀ from
+    /// rest, f its response to the start state `zi`), the backward pass `J(F₀ + f·e₀ᵀ)J` and
+    /// the trim — and `F₀ᵀ = J F₀ J` (Toeplitz), `Qᵀ = Extᵀ · Fwᵀ · Bkᵀ · Trimᵀ` with
+    /// `Bkᵀ = F₀ + e_{M−1}(Jf)ᵀ` and `Fwᵀ = J F₀ J + e₀ fᵀ`.
+    pub fn filter_transpose_into(&mut self, x: &[f64], y: &mut [f64]) -> Result<(), DspError> {
+        let n = x.len();
+        let pad = self.padlen;
+        if y.len() != n {
+            return Err(DspError::LengthMismatch {
+                input: n,
+                output: y.len(),
+            });
+        }
+        if n <= pad || n == 0 {
+            return Err(DspError::SignalTooShort { len: n, padlen: pad });
+        }
+        let m = n + 2 * pad;
+        // f: the zero-input response to the start state zi over the extended length.
+        let mut f = vec![0.0; m];
+        self.recursion.set_state_scaled(&self.zi, 1.0);
+        self.recursion.run_forward(&mut f);
+        let z = &mut self.scratch;
+        // Trimᵀ: embed.
+        z.clear();
+        z.resize(m, 0.0);
+        z[pad..pad + n].copy_from_slice(x);
+        // Bkᵀ z = F₀ z + e_{M−1} · (Jf)ᵀ z.
+        let jf_z: f64 = f.iter().rev().zip(z.iter()).map(|(a, b)| a * b).sum();
+        self.recursion.reset();
+        self.recursion.run_forward(z);
+        z[m - 1] += jf_z;
+        // Fwᵀ z = J F₀ J z + e₀ · fᵀ z.
+        let f_z: f64 = f.iter().zip(z.iter()).map(|(a, b)| a * b).sum();
+        self.recursion.reset();
+        self.recursion.run_backward(z);
+        z[0] += f_z;
+        // Extᵀ: ext[p − i] = 2x₀ − x[i], ext[p + j] = x[j], ext[p + n − 1 + i] = 2x_{n−1} − x[n−1−i].
+        y.copy_from_slice(&z[pad..pad + n]);
+        for i in 1..=pad {
+            let (lo, hi) = (z[pad - i], z[pad + n - 1 + i]);
+            y[0] += 2.0 * lo;
+            y[i] -= lo;
+            y[n - 1] += 2.0 * hi;
+            y[n - 1 - i] -= hi;
+        }
+        Ok(())
+    }
+
     /// Extends, filters forward and backward inside the scratch buffer; returns the trimmed result.
     fn run<'s>(&'s mut self, x: &[f64]) -> Result<&'s [f64], DspError> {
         let n = x.len();

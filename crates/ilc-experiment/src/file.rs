@@ -94,9 +94,10 @@ pub struct DesignOverrides {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LawSpec {
-    /// `p-type` (`Q(u + γ q^δ ε)`, eq. 21), `model-inverse` (`Q(u + γ T̂⁻¹ ε)`), `norm-optimal`.
+    /// `p-type` (`Q(u + γ q^δ ε)`, eq. 21), `model-inverse` (`Q(u + γ T̂⁻¹ ε)`), `gradient`
+    /// (`Q(u + γ T̂ᵀ ε)`), `norm-optimal`.
     pub kind: LawKind,
-    /// γ (p-type, model-inverse).
+    /// γ (p-type, model-inverse, gradient).
     pub gamma: Option<f64>,
     /// δ, samples (p-type; default: the identified delay).
     pub delta: Option<i64>,
@@ -117,6 +118,8 @@ pub enum LawKind {
     PType,
     /// Stable model inversion.
     ModelInverse,
+    /// Gradient ILC through the model's adjoint.
+    Gradient,
     /// Norm-optimal ILC (Riccati on the identified state-space model).
     NormOptimal,
 }
@@ -126,6 +129,7 @@ impl LawKind {
         match self {
             Self::PType => "p-type",
             Self::ModelInverse => "model-inverse",
+            Self::Gradient => "gradient",
             Self::NormOptimal => "norm-optimal",
         }
     }
@@ -217,6 +221,22 @@ fn law_choice(law: &LawSpec, file: &Path, nyquist: f64) -> Result<LawChoice, Con
             unused("delta", law.delta.is_some())?;
             LawChoice::ModelInverse {
                 gamma: gamma(law.gamma)?,
+                q_cutoff_hz: law.q_cutoff_hz,
+            }
+        }
+        LawKind::Gradient => {
+            unused("weights", law.weights.is_some())?;
+            unused("delta", law.delta.is_some())?;
+            let g = need("gamma", law.gamma)?;
+            if !(g.is_finite() && g > 0.0) {
+                return Err(ConfigError::new(
+                    file,
+                    "law.gamma",
+                    format!("{g} must be finite and > 0"),
+                ));
+            }
+            LawChoice::Gradient {
+                gamma: g,
                 q_cutoff_hz: law.q_cutoff_hz,
             }
         }

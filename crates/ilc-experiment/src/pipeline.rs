@@ -414,6 +414,7 @@ fn q_learning(
     Ok(match law {
         LawChoice::PType { gamma, delta, .. } => QLearning::p_type(gamma, delta.unwrap_or(-models[0].shift()), q, fs)?,
         LawChoice::ModelInverse { gamma, .. } => QLearning::model_inverse_per_channel(models, gamma, q, fs)?,
+        LawChoice::Gradient { gamma, .. } => QLearning::gradient(models, gamma, q, fs)?,
         LawChoice::NormOptimal { .. } => {
             return Err(ExperimentError::Unsupported {
                 key: "law.kind",
@@ -492,7 +493,9 @@ pub fn design_law(
                 q_cutoff_hz: None,
             })
         }
-        LawChoice::PType { q_cutoff_hz, .. } | LawChoice::ModelInverse { q_cutoff_hz, .. } => {
+        LawChoice::PType { q_cutoff_hz, .. }
+        | LawChoice::ModelInverse { q_cutoff_hz, .. }
+        | LawChoice::Gradient { q_cutoff_hz, .. } => {
             if let Some(c) = q_cutoff_hz {
                 let l = q_learning(law, &identified.models, Some(c), fs)?;
                 let criteria = evaluate(&l);
@@ -723,7 +726,8 @@ pub fn lifted_check(
     for (i, name) in id.channels.iter().enumerate() {
         out.push((
             name.clone(),
-            ilc_learn::lifted::q_learning_norm_for(&ql, i, &id.validation[i], samples)?,
+            // Matrix-free: O(N) per step, so the check costs no N×N matrix at any trial length.
+            ilc_learn::lifted::q_learning_norm_matrix_free(&ql, i, &id.validation[i], samples, 1e-9, 20_000)?,
         ));
     }
     Ok(Some(out))

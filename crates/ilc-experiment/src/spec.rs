@@ -92,6 +92,13 @@ pub enum LawChoice {
         /// Q cutoff, Hz; `None`: the highest candidate that passes eq. 8.
         q_cutoff_hz: Option<f64>,
     },
+    /// Gradient ILC `Q(u + γ T̂ᵀ ε)` through the adjoint of the identified model per channel.
+    Gradient {
+        /// γ, the step (> 0; monotone on the model with Q = 1 when `γ < 2/‖T̂‖²`).
+        gamma: f64,
+        /// Q cutoff, Hz; `None`: the highest candidate that passes eq. 8.
+        q_cutoff_hz: Option<f64>,
+    },
     /// Norm-optimal ILC on the identified model per channel, solved by Riccati in O(N).
     NormOptimal {
         /// Cost weights (error weight 1 means metres² or rad²).

@@ -16,7 +16,7 @@
 use crate::QLearning;
 use faer::Mat;
 use ilc_core::LearnError;
-use ilc_dsp::{LinearOperator, lifted_from_map, spectral_norm};
+use ilc_dsp::{LinearOperator, TransferOperator, lifted_from_map, spectral_norm, spectral_norm_matrix_free};
 
 /// The lifted matrix `Q(I − L T)` of a Q/L law on the model `t` over `n` samples.
 pub fn q_learning_matrix(law: &QLearning, t: &dyn LinearOperator, n: usize) -> Result<Mat<f64>, LearnError> {
@@ -90,4 +90,83 @@ pub fn q_learning_norm_for(
         spectral_norm,
         converged,
     })
+}
+
+/// [`q_learning_norm_for`] without forming any matrix: power iteration on `MᵀM` with
+/// `M = Q(I − L T)` and `Mᵀ = (I − TᵀLᵀ)Qᵀ` applied as operators, O(N) memory and per step, so
+/// the finite-trial check runs at any trial length. Equal to the lifted one to the tolerance.
+pub fn q_learning_norm_matrix_free(
+    law: &QLearning,
+    channel: usize,
+    t: &dyn LinearOperator,
+    n: usize,
+    rel_tol: f64,
+    max_iter: usize,
+) -> Result<LiftedCheck, LearnError> {
+    let l = law.l_for(channel);
+    let (mut q, mut qt) = (law.q().cloned(), law.q().cloned());
+    let (mut a, mut b, mut scratch) = (vec![0.0; n], vec![0.0; n], Vec::new());
+    let (mut a2, mut b2, mut scratch2) = (vec![0.0; n], vec![0.0; n], Vec::new());
+    let (spectral_norm, converged) = spectral_norm_matrix_free(
+        n,
+        |x, y| {
+            t.apply_into(x, &mut a, &mut scratch);
+            l.apply_into(&a, &mut b, &mut scratch);
+            for ((yi, xi), bi) in y.iter_mut().zip(x).zip(&b) {
+                *yi = xi - bi;
+            }
+            if let Some(q) = &mut q {
+                q.filter_in_place(y)?;
+            }
+            Ok::<(), LearnError>(())
+        },
+        |x, y| {
+            match &mut qt {
+                Some(q) => q.filter_transpose_into(x, &mut a2)?,
+                None => a2.copy_from_slice(x),
+            }
+            l.apply_transpose_into(&a2, &mut b2, &mut scratch2);
+            t.apply_transpose_into(&b2, y, &mut scratch2);
+            for (yi, ai) in y.iter_mut().zip(&a2) {
+                *yi = ai - *yi;
+            }
+            Ok(())
+        },
+        rel_tol,
+        max_iter,
+    )?;
+    Ok(LiftedCheck {
+        spectral_norm,
+        converged,
+    })
+}
+
+/// The largest gradient step of monotone convergence on the model over `n` samples:
+/// gradient ILC with Q = 1 contracts the error in the 2-norm iff `0 < γ < 2/‖T‖₂²`
+/// (`I − γTᵀT` has eigenvalues in (−1, 1)). `‖T‖₂` by matrix-free power iteration; it never
+/// exceeds `max_ω |G|`, whose limit `2/max|G|²` holds for every trial length.
+///
+/// Returns `(2/‖T‖₂², converged)`.
+pub fn gradient_step_limit(model: &TransferOperator, n: usize) -> Result<(f64, bool), LearnError> {
+    let mut scratch = Vec::new();
+    let mut scratch_t = Vec::new();
+    let (norm, converged) = spectral_norm_matrix_free(
+        n,
+        |x, y| {
+            model.apply_into(x, y, &mut scratch);
+            Ok::<(), LearnError>(())
+        },
+        |x, y| {
+            model.apply_transpose_into(x, y, &mut scratch_t);
+            Ok(())
+        },
+        1e-10,
+        100_000,
+    )?;
+    if norm == 0.0 {
+        return Err(LearnError::Failed(
+            "the model has no gain over the trial: gradient ILC cannot learn".into(),
+        ));
+    }
+    Ok((2.0 / (norm * norm), converged))
 }

@@ -1,7 +1,7 @@
 //! The paper's learning law `u_{k+1} = Q(u_k + L ε_k)` (eq. 3), with L any linear operator.
 
 use ilc_core::{LearnError, LearningFilter, Signals};
-use ilc_dsp::{BandType, LinearOperator, Padding, StableInverse, TransferOperator, ZeroPhase};
+use ilc_dsp::{Adjoint, BandType, LinearOperator, Padding, StableInverse, TransferOperator, ZeroPhase};
 use std::sync::Arc;
 
 /// `u_{k+1} = Q (u_k + L ε_k)` applied channel by channel (eq. 3), `L` any linear operator —
@@ -98,6 +98,39 @@ impl QLearning {
         ))
     }
 
+    /// Gradient ILC `u_{k+1} = Q(u_k + γ Gᵀ ε_k)` with the adjoint of each channel's design
+    /// model (the steepest descent of `‖ε_{k+1}‖²` on the model, W = I folded into γ), O(N) per
+    /// update. Converges monotonically with Q = 1 when `0 < γ ‖T‖₂² < 2`
+    /// ([`crate::lifted::gradient_step_limit`]); in the long-trial form that is eq. 8 with
+    /// `L = γ G*`: `max_ω |Q(1 − γ |G|²)| < 1`, which the experiment pipeline checks.
+    pub fn gradient(
+        models: &[TransferOperator],
+        gamma: f64,
+        q: Option<(usize, f64)>,
+        fs_hz: f64,
+    ) -> Result<Self, LearnError> {
+        if !(gamma.is_finite() && gamma > 0.0) {
+            return Err(LearnError::Failed(format!(
+                "gamma: the gradient step γ = {gamma} must be finite and > 0"
+            )));
+        }
+        let ls: Vec<Arc<dyn LinearOperator>> = models
+            .iter()
+            .map(|m| {
+                Arc::new(Scaled {
+                    gain: gamma,
+                    op: Adjoint(m.clone()),
+                }) as Arc<dyn LinearOperator>
+            })
+            .collect();
+        let (qf, qlabel) = q_filter(q, fs_hz)?;
+        Ok(Self::per_channel(
+            ls,
+            qf,
+            format!("u+ = Q(u + {gamma} G_i^T e) (gradient), {qlabel}"),
+        ))
+    }
+
     /// The learning operator L (of channel 0 when they differ).
     pub fn l(&self) -> &dyn LinearOperator {
         self.l[0].as_ref()
@@ -140,6 +173,10 @@ struct Scaled<T> {
 impl<T: LinearOperator> LinearOperator for Scaled<T> {
     fn apply_into(&self, x: &[f64], y: &mut [f64], scratch: &mut Vec<f64>) {
         self.op.apply_into(x, y, scratch);
+        y.iter_mut().for_each(|v| *v *= self.gain);
+    }
+    fn apply_transpose_into(&self, x: &[f64], y: &mut [f64], scratch: &mut Vec<f64>) {
+        self.op.apply_transpose_into(x, y, scratch);
         y.iter_mut().for_each(|v| *v *= self.gain);
     }
     fn response_at(&self, freq_hz: f64, fs_hz: f64) -> ilc_dsp::Complex<f64> {

@@ -142,3 +142,28 @@ fn a_design_that_fails_eq8_is_refused_unless_forced() {
     let forced = run_case(&bad, dir.path(), forced).unwrap();
     assert!(!forced.design.stability.satisfied);
 }
+
+#[test]
+fn gradient_ilc_learns_case2_and_a_step_beyond_eq8_is_refused() {
+    let grad = |gamma: f64, q: Option<f64>| {
+        let mut s = ExperimentSpec {
+            law: LawChoice::Gradient { gamma, q_cutoff_hz: q },
+            label: "case2-gradient".into(),
+            ..shipped(CASE2, 1)
+        };
+        s.engine.iterations = 6;
+        s
+    };
+    let r = run(&grad(1.0, None));
+    assert_eq!(r.result.stop, StopReason::Completed);
+    let e = |k: usize| r.result.records[k].total_control_error();
+    assert!(e(6) < 0.5 * e(0), "gradient ILC did not learn: {} → {}", e(0), e(6));
+    // A step far beyond 2/‖T̂‖² fails eq. 8 at low frequency whatever Q does.
+    let dir = tempfile::tempdir().unwrap();
+    match run_case(&grad(50.0, Some(10.0)), dir.path(), RunOptions::default()) {
+        Err(ExperimentError::Engine(EngineError::UnstableDesign { max_magnitude, .. })) => {
+            assert!(max_magnitude > 1.0, "{max_magnitude}")
+        }
+        other => panic!("expected a refusal, got {:?}", other.map(|r| r.design.stability)),
+    }
+}
