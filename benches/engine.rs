@@ -1,15 +1,18 @@
 //! One engine iteration on the paper's case-1 loops: a 1500-sample trial of three simulated
-//! motor loops, the estimate, the error, the records and a Q(u + Lε) update.
+//! motor loops, the estimate, the error, the records and a Q(u + Lε) update; and a whole
+//! 10-iteration run of the same loops over long trials (N = 1.5·10⁴, 10⁵) with norm-optimal ILC
+//! by Riccati, design included.
 //! Run: `cargo bench --bench engine`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use ilc::core::*;
 use ilc::dsp::TransferOperator;
-use ilc::learn::QLearning;
+use ilc::learn::{NormOptimalWeights, QLearning, RiccatiNormOptimal, WeightProfile};
 
-fn bench_engine(c: &mut Criterion) {
+/// The three case-1 motor loops (eq. 20 with poles 0.965, 0.97, 0.975) as a simulated plant
+/// over `n` samples of a smooth rest-to-rest reference.
+fn case1(n: usize) -> (Problem, LtiPlant, MeasuredChannels, Vec<TransferOperator>) {
     let ts = 0.004;
-    let n = 1500;
     let layout = ["m1", "m2", "m3"];
     let channels = layout
         .iter()
@@ -24,13 +27,17 @@ fn bench_engine(c: &mut Criterion) {
     let r = Signals::new(ts, channels).unwrap();
     let mut problem = Problem::tracking(r.clone(), InjectionPoint::MotorReference);
     problem.motor_reference = Some(r);
-    let ops = [0.965, 0.97, 0.975]
+    let models: Vec<TransferOperator> = [0.965, 0.97, 0.975]
         .iter()
         .map(|p| TransferOperator::new(&[1.0 - p], &[1.0, -p], -5).unwrap())
         .collect();
     let specs = layout.iter().map(|n| ChannelSpec::new(*n, "rad")).collect();
-    let mut plant = LtiPlant::new(ops, specs, ts, 1e-5, 1);
-    let mut est = MeasuredChannels::same_names(layout);
+    let plant = LtiPlant::new(models.clone(), specs, ts, 1e-5, 1);
+    (problem, plant, MeasuredChannels::same_names(layout), models)
+}
+
+fn bench_engine(c: &mut Criterion) {
+    let (problem, mut plant, mut est, _) = case1(1500);
     let mut law = QLearning::p_type(0.9, 5, Some((2, 10.0)), 250.0).unwrap();
     let engine = Engine::new(
         problem,
@@ -49,5 +56,27 @@ fn bench_engine(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench_engine);
+fn bench_long_trials(c: &mut Criterion) {
+    let mut g = c.benchmark_group("engine_10_iterations_riccati_3ch");
+    g.sample_size(10);
+    let w = NormOptimalWeights {
+        error: 1.0,
+        input: 1e-4,
+        change: 1e-3,
+    };
+    for n in [15_000usize, 100_000] {
+        let (problem, mut plant, mut est, models) = case1(n);
+        let engine = Engine::new(problem, EngineConfig::default()).unwrap();
+        g.bench_function(format!("design_and_run/{n}"), |b| {
+            b.iter(|| {
+                let profile = WeightProfile::uniform(w, 3, n).unwrap();
+                let mut law = RiccatiNormOptimal::per_channel(&models, &profile).unwrap();
+                engine.run(&mut plant, &mut est, &mut law, &mut ()).unwrap()
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench_engine, bench_long_trials);
 criterion_main!(benches);

@@ -151,7 +151,7 @@ fn gradient_ilc_converges_below_its_step_limit_and_diverges_above() {
     let (limit, converged) = gradient_step_limit(&gm(), 500).unwrap();
     assert!(converged);
     // ‖T‖ ≤ max|G| = |G(1)| = 1 for eq. 20, and close to it over 500 samples.
-    assert!(limit >= 2.0 && limit < 2.1, "{limit}");
+    assert!((2.0..2.1).contains(&limit), "{limit}");
     let good = run_gradient(0.9 * limit, 40);
     assert!(good.windows(2).all(|w| w[1] <= w[0] * (1.0 + 1e-12)), "{good:?}");
     assert!(good[39] < 0.5 * good[0], "{good:?}");

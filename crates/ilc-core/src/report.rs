@@ -212,23 +212,29 @@ pub fn write_signals_csv(path: &Path, groups: &[(&str, &Signals)]) -> Result<(),
     for (_, s) in groups {
         first.check_same_timing(s).map_err(|e| ReportError::at(path, e))?;
     }
-    let mut w = csv::Writer::from_writer(Vec::new());
+    let columns: usize = 1 + groups.iter().map(|(_, s)| s.channels().len()).sum::<usize>();
+    // About 20 bytes a number: one allocation for the whole file.
+    let mut w = csv::Writer::from_writer(Vec::with_capacity(20 * columns * (first.len() + 1)));
     let mut header = vec!["t_s".to_owned()];
     for (prefix, s) in groups {
         header.extend(s.channels().iter().map(|c| format!("{prefix}.{} [{}]", c.name, c.unit)));
     }
     w.write_record(&header).map_err(|e| ReportError::at(path, e))?;
     let ts = first.sample_time_s();
-    let mut row = Vec::with_capacity(header.len());
+    let mut bytes = w.into_inner().map_err(|e| ReportError::at(path, e))?;
+    // Numbers as shortest round-trip text (zmij; NaN and ±inf as `NaN`, `inf`, `-inf`) need no
+    // quoting, so rows skip the CSV writer: formatting is most of a long trial's file cost.
+    let mut num = zmij::Buffer::new();
     for i in 0..first.len() {
-        row.clear();
-        row.push((i as f64 * ts).to_string());
+        bytes.extend_from_slice(num.format(i as f64 * ts).as_bytes());
         for (_, s) in groups {
-            row.extend(s.channels().iter().map(|c| c.values[i].to_string()));
+            for c in s.channels() {
+                bytes.push(b',');
+                bytes.extend_from_slice(num.format(c.values[i]).as_bytes());
+            }
         }
-        w.write_record(&row).map_err(|e| ReportError::at(path, e))?;
+        bytes.push(b'\n');
     }
-    let bytes = w.into_inner().map_err(|e| ReportError::at(path, e))?;
     write_atomic(path, &bytes).map_err(ReportError::from)
 }
 
