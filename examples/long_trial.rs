@@ -13,21 +13,8 @@ use ilc::experiment::{Controlled, EstimatorChoice, ExperimentSpec, LawChoice, Ro
 use ilc::learn::NormOptimalWeights;
 use std::time::Instant;
 
-fn status_mb(field: &str) -> f64 {
-    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
-    status
-        .lines()
-        .find_map(|l| {
-            l.strip_prefix(field)?
-                .trim_start_matches(':')
-                .trim()
-                .strip_suffix("kB")?
-                .trim()
-                .parse::<f64>()
-                .ok()
-        })
-        .map_or(f64::NAN, |kb| kb / 1e3)
-}
+mod common;
+use common::status_mb;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);

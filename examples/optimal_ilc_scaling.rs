@@ -1,5 +1,6 @@
 //! Norm-optimal ILC at growing trial lengths: design time, update time and peak memory of the
-//! Riccati solver against the lifted one, on the paper's three case-1 motor loops (eq. 20 with
+//! Riccati solver (constant weights, and weights that change every sample so that no gain is
+//! stationary) against the lifted one, on the paper's three case-1 motor loops (eq. 20 with
 //! poles 0.965, 0.97, 0.975, so no two channels share gains), W = 1, S = 1e-4, R = 1e-3.
 //!
 //! Run: `cargo run --release --example optimal_ilc_scaling [-- [--lifted-max N] N ...]`
@@ -14,22 +15,8 @@ use ilc::dsp::TransferOperator;
 use ilc::learn::{NormOptimal, NormOptimalWeights, RiccatiNormOptimal, WeightProfile};
 use std::time::Instant;
 
-/// A field of `/proc/self/status` in MB (`VmRSS`: resident now, `VmHWM`: its peak).
-fn status_mb(field: &str) -> f64 {
-    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
-    status
-        .lines()
-        .find_map(|l| {
-            l.strip_prefix(field)?
-                .trim_start_matches(':')
-                .trim()
-                .strip_suffix("kB")?
-                .trim()
-                .parse::<f64>()
-                .ok()
-        })
-        .map_or(f64::NAN, |kb| kb / 1e3)
-}
+mod common;
+use common::status_mb;
 
 const W: NormOptimalWeights = NormOptimalWeights {
     error: 1.0,
@@ -89,6 +76,15 @@ fn main() {
                 let profile = WeightProfile::uniform(W, 3, n).expect("weights");
                 RiccatiNormOptimal::per_channel(&models(), &profile).expect("design")
             }),
+            // Weights that change every sample: no stationary gains, the full sweep is kept.
+            "riccati-varying" => measure(n, || {
+                let profile = WeightProfile::from_fn(3, n, |_, t| NormOptimalWeights {
+                    error: 1.0 + 0.5 * (t % 2) as f64,
+                    ..W
+                })
+                .expect("weights");
+                RiccatiNormOptimal::per_channel(&models(), &profile).expect("design")
+            }),
             _ => measure(n, || NormOptimal::per_channel(&models(), n, W).expect("design")),
         };
         println!("{d} {u} {m}");
@@ -107,11 +103,12 @@ fn main() {
         sizes = vec![1_500, 15_000, 150_000, 1_500_000];
     }
     println!(
-        "| N | Riccati design | Riccati update | Riccati peak memory | lifted design | lifted update | lifted peak memory |"
+        "| N | Riccati design | update | peak memory | time-varying W: design | update | peak memory | lifted design | update | peak memory |"
     );
-    println!("|---:|---:|---:|---:|---:|---:|---:|");
+    println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for n in sizes {
         let (rd, ru, rm) = one(&["riccati", &n.to_string()]);
+        let (vd, vu, vm) = one(&["riccati-varying", &n.to_string()]);
         let lifted = if n <= lifted_max {
             let (ld, lu, lm) = one(&["lifted", &n.to_string()]);
             format!("{} | {} | {lm:.0} MB", secs(ld), secs(lu))
@@ -119,7 +116,13 @@ fn main() {
             // T and its Cholesky factor kept per channel, N² doubles each.
             format!("— | — | would need {:.0} GB", 6.0 * 8.0 * (n as f64).powi(2) / 1e9)
         };
-        println!("| {n} | {} | {} | {rm:.1} MB | {lifted} |", secs(rd), secs(ru));
+        println!(
+            "| {n} | {} | {} | {rm:.1} MB | {} | {} | {vm:.0} MB | {lifted} |",
+            secs(rd),
+            secs(ru),
+            secs(vd),
+            secs(vu)
+        );
     }
 }
 

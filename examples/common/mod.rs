@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 /// Parses `--out DIR --seed N` (defaults: `default_out`, seed 1).
+#[allow(dead_code)] // the measuring examples take other arguments
 pub fn parse_args(default_out: &str) -> Result<(PathBuf, u64), String> {
     let mut out = PathBuf::from(default_out);
     let mut seed = 1;
@@ -46,4 +47,22 @@ pub fn run_gantry_case(
     let plots = write_plots(&run, dir)?;
     println!("report: {}; plots: {}", dir.join("report.json").display(), plots.len());
     Ok(run)
+}
+
+/// A field of `/proc/self/status` in MB (`VmRSS`: resident now, `VmHWM`: its peak; Linux).
+#[allow(dead_code)] // only the measuring examples read it
+pub fn status_mb(field: &str) -> f64 {
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    status
+        .lines()
+        .find_map(|l| {
+            l.strip_prefix(field)?
+                .trim_start_matches(':')
+                .trim()
+                .strip_suffix("kB")?
+                .trim()
+                .parse::<f64>()
+                .ok()
+        })
+        .map_or(f64::NAN, |kb| kb / 1e3)
 }

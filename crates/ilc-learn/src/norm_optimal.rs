@@ -137,6 +137,19 @@ pub(crate) fn check_weights(w: &NormOptimalWeights) -> Result<(), LearnError> {
     }
 }
 
+/// Both signals have the layout a norm-optimal law was built for.
+pub(crate) fn check_layout(channels: usize, samples: usize, u: &Signals, error: &Signals) -> Result<(), LearnError> {
+    u.check_same_layout(error)?;
+    if u.channels().len() != channels || u.len() != samples {
+        return Err(LearnError::Failed(format!(
+            "norm-optimal law built for {channels} channels × {samples} samples, got {} × {}",
+            u.channels().len(),
+            u.len()
+        )));
+    }
+    Ok(())
+}
+
 /// `TᵀT` of a lower-triangular Toeplitz `T` (`T[i, j] = c[i − j]`, c its first column), by
 /// `G[i+1, j+1] = G[i, j] − c[N−1−i] c[N−1−j]` from the first row.
 pub fn toeplitz_gram(t: &Mat<f64>) -> Mat<f64> {
@@ -184,16 +197,7 @@ impl LearningFilter for NormOptimal {
     }
 
     fn update(&mut self, u: &Signals, error: &Signals) -> Result<Signals, LearnError> {
-        u.check_same_layout(error)?;
-        if u.channels().len() != self.channels || u.len() != self.samples {
-            return Err(LearnError::Failed(format!(
-                "norm-optimal law built for {} channels × {} samples, got {} × {}",
-                self.channels,
-                self.samples,
-                u.channels().len(),
-                u.len()
-            )));
-        }
+        check_layout(self.channels, self.samples, u, error)?;
         let n = self.samples;
         let w = self.weights;
         let mut next = u.clone();

@@ -438,16 +438,7 @@ impl LearningFilter for RiccatiNormOptimal {
     }
 
     fn update(&mut self, u: &Signals, error: &Signals) -> Result<Signals, LearnError> {
-        u.check_same_layout(error)?;
-        if u.channels().len() != self.channels || u.len() != self.samples {
-            return Err(LearnError::Failed(format!(
-                "norm-optimal law built for {} channels × {} samples, got {} × {}",
-                self.channels,
-                self.samples,
-                u.channels().len(),
-                u.len()
-            )));
-        }
+        crate::norm_optimal::check_layout(self.channels, self.samples, u, error)?;
         let mut outs: Vec<Vec<f64>> = vec![Vec::new(); self.channels];
         for g in &self.groups {
             fn pick<'a>(s: &'a Signals, cs: &[usize]) -> Vec<&'a [f64]> {
