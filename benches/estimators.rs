@@ -2,16 +2,18 @@
 //! (3 states, 2 measurements), the complementary filter over 2 axes, and on a simulated
 //! Gantry-Tau default-path trial the tool RTS smoother (2 axes × 6 states) and the extended
 //! Kalman filter / smoother through the kinematics (18 states). Compare with filterpy and
-//! pykalman (`benches/peers.py`). Run: `cargo bench --bench estimators`.
+//! pykalman (`benches/peers.py`). The RTS smoother and the complementary filter again over
+//! N = 1.5·10³ … 1.5·10⁶ samples (long trials: linear in N).
+//! Run: `cargo bench --bench estimators`.
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use ilc::core::{Channel, Estimator, InjectionPoint, Signals, TrialCommand};
 use ilc::estimate::kalman::{LinearModel, filter, smooth};
 use ilc::estimate::{AxisChannels, ComplementaryFilter};
 use nalgebra::{SMatrix, SVector};
 use std::hint::black_box;
 
-fn bench(c: &mut Criterion) {
+fn rts_model() -> LinearModel<3, 2> {
     let dt: f64 = 0.004;
     let q: f64 = 50.0;
     #[rustfmt::skip]
@@ -27,8 +29,12 @@ fn bench(c: &mut Criterion) {
         x0: SVector::<f64, 3>::zeros(),
         p0: SMatrix::from_diagonal(&SVector::from([1e-6, 1e-4, 1e-2])),
     };
-    let n = 1500;
-    let ys: Vec<SVector<f64, 2>> = (0..n)
+    model
+}
+
+fn measurements(n: usize) -> Vec<SVector<f64, 2>> {
+    let dt = 0.004;
+    (0..n)
         .map(|i| {
             let t = i as f64 * dt;
             SVector::from([
@@ -36,14 +42,12 @@ fn bench(c: &mut Criterion) {
                 -0.045 * (3.0 * t).sin() + 0.07 * ((i * 7919 % 1000) as f64 / 500.0 - 1.0),
             ])
         })
-        .collect();
-    c.bench_function("rts_3state_2meas_1500", |b| {
-        b.iter(|| {
-            let f = filter(&model, black_box(&ys)).unwrap();
-            smooth(&model, &f).unwrap()
-        })
-    });
+        .collect()
+}
 
+/// The complementary filter's inputs over `n` samples and the command they answer.
+fn complementary_inputs(n: usize) -> (TrialCommand, Signals) {
+    let dt = 0.004;
     let ch = |name: &str, v: Vec<f64>| Channel::new(name, if name.starts_with("acc") { "m/s^2" } else { "m" }, v);
     let t: Vec<f64> = (0..n).map(|i| i as f64 * dt).collect();
     let measured = Signals::new(
@@ -62,10 +66,45 @@ fn bench(c: &mut Criterion) {
         input: measured.select(&["yc_x", "yc_y"]).unwrap().zeros_like(),
         injection: InjectionPoint::ToolReference,
     };
+    (cmd, measured)
+}
+
+fn bench(c: &mut Criterion) {
+    let model = rts_model();
+    let ys = measurements(1500);
+    c.bench_function("rts_3state_2meas_1500", |b| {
+        b.iter(|| {
+            let f = filter(&model, black_box(&ys)).unwrap();
+            smooth(&model, &f).unwrap()
+        })
+    });
+    let (cmd, measured) = complementary_inputs(1500);
     let mut cf = ComplementaryFilter::new(AxisChannels::xy(), 2, 4.5, 250.0).unwrap();
     c.bench_function("complementary_2axes_1500", |b| {
         b.iter(|| cf.estimate(&cmd, black_box(&measured)).unwrap())
     });
+}
+
+/// Long trials: both estimators must stay linear in N.
+fn bench_scaling(c: &mut Criterion) {
+    let mut g = c.benchmark_group("estimators_long_trials");
+    g.sample_size(10);
+    let model = rts_model();
+    for n in [1_500usize, 15_000, 150_000, 1_500_000] {
+        let ys = measurements(n);
+        g.bench_with_input(BenchmarkId::new("rts_3state_2meas", n), &n, |b, _| {
+            b.iter(|| {
+                let f = filter(&model, black_box(&ys)).unwrap();
+                smooth(&model, &f).unwrap()
+            })
+        });
+        let (cmd, measured) = complementary_inputs(n);
+        let mut cf = ComplementaryFilter::new(AxisChannels::xy(), 2, 4.5, 250.0).unwrap();
+        g.bench_with_input(BenchmarkId::new("complementary_2axes", n), &n, |b, _| {
+            b.iter(|| cf.estimate(&cmd, black_box(&measured)).unwrap())
+        });
+    }
+    g.finish();
 }
 
 fn bench_gantry(c: &mut Criterion) {
@@ -98,5 +137,5 @@ fn bench_gantry(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench, bench_gantry);
+criterion_group!(benches, bench, bench_gantry, bench_scaling);
 criterion_main!(benches);
