@@ -3,7 +3,8 @@
 //! `benches/peers.py`) and one O(N²) update; by Riccati over N = 1.5·10³ … 1.5·10⁶ on three
 //! distinct case-1 motor models (eq. 20 with poles 0.965, 0.97, 0.975): the design sweep and
 //! one update; and the whole paper case 2 on the simulated Gantry-Tau (PRBS identification,
-//! design, 11 trials with estimation and learning).
+//! design, 11 trials with estimation and learning); constrained norm-optimal (the sparse QP with
+//! `|u|` and `|Δu|` limits active) over N = 1.5·10³ … 1.5·10⁵.
 //! Run: `cargo bench --bench learning` (peak memory: `cargo run --release --example optimal_ilc_scaling`).
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
@@ -11,7 +12,7 @@ use faer::{Mat, Side};
 use gantry_tau::cases::{CASE2, run_case, shipped};
 use ilc::core::{Channel, LearningFilter, Signals};
 use ilc::dsp::{TransferOperator, lifted_matrix};
-use ilc::learn::{NormOptimal, NormOptimalWeights, RiccatiNormOptimal, WeightProfile};
+use ilc::learn::{ConstrainedNormOptimal, NormOptimal, NormOptimalWeights, RiccatiNormOptimal, WeightProfile};
 use std::hint::black_box;
 
 const W: NormOptimalWeights = NormOptimalWeights {
@@ -96,6 +97,31 @@ fn bench_riccati(c: &mut Criterion) {
     g.finish();
 }
 
+/// The constrained QP per update (the path taken when the free optimum leaves a limit): the
+/// three case-1 loops from rest, `|u| ≤ 0.5` and `|Δu| ≤ 0.01` per sample, both active.
+fn bench_constrained(c: &mut Criterion) {
+    let mut g = c.benchmark_group("norm_optimal_constrained_3ch");
+    g.sample_size(10);
+    let limits = ilc::core::InputLimits {
+        max_abs: Some(0.5),
+        max_step: Some(0.01),
+        ..Default::default()
+    };
+    for n in [1_500usize, 15_000, 150_000] {
+        let profile = WeightProfile::uniform(W, 3, n).unwrap();
+        g.bench_with_input(BenchmarkId::new("design", n), &n, |b, _| {
+            b.iter(|| black_box(ConstrainedNormOptimal::per_channel(&case1_models(), &profile, &limits).unwrap()))
+        });
+        let mut law = ConstrainedNormOptimal::per_channel(&case1_models(), &profile, &limits).unwrap();
+        let (_, e) = three_channels(n);
+        let u = e.zeros_like();
+        g.bench_with_input(BenchmarkId::new("update", n), &n, |b, _| {
+            b.iter(|| black_box(law.solve_qp(&u, &e).unwrap()))
+        });
+    }
+    g.finish();
+}
+
 fn bench_case2(c: &mut Criterion) {
     let dir = tempfile::tempdir().unwrap();
     let spec = shipped(CASE2, 1);
@@ -107,5 +133,11 @@ fn bench_case2(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_norm_optimal, bench_riccati, bench_case2);
+criterion_group!(
+    benches,
+    bench_norm_optimal,
+    bench_riccati,
+    bench_constrained,
+    bench_case2
+);
 criterion_main!(benches);

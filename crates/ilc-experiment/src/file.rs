@@ -95,7 +95,7 @@ pub struct DesignOverrides {
 #[serde(deny_unknown_fields)]
 pub struct LawSpec {
     /// `p-type` (`Q(u + γ q^δ ε)`, eq. 21), `model-inverse` (`Q(u + γ T̂⁻¹ ε)`), `gradient`
-    /// (`Q(u + γ T̂ᵀ ε)`), `norm-optimal`.
+    /// (`Q(u + γ T̂ᵀ ε)`), `norm-optimal`, `constrained-norm-optimal`.
     pub kind: LawKind,
     /// γ (p-type, model-inverse, gradient).
     pub gamma: Option<f64>,
@@ -103,8 +103,12 @@ pub struct LawSpec {
     pub delta: Option<i64>,
     /// Q cutoff, Hz (default: the first of `[design] q_cutoffs_hz` that passes eq. 8).
     pub q_cutoff_hz: Option<f64>,
-    /// Cost weights (norm-optimal).
+    /// Cost weights (norm-optimal, constrained-norm-optimal).
     pub weights: Option<ilc_learn::NormOptimalWeights>,
+    /// Largest `|u|`, unit of `u` (constrained-norm-optimal).
+    pub max_abs: Option<f64>,
+    /// Largest `|u[t] − u[t−1]|` per sample, unit of `u` (constrained-norm-optimal).
+    pub max_step: Option<f64>,
     /// The design model `{ b = [...], a = [...], shift = -5 }` of every learning channel, given
     /// instead of identified (`ilc step` runs no identification trials).
     pub model: Option<ilc_dsp::TransferOperator>,
@@ -122,6 +126,8 @@ pub enum LawKind {
     Gradient,
     /// Norm-optimal ILC (Riccati on the identified state-space model).
     NormOptimal,
+    /// Norm-optimal ILC with `|u|` and `|Δu|` limits inside the optimisation (a QP per trial).
+    ConstrainedNormOptimal,
 }
 
 impl LawKind {
@@ -131,6 +137,7 @@ impl LawKind {
             Self::ModelInverse => "model-inverse",
             Self::Gradient => "gradient",
             Self::NormOptimal => "norm-optimal",
+            Self::ConstrainedNormOptimal => "constrained-norm-optimal",
         }
     }
 }
@@ -240,14 +247,40 @@ fn law_choice(law: &LawSpec, file: &Path, nyquist: f64) -> Result<LawChoice, Con
                 q_cutoff_hz: law.q_cutoff_hz,
             }
         }
-        LawKind::NormOptimal => {
+        LawKind::NormOptimal | LawKind::ConstrainedNormOptimal => {
             unused("gamma", law.gamma.is_some())?;
             unused("delta", law.delta.is_some())?;
             unused("q_cutoff_hz", law.q_cutoff_hz.is_some())?;
-            LawChoice::NormOptimal {
-                weights: law
-                    .weights
-                    .ok_or_else(|| ConfigError::new(file, "law.weights", format!("required for kind = \"{kind}\"")))?,
+            let weights = law
+                .weights
+                .ok_or_else(|| ConfigError::new(file, "law.weights", format!("required for kind = \"{kind}\"")))?;
+            if law.kind == LawKind::NormOptimal {
+                unused("max_abs", law.max_abs.is_some())?;
+                unused("max_step", law.max_step.is_some())?;
+                return Ok(LawChoice::NormOptimal { weights });
+            }
+            for (key, v) in [("max_abs", law.max_abs), ("max_step", law.max_step)] {
+                if let Some(v) = v
+                    && !(v.is_finite() && v > 0.0)
+                {
+                    return Err(ConfigError::new(
+                        file,
+                        format!("law.{key}"),
+                        format!("{v} must be finite and > 0"),
+                    ));
+                }
+            }
+            if law.max_abs.is_none() && law.max_step.is_none() {
+                return Err(ConfigError::new(
+                    file,
+                    "law.max_abs",
+                    format!("kind = \"{kind}\" needs max_abs or max_step (without limits use \"norm-optimal\")"),
+                ));
+            }
+            LawChoice::ConstrainedNormOptimal {
+                weights,
+                max_abs: law.max_abs,
+                max_step: law.max_step,
             }
         }
     })

@@ -13,7 +13,7 @@ use ilc_estimate::{
     AxisChannels, ComplementaryFilter, EkfChannels, KalmanAxis, KinematicEkf, ToolKalman, ToolKalmanParams, tune_cutoff,
 };
 use ilc_ident::{Experiment, FrequencyResponse, Structure, output_error, record, select_model, welch_response};
-use ilc_learn::{Criterion, QLearning, RiccatiNormOptimal, WeightProfile};
+use ilc_learn::{ConstrainedNormOptimal, Criterion, QLearning, RiccatiNormOptimal, WeightProfile};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -415,7 +415,7 @@ fn q_learning(
         LawChoice::PType { gamma, delta, .. } => QLearning::p_type(gamma, delta.unwrap_or(-models[0].shift()), q, fs)?,
         LawChoice::ModelInverse { gamma, .. } => QLearning::model_inverse_per_channel(models, gamma, q, fs)?,
         LawChoice::Gradient { gamma, .. } => QLearning::gradient(models, gamma, q, fs)?,
-        LawChoice::NormOptimal { .. } => {
+        LawChoice::NormOptimal { .. } | LawChoice::ConstrainedNormOptimal { .. } => {
             return Err(ExperimentError::Unsupported {
                 key: "law.kind",
                 reason: "norm-optimal ILC has no Q/L form".into(),
@@ -475,7 +475,7 @@ pub fn design_law(
     };
     let threshold = plan.threshold;
     match law {
-        LawChoice::NormOptimal { weights } => {
+        LawChoice::NormOptimal { weights } | LawChoice::ConstrainedNormOptimal { weights, .. } => {
             let criteria = names
                 .iter()
                 .enumerate()
@@ -486,9 +486,17 @@ pub fn design_law(
                 .collect();
             // Riccati: the lifted optimum in O(N), so any trial length designs in linear time.
             let profile = WeightProfile::uniform(weights, identified.models.len(), samples)?;
-            let law = RiccatiNormOptimal::per_channel(&identified.models, &profile)?;
+            let law: Box<dyn LearningFilter> = match law.input_limits() {
+                // The same cost, with the limits inside the optimisation.
+                Some(limits) => Box::new(ConstrainedNormOptimal::per_channel(
+                    &identified.models,
+                    &profile,
+                    &limits,
+                )?),
+                None => Box::new(RiccatiNormOptimal::per_channel(&identified.models, &profile)?),
+            };
             Ok(DesignedLaw {
-                law: Box::new(law),
+                law,
                 criteria,
                 q_cutoff_hz: None,
             })
@@ -672,7 +680,8 @@ pub fn run_on(
         iterations: spec.engine.iterations,
         divergence_factor: Some(spec.engine.divergence_factor),
         tolerance_rms: spec.engine.tolerance_rms,
-        ..EngineConfig::default()
+        // A constrained law promises its limits: the engine checks them and refuses a breach.
+        limits: spec.law.input_limits().unwrap_or_default(),
     };
     // Refuse before anything is written.
     let engine = Engine::new(problem.clone(), config)?
@@ -717,7 +726,7 @@ pub fn lifted_check(
     samples: usize,
     fs: f64,
 ) -> Result<Option<Vec<(String, ilc_learn::lifted::LiftedCheck)>>, ExperimentError> {
-    if let LawChoice::NormOptimal { .. } = law {
+    if let LawChoice::NormOptimal { .. } | LawChoice::ConstrainedNormOptimal { .. } = law {
         return Ok(None);
     }
     let id = &design.identified;

@@ -104,6 +104,30 @@ pub enum LawChoice {
         /// Cost weights (error weight 1 means metres² or rad²).
         weights: NormOptimalWeights,
     },
+    /// Norm-optimal ILC with limits on `u` inside the optimisation (a sparse QP per trial,
+    /// [`ilc_learn::ConstrainedNormOptimal`]); the engine then refuses, never clamps, a violation.
+    ConstrainedNormOptimal {
+        /// Cost weights, as for norm-optimal.
+        weights: NormOptimalWeights,
+        /// Largest `|u|` (unit of `u`).
+        max_abs: Option<f64>,
+        /// Largest `|u[t] − u[t−1]|` per sample (unit of `u`), `u[−1] = 0`.
+        max_step: Option<f64>,
+    },
+}
+
+impl LawChoice {
+    /// The input limits the law optimises under (none but for the constrained law).
+    pub fn input_limits(&self) -> Option<ilc_core::InputLimits> {
+        match *self {
+            Self::ConstrainedNormOptimal { max_abs, max_step, .. } => Some(ilc_core::InputLimits {
+                max_abs,
+                max_step,
+                action: ilc_core::LimitAction::Refuse,
+            }),
+            _ => None,
+        }
+    }
 }
 
 /// The PRBS identification at the home point: per learning channel one trial pair for the

@@ -4,6 +4,8 @@
 //!   (`γ q^δ`, a non-causal transfer operator, or a stable model inverse) and a zero-phase Q.
 //! - [`RiccatiNormOptimal`]: norm-optimal ILC on a state-space model, O(N) per design and per
 //!   update, with time-varying weights ([`WeightProfile`]).
+//! - [`ConstrainedNormOptimal`]: the same cost with the input's amplitude and rate limits inside
+//!   the optimisation (a sparse QP on the state-space model, Clarabel).
 //! - [`NormOptimal`]: the same optimum by lifted matrices (O(N²) memory), factorised once with
 //!   faer: the reference for small N and for models given as matrices.
 //! - [`Criterion`]: `max_ω |Q(1 − L T)|` (eq. 8) on a frequency grid, SISO or MIMO.
@@ -20,12 +22,14 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+mod constrained;
 mod criterion;
 pub mod lifted;
 mod norm_optimal;
 mod q_l;
 mod riccati;
 
+pub use constrained::ConstrainedNormOptimal;
 pub use criterion::Criterion;
 pub use norm_optimal::{NormOptimal, NormOptimalWeights, toeplitz_gram};
 pub use q_l::QLearning;

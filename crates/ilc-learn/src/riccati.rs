@@ -107,7 +107,7 @@ impl WeightProfile {
     }
 
     /// The profile of the channels `cs` only, in that order.
-    fn select(&self, cs: &[usize]) -> Self {
+    pub(crate) fn select(&self, cs: &[usize]) -> Self {
         let rows = if self.uniform { 1 } else { self.samples };
         let values = (0..rows)
             .flat_map(|t| cs.iter().map(move |&c| self.row(t)[c]))
