@@ -383,3 +383,68 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn contractive_coordinates_keep_the_response_and_bound_the_powers() {
+    // An identified 6th-order flexible axis (Gantry-Tau x at 250 Hz): poles clustered near 1,
+    // so the canonical realisation's ‖A^k‖ grows to ~10⁵ before it decays.
+    let op = TransferOperator::new(
+        &[
+            0.009282296089042848,
+            -0.029331505797148633,
+            0.028032945058911345,
+            0.0009883996423964495,
+            -0.01501639229375086,
+            0.006088041961436495,
+        ],
+        &[
+            1.0,
+            -5.282809088720795,
+            11.618559882495617,
+            -13.57578893797308,
+            8.852026924529605,
+            -3.0354173642905864,
+            0.42347275658981687,
+        ],
+        -4,
+    )
+    .unwrap();
+    let canonical = StateSpace::from_operator(&op).unwrap();
+    let growth = |a: &nalgebra::DMatrix<f64>| {
+        let mut ak = nalgebra::DMatrix::<f64>::identity(a.nrows(), a.ncols());
+        (0..3000).fold(0.0f64, |m, _| {
+            ak = a * &ak;
+            m.max(ak.norm())
+        })
+    };
+    assert!(growth(canonical.a()) > 1e4);
+    for model in [
+        canonical.clone(),
+        StateSpace::from_operator(&resonant(2)).unwrap(),
+        StateSpace::from_blocks(&[vec![gm(), resonant(1)], vec![resonant(0), gm()]]).unwrap(),
+    ] {
+        let c = model.contractive().unwrap();
+        let norm = c.a().clone().svd(false, false).singular_values.max();
+        // 1 − 1/λmax(P) in exact arithmetic, so within rounding of 1 when P spans 10⁸.
+        assert!(norm < 1.0 + 1e-4, "‖A'‖₂ = {norm}");
+        let inputs: Vec<Vec<f64>> = (0..model.inputs()).map(|j| signal(1500, j as u64 + 3)).collect();
+        let want = model.simulate(&inputs).unwrap();
+        let got = c.simulate(&inputs).unwrap();
+        for (g, w) in got.iter().zip(&want) {
+            let scale = max_abs(w);
+            let worst = g.iter().zip(w).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            assert!(worst <= 1e-9 * scale, "response changed by {worst:e} of {scale:e}");
+        }
+    }
+    // Frobenius norms: ‖A'^k‖_F ≤ √n ‖A'^k‖₂ ≤ √n (the canonical form reached 10⁴ and more).
+    let tamed = growth(canonical.contractive().unwrap().a());
+    let bound = (canonical.states() as f64).sqrt() * 1.01;
+    assert!(tamed <= bound, "max ‖A'^k‖_F = {tamed} > {bound}");
+    // An integrator has no contractive coordinates.
+    let integrator = TransferOperator::new(&[0.1], &[1.0, -1.0], -1).unwrap();
+    let err = StateSpace::from_operator(&integrator)
+        .unwrap()
+        .contractive()
+        .unwrap_err();
+    assert!(err.to_string().contains("not stable"), "{err}");
+}

@@ -129,6 +129,27 @@ fn bad_experiment_files_fail_with_one_line_naming_file_and_key() {
             format!("robot = \"gantry-tau\"\ncase = \"case1\"\nestimator = \"gauges\"\n{LAW}"),
             "estimator",
         ),
+        (
+            "nolimits.toml",
+            format!(
+                "{HEAD}[law]\nkind = \"constrained-norm-optimal\"\nweights = {{ error = 1.0, input = 0.0, change = 1e-3 }}\n"
+            ),
+            "law.max_abs",
+        ),
+        (
+            "badlimit.toml",
+            format!(
+                "{HEAD}[law]\nkind = \"constrained-norm-optimal\"\nweights = {{ error = 1.0, input = 0.0, change = 1e-3 }}\nmax_step = -0.1\n"
+            ),
+            "law.max_step",
+        ),
+        (
+            "limitunused.toml",
+            format!(
+                "{HEAD}[law]\nkind = \"norm-optimal\"\nweights = {{ error = 1.0, input = 0.0, change = 1e-3 }}\nmax_abs = 0.1\n"
+            ),
+            "law.max_abs",
+        ),
     ];
     for (name, text, key) in cases {
         let f = write(d, name, &text);
@@ -195,6 +216,13 @@ fn check_ident_and_compare_estimators_run() {
     assert!(g.status.success(), "{}", stderr(&g));
     let text = String::from_utf8_lossy(&g.stdout);
     assert!(text.contains("gradient") && text.contains("eq. 8"), "{text}");
+    let c = run(&["check", experiments().join("case2_constrained.toml").to_str().unwrap()]);
+    assert!(c.status.success(), "{}", stderr(&c));
+    let text = String::from_utf8_lossy(&c.stdout);
+    assert!(
+        text.contains("constrained norm-optimal") && text.contains("|u| ≤ 0.012"),
+        "{text}"
+    );
     let out = tmp.path().join("ident");
     let case1 = experiments().join("case1.toml");
     let i = run(&["ident", case1.to_str().unwrap(), "--out", out.to_str().unwrap()]);

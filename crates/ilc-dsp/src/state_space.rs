@@ -128,17 +128,57 @@ impl StateSpace {
         Self::new(a, b, c, d)
     }
 
-    /// Independent channels: `ops[i]` maps input `i` to output `i` only (a block-diagonal model).
-    pub fn diagonal(ops: &[TransferOperator]) -> Result<Self, DspError> {
-        let zero = TransferOperator::gain_shift(0.0, 0)?;
-        let blocks: Vec<Vec<TransferOperator>> = (0..ops.len())
-            .map(|i| {
-                (0..ops.len())
-                    .map(|j| if i == j { ops[i].clone() } else { zero.clone() })
-                    .collect()
-            })
-            .collect();
-        Self::from_blocks(&blocks)
+    /// The same model in coordinates where `A` is a contraction: `x' = Lᵀ x` with `P = L Lᵀ` the
+    /// solution of `AᵀPA − P = −I`, so `A'ᵀA' = I − L⁻¹L⁻ᵀ` and `‖A'‖₂ = (1 − 1/λmax(P))^½ < 1`
+    /// (to rounding, where `P` spans many decades). The input–output response is unchanged (to
+    /// rounding); the powers `A'^k` can no longer grow.
+    ///
+    /// Why: a canonical realisation of a model with clustered poles near 1 (an identified
+    /// flexible axis at 250 Hz) has `‖A^k‖` up to ~10⁵ over a trial, and a solver that carries
+    /// the dynamics as constraints (the constrained ILC QP) loses those digits. Refused when `A`
+    /// is not stable (spectral radius ≥ 1: no such `P`).
+    pub fn contractive(&self) -> Result<Self, DspError> {
+        let n = self.states();
+        if n == 0 {
+            return Ok(self.clone());
+        }
+        // P = Σ_k (Aᵀ)^k A^k by doubling: P ← P + A_jᵀ P A_j, A_j ← A_j².
+        let mut p = DMatrix::<f64>::identity(n, n);
+        let mut aj = self.a.clone();
+        let mut converged = false;
+        for _ in 0..64 {
+            let add = aj.transpose() * &p * &aj;
+            let done = add.amax() <= f64::EPSILON * p.amax();
+            p += add;
+            if !p.iter().all(|v| v.is_finite()) {
+                break;
+            }
+            if done {
+                converged = true;
+                break;
+            }
+            aj = &aj * &aj;
+        }
+        let unstable = || DspError::BadStateSpace {
+            reason: "A is not stable (spectral radius ≥ 1): no contractive coordinates exist".into(),
+        };
+        if !converged {
+            return Err(unstable());
+        }
+        let p = (&p + p.transpose()) * 0.5;
+        let l = nalgebra::Cholesky::new(p).ok_or_else(unstable)?.unpack();
+        let lt = l.transpose();
+        // A' = Lᵀ A L⁻ᵀ, B' = Lᵀ B, C' = C L⁻ᵀ (solves instead of an explicit inverse).
+        let la = &lt * &self.a;
+        let a = l
+            .solve_lower_triangular(&la.transpose())
+            .ok_or_else(unstable)?
+            .transpose();
+        let c = l
+            .solve_lower_triangular(&self.c.transpose())
+            .ok_or_else(unstable)?
+            .transpose();
+        Self::new(a, &lt * &self.b, c, self.d.clone())
     }
 
     /// Number of states `n`.

@@ -13,8 +13,9 @@
 //! - `e_t = ε_k[t] − C x_t − D v_t`;
 //! - minimise `Σ_t ‖e_t‖²_{W_t} + ‖u_k[t] + v_t‖²_{S_t} + ‖v_t‖²_{R_t}`.
 //!
-//! Its KKT matrix is banded after ordering, so one interior-point step costs O(N·(n + m)²)
-//! and memory is linear in N. When the unconstrained optimum already respects every limit it
+//! The model enters in contractive coordinates (`‖A‖₂ < 1`, [`StateSpace::contractive`]) so
+//! the constraints stay well conditioned over any horizon. The KKT matrix is banded after
+//! ordering, so one interior-point step costs O(N·(n + m)³) and memory is linear in N. When the unconstrained optimum already respects every limit it
 //! is the constrained optimum too (the problem is convex), so an update first runs the
 //! O(N) Riccati law and solves the QP only for the channels (or the coupled model) where that
 //! optimum leaves a limit.
@@ -28,11 +29,15 @@ use ilc_core::{InputLimits, LearnError, LearningFilter, Signals};
 use ilc_dsp::{StateSpace, TransferOperator};
 
 /// Relative margin by which the QP tightens each limit, so that the interior-point solution,
-/// accurate to its tolerances, lands inside the user's limit rather than on it ± rounding.
-const MARGIN: f64 = 1e-9;
+/// accurate to its tolerances, lands inside the user's limit rather than on it ± rounding
+/// (1.2 nm on a 12 mm limit).
+const MARGIN: f64 = 1e-7;
 
-/// Interior-point tolerances (on data scaled to O(1)): far below the margin.
-const TOLERANCE: f64 = 1e-11;
+/// Interior-point tolerances (gap and feasibility, on data scaled to O(1)): below the margin.
+const TOLERANCE: f64 = 1e-9;
+
+/// What the solver may still call a solution when it stalls just short of [`TOLERANCE`].
+const REDUCED_TOLERANCE: f64 = 1e-8;
 
 /// One QP: a model over some channels, its weights, and the fixed sparse matrices.
 #[derive(Debug, Clone)]
@@ -86,7 +91,7 @@ impl ConstrainedNormOptimal {
             .map(|(i, op)| {
                 let model = StateSpace::from_operator(op)
                     .map_err(|e| LearnError::Failed(format!("constrained norm-optimal: {e}")))?;
-                Program::new(vec![i], model, profile.select(&[i]), limits)
+                Program::new(vec![i], well_conditioned(model), profile.select(&[i]), limits)
             })
             .collect::<Result<_, _>>()?;
         Self::assemble(unconstrained, programs, limits, profile)
@@ -95,7 +100,12 @@ impl ConstrainedNormOptimal {
     /// Coupled channels through one MIMO model (as [`RiccatiNormOptimal::mimo`]).
     pub fn mimo(model: &StateSpace, profile: &WeightProfile, limits: &InputLimits) -> Result<Self, LearnError> {
         let unconstrained = RiccatiNormOptimal::mimo(model, profile)?;
-        let program = Program::new((0..model.inputs()).collect(), model.clone(), profile.clone(), limits)?;
+        let program = Program::new(
+            (0..model.inputs()).collect(),
+            well_conditioned(model.clone()),
+            profile.clone(),
+            limits,
+        )?;
         Self::assemble(unconstrained, vec![program], limits, profile)
     }
 
@@ -171,6 +181,14 @@ impl ConstrainedNormOptimal {
     }
 }
 
+/// The model in contractive coordinates ([`StateSpace::contractive`]): the QP carries the
+/// dynamics as constraints, and a canonical realisation whose `A^k` grows by 10⁵ over the trial
+/// stalls the interior-point method at a residual of 10⁻⁸. An unstable model has no such
+/// coordinates and keeps its own.
+fn well_conditioned(model: StateSpace) -> StateSpace {
+    model.contractive().unwrap_or(model)
+}
+
 /// A NaN would pass every limit comparison unnoticed; refuse it by name instead.
 fn check_finite(u: &Signals, error: &Signals) -> Result<(), LearnError> {
     for (what, s) in [("u", u), ("error", error)] {
@@ -207,7 +225,7 @@ impl LearningFilter for ConstrainedNormOptimal {
         }
         let base = self.unconstrained.name();
         let base = base.strip_prefix("norm-optimal (Riccati, ").unwrap_or(&base);
-        format!("constrained norm-optimal (QP, Clarabel, {base}), {}", limits.join(", "))
+        format!("constrained norm-optimal (QP, Clarabel, {base}; {}", limits.join(", "))
     }
 
     fn update(&mut self, u: &Signals, error: &Signals) -> Result<Signals, LearnError> {
@@ -343,8 +361,10 @@ impl Program {
             .tol_gap_abs(TOLERANCE)
             .tol_gap_rel(TOLERANCE)
             .tol_feas(TOLERANCE)
-            .tol_ktratio(1e-9)
-            .max_iter(200)
+            .reduced_tol_gap_abs(REDUCED_TOLERANCE)
+            .reduced_tol_gap_rel(REDUCED_TOLERANCE)
+            .reduced_tol_feas(REDUCED_TOLERANCE)
+            .max_iter(100)
             .build()
             .expect("constant solver settings are valid")
     }
@@ -411,7 +431,7 @@ impl Program {
             .map_err(|e| LearnError::Failed(format!("constrained norm-optimal: the QP was refused: {e}")))?;
         solver.solve();
         let sol = &solver.solution;
-        if sol.status != SolverStatus::Solved {
+        if !matches!(sol.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
             return Err(LearnError::Failed(format!(
                 "constrained norm-optimal: the QP for channel(s) {:?} ended {:?} after {} interior-point iterations (primal residual {:.1e}, dual {:.1e})",
                 self.channels, sol.status, sol.iterations, sol.r_prim, sol.r_dual

@@ -167,3 +167,61 @@ fn gradient_ilc_learns_case2_and_a_step_beyond_eq8_is_refused() {
         other => panic!("expected a refusal, got {:?}", other.map(|r| r.design.stability)),
     }
 }
+
+#[test]
+fn constrained_norm_optimal_learns_case2_inside_limits_the_free_law_leaves() {
+    let weights = NormOptimalWeights {
+        error: 1.0,
+        input: 1e-4,
+        change: 1e-3,
+    };
+    let (max_abs, max_step) = (0.012, 0.0006);
+    let spec = |law: LawChoice| {
+        let mut s = ExperimentSpec {
+            law,
+            label: "case2-constrained".into(),
+            ..shipped(CASE2, 1)
+        };
+        s.engine.iterations = 3;
+        s
+    };
+    let peaks = |r: &CaseRun| -> Vec<(f64, f64)> {
+        r.result
+            .last_input
+            .channels()
+            .iter()
+            .map(|c| {
+                let mut prev = 0.0;
+                c.values.iter().fold((0.0f64, 0.0f64), |(a, s), &v| {
+                    let step = (v - prev).abs();
+                    prev = v;
+                    (a.max(v.abs()), s.max(step))
+                })
+            })
+            .collect()
+    };
+    let free = run(&spec(LawChoice::NormOptimal { weights }));
+    assert!(
+        peaks(&free).iter().any(|&(a, s)| a > max_abs && s > max_step),
+        "the limits must bind for this test: {:?}",
+        peaks(&free)
+    );
+    // The engine refuses (never clamps) a breach of a constrained law's limits, so completing
+    // is itself the check that every iteration stayed inside.
+    let r = run(&spec(LawChoice::ConstrainedNormOptimal {
+        weights,
+        max_abs: Some(max_abs),
+        max_step: Some(max_step),
+    }));
+    assert_eq!(r.result.stop, StopReason::Completed);
+    assert!(r.result.records.iter().all(|rec| rec.limited_samples == 0));
+    for (a, s) in peaks(&r) {
+        assert!(a <= max_abs && s <= max_step, "|u| {a}, |Δu| {s}");
+    }
+    let e = |k: usize| r.result.records[k].total_control_error();
+    assert!(e(3) < 0.5 * e(0), "constrained ILC did not learn: {} → {}", e(0), e(3));
+    assert!(
+        e(3) > free.result.records[3].total_control_error(),
+        "limits that bind cost accuracy"
+    );
+}
