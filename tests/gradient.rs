@@ -6,11 +6,13 @@ use faer::Mat;
 use ilc::core::{Channel, LearningFilter, Signals};
 use ilc::dsp::{
     Adjoint, BandType, Complex, LinearOperator, Padding, StableInverse, TransferOperator, ZeroPhase, frequency_grid,
-    lifted_operator,
+    lifted_operator, spectral_radius_matrix_free,
 };
 use ilc::learn::Criterion;
 use ilc::learn::QLearning;
-use ilc::learn::lifted::{gradient_step_limit, q_learning_norm_for, q_learning_norm_matrix_free};
+use ilc::learn::lifted::{
+    gradient_step_limit, q_learning_norm_for, q_learning_norm_matrix_free, q_learning_radius, q_learning_radius_matrix_free,
+};
 
 const FS: f64 = 250.0;
 
@@ -175,4 +177,41 @@ fn eq8_refuses_the_gradient_steps_the_limit_refuses() {
     assert!(lg.im.abs() < 1e-15 && (lg.re - gm().response_at(7.0, FS).norm_sqr()).abs() < 1e-15);
     let e = QLearning::gradient(&[gm()], -1.0, None, FS).unwrap_err().to_string();
     assert!(e.starts_with("gamma: "), "{e}");
+}
+
+#[test]
+fn matrix_free_spectral_radius_matches_closed_forms_and_the_dense_eigenvalues() {
+    // A symmetric tridiagonal Toeplitz map (a non-symmetric one is exponentially non-normal
+    // in n: its Ritz values fill the pseudospectrum): ρ = a + 2√(bc) cos(π/(n+1)).
+    let (a, b, c, n) = (0.5, 0.2, 0.2, 300);
+    let tri = |x: &[f64], y: &mut [f64]| {
+        for i in 0..n {
+            y[i] = a * x[i] + if i + 1 < n { b * x[i + 1] } else { 0.0 } + if i > 0 { c * x[i - 1] } else { 0.0 };
+        }
+        Ok::<(), ()>(())
+    };
+    let want = a + 2.0 * (b * c).sqrt() * (std::f64::consts::PI / (n as f64 + 1.0)).cos();
+    let (rho, converged) = spectral_radius_matrix_free(n, tri, 40, 1e-10, 500).unwrap();
+    assert!(converged && (rho - want).abs() <= 1e-6 * want, "{rho} vs {want}");
+    // Upper triangular, distinct diagonal, non-normal: ρ = the largest |diagonal|.
+    let n = 500;
+    let d = |i: usize| -0.95 + 1.8 * i as f64 / n as f64;
+    let upper = |x: &[f64], y: &mut [f64]| {
+        for i in 0..n {
+            y[i] = d(i) * x[i] + if i + 1 < n { 0.05 * x[i + 1] } else { 0.0 };
+        }
+        Ok::<(), ()>(())
+    };
+    let (rho, converged) = spectral_radius_matrix_free(n, upper, 40, 1e-10, 500).unwrap();
+    assert!(converged && (rho - 0.95).abs() <= 1e-6, "{rho}");
+    // The paper's case-1 law over a finite trial, against all eigenvalues of its lifted matrix.
+    let law = QLearning::p_type(0.9, 5, Some((2, 10.0)), FS).unwrap();
+    for n in [150, 400] {
+        let dense = q_learning_radius(&law, &gm(), n).unwrap();
+        let (free, converged) = q_learning_radius_matrix_free(&law, 0, &gm(), n, 1e-10).unwrap();
+        assert!(converged && (free - dense).abs() <= 1e-6 * dense, "N = {n}: {free} vs {dense}");
+    }
+    // Errors of the products reach the caller.
+    let failing = |_: &[f64], _: &mut [f64]| Err::<(), _>("product failed");
+    assert_eq!(spectral_radius_matrix_free(10, failing, 5, 1e-9, 3).unwrap_err(), "product failed");
 }

@@ -127,3 +127,102 @@ pub fn spectral_norm_matrix_free<E>(
     }
     Ok((sigma, false))
 }
+
+/// Spectral radius `ρ(M) = max |λ|` of a linear map given only by its product `y = M x` over
+/// `n` samples: Arnoldi with a Krylov basis of `krylov` vectors (O(N·krylov) memory), restarted
+/// from the Ritz vector of the largest Ritz value until that value changes by at most
+/// `rel_tol` between restarts. `ρ < 1` is the asymptotic convergence test of an ILC iteration
+/// `u_{k+1} = M u_k + c`, at any trial length.
+///
+/// The Ritz values of a strongly non-normal map (a nearly triangular Toeplitz `I − L T`) lie in
+/// its pseudospectrum, so near a defective eigenvalue the estimate converges slowly and may
+/// exceed ρ by the pseudospectral radius at the working precision; `converged` says whether
+/// the stopping rule was met.
+///
+/// Returns `(estimate, converged)`, or the first error a product returned.
+pub fn spectral_radius_matrix_free<E>(
+    n: usize,
+    mut apply: impl FnMut(&[f64], &mut [f64]) -> Result<(), E>,
+    krylov: usize,
+    rel_tol: f64,
+    max_restarts: usize,
+) -> Result<(f64, bool), E> {
+    use nalgebra::{Complex, DMatrix, DVector};
+    if n == 0 {
+        return Ok((0.0, true));
+    }
+    let m = krylov.clamp(1, n);
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let mut start: Vec<f64> = (0..n).map(|i| 1.0 + (i as f64 * 0.618_033_988_75).fract()).collect();
+    let mut previous = f64::NAN;
+    let mut rho = 0.0;
+    for _ in 0..max_restarts.max(1) {
+        let s = dot(&start, &start).sqrt();
+        start.iter_mut().for_each(|x| *x /= s);
+        let mut basis = vec![std::mem::take(&mut start)];
+        let mut h = DMatrix::<f64>::zeros(m + 1, m);
+        let mut size = m;
+        let mut invariant = false;
+        let mut w = vec![0.0; n];
+        for j in 0..m {
+            apply(&basis[j], &mut w)?;
+            let scale = dot(&w, &w).sqrt();
+            // Gram–Schmidt twice: one pass loses orthogonality once the basis nears an
+            // invariant subspace, exactly when the Ritz values are converging.
+            for _ in 0..2 {
+                for (i, b) in basis.iter().enumerate() {
+                    let c = dot(b, &w);
+                    h[(i, j)] += c;
+                    w.iter_mut().zip(b).for_each(|(x, y)| *x -= c * y);
+                }
+            }
+            let beta = dot(&w, &w).sqrt();
+            h[(j + 1, j)] = beta;
+            if beta <= 1e-13 * scale.max(f64::MIN_POSITIVE) {
+                size = j + 1;
+                invariant = true;
+                break;
+            }
+            if j + 1 < m {
+                basis.push(w.iter().map(|x| x / beta).collect());
+            }
+        }
+        let hk = h.view((0, 0), (size, size)).into_owned();
+        let ritz = hk.complex_eigenvalues();
+        let Some(lead) = ritz.iter().copied().max_by(|a, b| a.norm().total_cmp(&b.norm())) else {
+            return Ok((0.0, true));
+        };
+        rho = lead.norm();
+        if invariant || (rho - previous).abs() <= rel_tol * rho {
+            return Ok((rho, true));
+        }
+        previous = rho;
+        // The Ritz vector of `lead` by two steps of inverse iteration on the small Hessenberg
+        // matrix, shifted a hair off the eigenvalue so the solve stays regular.
+        let shift = lead + Complex::new(1e-10 * rho.max(f64::MIN_POSITIVE), 0.0);
+        let hc = DMatrix::<Complex<f64>>::from_fn(size, size, |i, j| {
+            Complex::new(hk[(i, j)], 0.0) - if i == j { shift } else { Complex::new(0.0, 0.0) }
+        });
+        let lu = hc.lu();
+        let mut y = DVector::<Complex<f64>>::from_element(size, Complex::new(1.0, 0.0));
+        for _ in 0..2 {
+            match lu.solve(&y) {
+                Some(z) => {
+                    let zn = z.norm();
+                    y = z / Complex::new(zn.max(f64::MIN_POSITIVE), 0.0);
+                }
+                None => break,
+            }
+        }
+        // A real restart vector spanning the Ritz pair: Re y + Im y.
+        start = vec![0.0; n];
+        for (b, c) in basis.iter().zip(y.iter()) {
+            let k = c.re + c.im;
+            start.iter_mut().zip(b).for_each(|(x, v)| *x += k * v);
+        }
+        if !start.iter().any(|x| *x != 0.0) || !start.iter().all(|x| x.is_finite()) {
+            start = (0..n).map(|i| 1.0 + (i as f64 * 0.414_213_562_37).fract()).collect();
+        }
+    }
+    Ok((rho, false))
+}

@@ -16,7 +16,9 @@
 use crate::QLearning;
 use faer::Mat;
 use ilc_core::LearnError;
-use ilc_dsp::{LinearOperator, TransferOperator, lifted_from_map, spectral_norm, spectral_norm_matrix_free};
+use ilc_dsp::{
+    LinearOperator, TransferOperator, lifted_from_map, spectral_norm, spectral_norm_matrix_free, spectral_radius_matrix_free,
+};
 
 /// The lifted matrix `Q(I − L T)` of a Q/L law on the model `t` over `n` samples.
 pub fn q_learning_matrix(law: &QLearning, t: &dyn LinearOperator, n: usize) -> Result<Mat<f64>, LearnError> {
@@ -30,20 +32,30 @@ pub fn q_learning_matrix_for(
     t: &dyn LinearOperator,
     n: usize,
 ) -> Result<Mat<f64>, LearnError> {
-    let mut q = law.q().cloned();
+    lifted_from_map(n, iteration_map(law, channel, t, n))
+}
+
+/// The product `y = Q(I − L T) x` over `n` samples with its own work buffers.
+fn iteration_map<'a>(
+    law: &'a QLearning,
+    channel: usize,
+    t: &'a dyn LinearOperator,
+    n: usize,
+) -> impl FnMut(&[f64], &mut [f64]) -> Result<(), LearnError> + 'a {
     let l = law.l_for(channel);
-    let (mut tx, mut ltx, mut scratch) = (vec![0.0; n], vec![0.0; n], Vec::new());
-    lifted_from_map(n, |x, y| {
-        t.apply_into(x, &mut tx, &mut scratch);
-        l.apply_into(&tx, &mut ltx, &mut scratch);
-        for ((yi, xi), li) in y.iter_mut().zip(x).zip(&ltx) {
-            *yi = xi - li;
+    let mut q = law.q().cloned();
+    let (mut a, mut b, mut scratch) = (vec![0.0; n], vec![0.0; n], Vec::new());
+    move |x, y| {
+        t.apply_into(x, &mut a, &mut scratch);
+        l.apply_into(&a, &mut b, &mut scratch);
+        for ((yi, xi), bi) in y.iter_mut().zip(x).zip(&b) {
+            *yi = xi - bi;
         }
         if let Some(q) = &mut q {
             q.filter_in_place(y)?;
         }
-        Ok::<(), LearnError>(())
-    })
+        Ok(())
+    }
 }
 
 /// Result of the lifted monotone-convergence check.
@@ -70,6 +82,25 @@ pub fn q_learning_radius(law: &QLearning, t: &dyn LinearOperator, n: usize) -> R
         .eigenvalues()
         .map_err(|e| LearnError::Failed(format!("eigenvalues of the lifted iteration matrix: {e:?}")))?;
     Ok(eig.iter().map(|c| c.norm()).fold(0.0, f64::max))
+}
+
+/// [`q_learning_radius`] without forming any matrix, for channel `channel`: Arnoldi on
+/// `Q(I − L T)` applied as operators ([`spectral_radius_matrix_free`]), O(N·krylov) memory, so
+/// the asymptotic test runs at N = 10⁵. Returns `(ρ estimate, converged)`.
+pub fn q_learning_radius_matrix_free(
+    law: &QLearning,
+    channel: usize,
+    t: &dyn LinearOperator,
+    n: usize,
+    rel_tol: f64,
+) -> Result<(f64, bool), LearnError> {
+    spectral_radius_matrix_free(
+        n,
+        iteration_map(law, channel, t, n),
+        40,
+        rel_tol,
+        200,
+    )
 }
 
 /// `‖Q(I − L T)‖₂` over `n` samples.
@@ -104,22 +135,11 @@ pub fn q_learning_norm_matrix_free(
     max_iter: usize,
 ) -> Result<LiftedCheck, LearnError> {
     let l = law.l_for(channel);
-    let (mut q, mut qt) = (law.q().cloned(), law.q().cloned());
-    let (mut a, mut b, mut scratch) = (vec![0.0; n], vec![0.0; n], Vec::new());
+    let mut qt = law.q().cloned();
     let (mut a2, mut b2, mut scratch2) = (vec![0.0; n], vec![0.0; n], Vec::new());
     let (spectral_norm, converged) = spectral_norm_matrix_free(
         n,
-        |x, y| {
-            t.apply_into(x, &mut a, &mut scratch);
-            l.apply_into(&a, &mut b, &mut scratch);
-            for ((yi, xi), bi) in y.iter_mut().zip(x).zip(&b) {
-                *yi = xi - bi;
-            }
-            if let Some(q) = &mut q {
-                q.filter_in_place(y)?;
-            }
-            Ok::<(), LearnError>(())
-        },
+        iteration_map(law, channel, t, n),
         |x, y| {
             match &mut qt {
                 Some(q) => q.filter_transpose_into(x, &mut a2)?,
