@@ -3,7 +3,7 @@
 //! Gantry-Tau default-path trial the tool RTS smoother (2 axes × 6 states) and the extended
 //! Kalman filter / smoother through the kinematics (18 states). Compare with filterpy and
 //! pykalman (`benches/peers.py`). The RTS smoother and the complementary filter again over
-//! N = 1.5·10³ … 1.5·10⁶ samples (long trials: linear in N).
+//! N = 1.5·10³ … 1.5·10⁶ samples, and the EKS over 1.5·10³ … 1.5·10⁵ (long trials: linear in N).
 //! Run: `cargo bench --bench estimators`.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
@@ -134,6 +134,30 @@ fn bench_gantry(c: &mut Criterion) {
     g.bench_function("eks_18", |b| {
         b.iter(|| eks.estimate(&cmd, black_box(&data.measured)).unwrap())
     });
+    g.finish();
+
+    // The EKS over long trials (5 mm circles at the paper's speed, 250 Hz): linear in N.
+    let mut g = c.benchmark_group("eks_long_trials");
+    g.sample_size(10);
+    for seconds in [6.0, 60.0, 600.0] {
+        let profile = path::Profile {
+            duration_s: seconds,
+            ..path::Profile::default()
+        };
+        let loops = ((seconds - 2.0) * 0.1 / (2.0 * std::f64::consts::PI * 0.005) * 0.6).max(1.0) as usize;
+        let r = path::circle([1.367, -0.878], 0.005, 0.55, loops, &profile).unwrap();
+        let cmd = TrialCommand {
+            iteration: 0,
+            input: r.select(&["x", "y"]).unwrap().zeros_like(),
+            reference: r,
+            injection: InjectionPoint::ToolReference,
+        };
+        let data = robot.clone().run_trial(&cmd).unwrap();
+        let n = cmd.reference.len();
+        g.bench_with_input(BenchmarkId::new("eks_18", n), &n, |b, _| {
+            b.iter(|| eks.estimate(&cmd, black_box(&data.measured)).unwrap())
+        });
+    }
     g.finish();
 }
 

@@ -4,7 +4,7 @@
 //! distinct case-1 motor models (eq. 20 with poles 0.965, 0.97, 0.975): the design sweep and
 //! one update; and the whole paper case 2 on the simulated Gantry-Tau (PRBS identification,
 //! design, 11 trials with estimation and learning); constrained norm-optimal (the sparse QP with
-//! `|u|` and `|Δu|` limits active) over N = 1.5·10³ … 1.5·10⁵.
+//! `|u|` and `|Δu|` limits active) at N = 1.5·10³ and 1.5·10⁴.
 //! Run: `cargo bench --bench learning` (peak memory: `cargo run --release --example optimal_ilc_scaling`).
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
@@ -107,7 +107,8 @@ fn bench_constrained(c: &mut Criterion) {
         max_step: Some(0.01),
         ..Default::default()
     };
-    for n in [1_500usize, 15_000, 150_000] {
+    // 1.5·10⁵ takes ~15 min at criterion's 10 samples: `examples/optimal_ilc_scaling` times it once.
+    for n in [1_500usize, 15_000] {
         let profile = WeightProfile::uniform(W, 3, n).unwrap();
         g.bench_with_input(BenchmarkId::new("design", n), &n, |b, _| {
             b.iter(|| black_box(ConstrainedNormOptimal::per_channel(&case1_models(), &profile, &limits).unwrap()))

@@ -3,16 +3,18 @@
 //! stationary) against the lifted one, on the paper's three case-1 motor loops (eq. 20 with
 //! poles 0.965, 0.97, 0.975, so no two channels share gains), W = 1, S = 1e-4, R = 1e-3.
 //!
-//! Run: `cargo run --release --example optimal_ilc_scaling [-- [--lifted-max N] N ...]`
+//! Then the constrained law (a sparse QP per update, `|u| ≤ 1.05`, `|Δu| ≤ 0.01`, both active).
+//!
+//! Run: `cargo run --release --example optimal_ilc_scaling [-- [--lifted-max N] [--constrained-max N] N ...]`
 //! (default N = 1500, 15000, 150000, 1500000; the lifted solver up to N = 3000 unless told:
-//! at 15000 it takes minutes and 12 GB). Each measurement runs in its own process. Memory is the peak resident set (`VmHWM`, reset before each measurement) above
+//! at 15000 it takes minutes and 12 GB; the constrained one up to 150000). Each measurement runs in its own process. Memory is the peak resident set (`VmHWM`, reset before each measurement) above
 //! the resident set before it, read from `/proc/self/status`: measured, not estimated (Linux).
 //! The times are one-shot wall-clock times; `cargo bench --bench learning` has the
 //! statistically sound ones.
 
-use ilc::core::{Channel, LearningFilter, Signals};
+use ilc::core::{Channel, InputLimits, LearningFilter, LimitAction, Signals};
 use ilc::dsp::TransferOperator;
-use ilc::learn::{NormOptimal, NormOptimalWeights, RiccatiNormOptimal, WeightProfile};
+use ilc::learn::{ConstrainedNormOptimal, NormOptimal, NormOptimalWeights, RiccatiNormOptimal, WeightProfile};
 use std::time::Instant;
 
 mod common;
@@ -22,6 +24,12 @@ const W: NormOptimalWeights = NormOptimalWeights {
     error: 1.0,
     input: 1e-4,
     change: 1e-3,
+};
+
+const LIMITS: InputLimits = InputLimits {
+    max_abs: Some(1.05),
+    max_step: Some(0.01),
+    action: LimitAction::Clamp,
 };
 
 fn models() -> Vec<TransferOperator> {
@@ -85,17 +93,26 @@ fn main() {
                 .expect("weights");
                 RiccatiNormOptimal::per_channel(&models(), &profile).expect("design")
             }),
+            // |u| ≤ 1.05 and |Δu| ≤ 0.01 per sample: the start is feasible, the free optimum is not.
+            "constrained" => measure(n, || {
+                let profile = WeightProfile::uniform(W, 3, n).expect("weights");
+                ConstrainedNormOptimal::per_channel(&models(), &profile, &LIMITS).expect("design")
+            }),
             _ => measure(n, || NormOptimal::per_channel(&models(), n, W).expect("design")),
         };
         println!("{d} {u} {m}");
         return;
     }
     let mut lifted_max = 3_000;
+    let mut constrained_max = 150_000;
     let mut sizes = Vec::new();
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
             "--lifted-max" => lifted_max = it.next().and_then(|v| v.parse().ok()).expect("--lifted-max N"),
+            "--constrained-max" => {
+                constrained_max = it.next().and_then(|v| v.parse().ok()).expect("--constrained-max N")
+            }
             v => sizes.push(v.parse::<usize>().unwrap_or_else(|_| panic!("not a trial length: {v}"))),
         }
     }
@@ -106,7 +123,7 @@ fn main() {
         "| N | Riccati design | update | peak memory | time-varying W: design | update | peak memory | lifted design | update | peak memory |"
     );
     println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
-    for n in sizes {
+    for &n in &sizes {
         let (rd, ru, rm) = one(&["riccati", &n.to_string()]);
         let (vd, vu, vm) = one(&["riccati-varying", &n.to_string()]);
         let lifted = if n <= lifted_max {
@@ -123,6 +140,13 @@ fn main() {
             secs(vd),
             secs(vu)
         );
+    }
+    println!();
+    println!("| N | constrained (QP) design | update, limits active | peak memory |");
+    println!("|---:|---:|---:|---:|");
+    for &n in sizes.iter().filter(|&&n| n <= constrained_max) {
+        let (cd, cu, cm) = one(&["constrained", &n.to_string()]);
+        println!("| {n} | {} | {} | {cm:.0} MB |", secs(cd), secs(cu));
     }
 }
 

@@ -112,7 +112,8 @@ fn kkt(
         if slack < 0.0 {
             return Err(format!("a limit is violated by {:e}", -slack));
         }
-        if slack <= 1e-7 * scale {
+        // The law keeps a relative margin of 1e-7 inside each limit.
+        if slack <= 1e-5 * scale {
             active.push(r.clone());
         }
     }

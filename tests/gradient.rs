@@ -11,7 +11,8 @@ use ilc::dsp::{
 use ilc::learn::Criterion;
 use ilc::learn::QLearning;
 use ilc::learn::lifted::{
-    gradient_step_limit, q_learning_norm_for, q_learning_norm_matrix_free, q_learning_radius, q_learning_radius_matrix_free,
+    gradient_step_limit, q_learning_norm_for, q_learning_norm_matrix_free, q_learning_radius,
+    q_learning_radius_matrix_free,
 };
 
 const FS: f64 = 250.0;
@@ -209,9 +210,15 @@ fn matrix_free_spectral_radius_matches_closed_forms_and_the_dense_eigenvalues() 
     for n in [150, 400] {
         let dense = q_learning_radius(&law, &gm(), n).unwrap();
         let (free, converged) = q_learning_radius_matrix_free(&law, 0, &gm(), n, 1e-10).unwrap();
-        assert!(converged && (free - dense).abs() <= 1e-6 * dense, "N = {n}: {free} vs {dense}");
+        assert!(
+            converged && (free - dense).abs() <= 1e-6 * dense,
+            "N = {n}: {free} vs {dense}"
+        );
     }
     // Errors of the products reach the caller.
     let failing = |_: &[f64], _: &mut [f64]| Err::<(), _>("product failed");
-    assert_eq!(spectral_radius_matrix_free(10, failing, 5, 1e-9, 3).unwrap_err(), "product failed");
+    assert_eq!(
+        spectral_radius_matrix_free(10, failing, 5, 1e-9, 3).unwrap_err(),
+        "product failed"
+    );
 }

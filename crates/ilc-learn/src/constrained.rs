@@ -7,10 +7,10 @@
 //! The QP keeps the state-space model as equality constraints instead of forming the lifted
 //! N×N matrix (Amann, Owens & Rogers 1996 in the constrained form of Chu & Owens 2010): per
 //! sample `t` the variables are `v_t = u_{k+1}[t] − u_k[t]` (m), the predicted error `e_t` (p)
-//! and the next state `x_{t+1}` (n), with
+//! and the next state `x_{t+1}` (n), with (a SISO model's delay `d` kept out of the states)
 //!
-//! - `x_{t+1} = A x_t + B v_t`, `x_0 = 0`;
-//! - `e_t = ε_k[t] − C x_t − D v_t`;
+//! - `x_{t+1} = A x_t + B v_{t−d}`, `x_0 = 0`, `v_{<0} = 0`;
+//! - `e_t = ε_k[t] − C x_t − D v_{t−d}`;
 //! - minimise `Σ_t ‖e_t‖²_{W_t} + ‖u_k[t] + v_t‖²_{S_t} + ‖v_t‖²_{R_t}`.
 //!
 //! The model enters in contractive coordinates (`‖A‖₂ < 1`, [`StateSpace::contractive`]) so
@@ -89,9 +89,16 @@ impl ConstrainedNormOptimal {
             .iter()
             .enumerate()
             .map(|(i, op)| {
-                let model = StateSpace::from_operator(op)
-                    .map_err(|e| LearnError::Failed(format!("constrained norm-optimal: {e}")))?;
-                Program::new(vec![i], well_conditioned(model), profile.select(&[i]), limits)
+                // The delay stays out of the states: v_{t−d} drives the model directly, so the
+                // five delay states of eq. 20 cost no variables and no KKT rows.
+                let fail = |e: ilc_dsp::DspError| LearnError::Failed(format!("constrained norm-optimal: {e}"));
+                if op.shift() > 0 {
+                    return Err(fail(StateSpace::from_operator(op).unwrap_err()));
+                }
+                let delay = op.shift().unsigned_abs() as usize;
+                let undelayed = TransferOperator::new(op.b(), op.a(), 0).map_err(fail)?;
+                let model = StateSpace::from_operator(&undelayed).map_err(fail)?;
+                Program::new(vec![i], well_conditioned(model), delay, profile.select(&[i]), limits)
             })
             .collect::<Result<_, _>>()?;
         Self::assemble(unconstrained, programs, limits, profile)
@@ -103,6 +110,7 @@ impl ConstrainedNormOptimal {
         let program = Program::new(
             (0..model.inputs()).collect(),
             well_conditioned(model.clone()),
+            0,
             profile.clone(),
             limits,
         )?;
@@ -181,11 +189,32 @@ impl ConstrainedNormOptimal {
     }
 }
 
-/// The model in contractive coordinates ([`StateSpace::contractive`]): the QP carries the
-/// dynamics as constraints, and a canonical realisation whose `A^k` grows by 10⁵ over the trial
-/// stalls the interior-point method at a residual of 10⁻⁸. An unstable model has no such
-/// coordinates and keeps its own.
+/// Largest `‖A^k‖` (Frobenius, k ≤ 10⁴) of a realisation, stopping once the powers decay
+/// below 10⁻³ of the largest seen.
+fn power_growth(a: &nalgebra::DMatrix<f64>) -> f64 {
+    let mut ak = a.clone();
+    let mut worst = ak.norm();
+    for _ in 0..10_000 {
+        let size = ak.norm();
+        worst = worst.max(size);
+        if !size.is_finite() || size < 1e-3 * worst {
+            break;
+        }
+        ak = a * &ak;
+    }
+    worst
+}
+
+/// A realisation the QP can solve accurately and fast. The QP carries the dynamics as
+/// constraints, and a canonical realisation whose `A^k` grows by 10⁵ over the trial (an
+/// identified flexible axis with clustered poles) stalls the interior-point method at a
+/// residual of 10⁻⁸; contractive coordinates ([`StateSpace::contractive`]) cure that but make
+/// `A` dense, which doubles the KKT fill. So the sparse canonical form stays where its powers
+/// stay small, and an unstable model, having no contractive coordinates, keeps its own.
 fn well_conditioned(model: StateSpace) -> StateSpace {
+    if power_growth(model.a()) <= 10.0 * (model.states().max(1) as f64).sqrt() {
+        return model;
+    }
     model.contractive().unwrap_or(model)
 }
 
@@ -253,10 +282,12 @@ fn csc(rows: usize, cols: usize, t: Vec<(usize, usize, f64)>) -> CscMatrix<f64> 
 }
 
 impl Program {
-    /// The fixed part of the QP; `q` and `b` follow each trial's `u_k`, `ε_k`.
+    /// The fixed part of the QP; `q` and `b` follow each trial's `u_k`, `ε_k`. `v_{t−delay}`
+    /// drives the model at sample t.
     fn new(
         channels: Vec<usize>,
         model: StateSpace,
+        delay: usize,
         profile: WeightProfile,
         limits: &InputLimits,
     ) -> Result<Self, LearnError> {
@@ -292,8 +323,8 @@ impl Program {
                     }
                 }
                 for j in 0..m {
-                    if bm[(i, j)] != 0.0 {
-                        at.push((row, v(t, j), -bm[(i, j)]));
+                    if t >= delay && bm[(i, j)] != 0.0 {
+                        at.push((row, v(t - delay, j), -bm[(i, j)]));
                     }
                 }
                 row += 1;
@@ -307,8 +338,8 @@ impl Program {
                     }
                 }
                 for j in 0..m {
-                    if dm[(i, j)] != 0.0 {
-                        at.push((row, v(t, j), dm[(i, j)]));
+                    if t >= delay && dm[(i, j)] != 0.0 {
+                        at.push((row, v(t - delay, j), dm[(i, j)]));
                     }
                 }
                 row += 1;
@@ -364,7 +395,12 @@ impl Program {
             .reduced_tol_gap_abs(REDUCED_TOLERANCE)
             .reduced_tol_gap_rel(REDUCED_TOLERANCE)
             .reduced_tol_feas(REDUCED_TOLERANCE)
-            .max_iter(100)
+            // Limits binding over long stretches take this method 40–130 iterations here.
+            .max_iter(200)
+            // The data are scaled to O(1) already; Clarabel's own equilibration on top of that
+            // cost 2–3× the iterations (and failed to converge within 100) on the benches and
+            // the Gantry-Tau case 2, measured.
+            .equilibrate_enable(false)
             .build()
             .expect("constant solver settings are valid")
     }
@@ -409,11 +445,12 @@ impl Program {
                 q[t * width + c] = 2.0 * self.profile.at(c, t).input * uk[c][t] * inv;
             }
         }
-        let mut b = Vec::with_capacity(self.a.m);
-        for t in 0..samples {
-            b.extend(std::iter::repeat_n(0.0, n));
-            b.extend((0..p).map(|c| ek[c][t] * inv));
-        }
+        // Per sample: n dynamics rows (= 0), then p output rows (= ε_k[t]).
+        let ek = &ek;
+        let mut b: Vec<f64> = (0..samples)
+            .flat_map(|t| std::iter::repeat_n(0.0, n).chain((0..p).map(move |c| ek[c][t] * inv)))
+            .collect();
+        b.reserve(self.rows.len());
         let shrink = 1.0 - MARGIN;
         for &(c, t, kind) in &self.rows {
             let here = uk[c][t] * inv;

@@ -17,7 +17,8 @@ use crate::QLearning;
 use faer::Mat;
 use ilc_core::LearnError;
 use ilc_dsp::{
-    LinearOperator, TransferOperator, lifted_from_map, spectral_norm, spectral_norm_matrix_free, spectral_radius_matrix_free,
+    LinearOperator, TransferOperator, lifted_from_map, spectral_norm, spectral_norm_matrix_free,
+    spectral_radius_matrix_free,
 };
 
 /// The lifted matrix `Q(I − L T)` of a Q/L law on the model `t` over `n` samples.
@@ -94,13 +95,7 @@ pub fn q_learning_radius_matrix_free(
     n: usize,
     rel_tol: f64,
 ) -> Result<(f64, bool), LearnError> {
-    spectral_radius_matrix_free(
-        n,
-        iteration_map(law, channel, t, n),
-        40,
-        rel_tol,
-        200,
-    )
+    spectral_radius_matrix_free(n, iteration_map(law, channel, t, n), 40, rel_tol, 200)
 }
 
 /// `‖Q(I − L T)‖₂` over `n` samples.
