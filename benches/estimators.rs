@@ -107,18 +107,23 @@ fn bench_scaling(c: &mut Criterion) {
     g.finish();
 }
 
+/// Iteration 0 on the tool path `r`: no learned input yet.
+fn trial_zero(r: Signals) -> TrialCommand {
+    TrialCommand {
+        iteration: 0,
+        input: r.select(&["x", "y"]).unwrap().zeros_like(),
+        reference: r,
+        injection: InjectionPoint::ToolReference,
+    }
+}
+
 fn bench_gantry(c: &mut Criterion) {
     use gantry_tau::{GantryTauSim, path};
     use ilc::core::Plant;
     let robot = GantryTauSim::default_robot(1);
     let model = gantry_tau::GantryTau::shipped();
     let r = path::default_path();
-    let cmd = TrialCommand {
-        iteration: 0,
-        input: r.select(&["x", "y"]).unwrap().zeros_like(),
-        reference: r,
-        injection: InjectionPoint::ToolReference,
-    };
+    let cmd = trial_zero(r);
     let data = robot.clone().run_trial(&cmd).unwrap();
     let mut g = c.benchmark_group("gantry_tau_trial");
     g.sample_size(20);
@@ -146,12 +151,7 @@ fn bench_gantry(c: &mut Criterion) {
         };
         let loops = ((seconds - 2.0) * 0.1 / (2.0 * std::f64::consts::PI * 0.005) * 0.6).max(1.0) as usize;
         let r = path::circle([1.367, -0.878], 0.005, 0.55, loops, &profile).unwrap();
-        let cmd = TrialCommand {
-            iteration: 0,
-            input: r.select(&["x", "y"]).unwrap().zeros_like(),
-            reference: r,
-            injection: InjectionPoint::ToolReference,
-        };
+        let cmd = trial_zero(r);
         let data = robot.clone().run_trial(&cmd).unwrap();
         let n = cmd.reference.len();
         g.bench_with_input(BenchmarkId::new("eks_18", n), &n, |b, _| {

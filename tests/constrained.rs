@@ -2,21 +2,16 @@
 //! the lifted matrices, independent of the solver), it never leaves its limits (property test),
 //! it equals the unconstrained Riccati optimum when no limit is active, and bad input is refused.
 
-use ilc::core::{Channel, InputLimits, LearningFilter, Signals};
+use ilc::core::{InputLimits, LearningFilter};
 use ilc::dsp::{StateSpace, TransferOperator, lifted_matrix};
 use ilc::learn::{ConstrainedNormOptimal, NormOptimalWeights, RiccatiNormOptimal, WeightProfile};
 use nalgebra::{DMatrix, DVector};
 use proptest::prelude::*;
 
+mod common;
+use common::{assert_close, gm, resonant, signals};
+
 const FS: f64 = 250.0;
-
-fn gm() -> TransferOperator {
-    TransferOperator::new(&[0.03], &[1.0, -0.97], -5).unwrap()
-}
-
-fn resonant(delay: i64) -> TransferOperator {
-    TransferOperator::new(&[0.0, 0.02, 0.015], &[1.0, -1.6, 0.7], -delay).unwrap()
-}
 
 /// A smooth error with a fast burst, different per `seed`, windowed to start and end at rest
 /// (as a trial's error does: a delayed plant cannot act on the first samples).
@@ -29,15 +24,6 @@ fn signal(n: usize, seed: u64) -> Vec<f64> {
             window * ((6.0 * t + s).sin() + 0.3 * ((31.0 + s) * t).cos() * (-(t - 0.6).powi(2) * 4.0).exp())
         })
         .collect()
-}
-
-fn signals(channels: Vec<Vec<f64>>) -> Signals {
-    let chans = channels
-        .into_iter()
-        .enumerate()
-        .map(|(i, v)| Channel::new(format!("c{i}"), "rad", v))
-        .collect();
-    Signals::new(1.0 / FS, chans).unwrap()
 }
 
 fn weights(error: f64, input: f64, change: f64) -> NormOptimalWeights {
@@ -272,20 +258,7 @@ fn without_an_active_limit_it_is_the_unconstrained_optimum() {
     // The QP alone reaches it to its tolerance.
     let qp = law.solve_qp(&u, &e).unwrap();
     assert_eq!(law.last_qps(), 2);
-    for (a, b) in qp.channels().iter().zip(free.channels()) {
-        let scale = peak(&b.values);
-        let worst = a
-            .values
-            .iter()
-            .zip(&b.values)
-            .map(|(x, y)| (x - y).abs())
-            .fold(0.0, f64::max);
-        assert!(
-            worst <= 1e-7 * scale,
-            "{}: QP differs by {worst:e} of {scale:e}",
-            a.name
-        );
-    }
+    assert_close(&qp, &free, 1e-7);
 }
 
 #[test]
@@ -307,20 +280,7 @@ fn a_coupled_mimo_model_is_constrained_as_one_program() {
     // Wide limits: the QP alone equals the coupled Riccati optimum.
     let mut wide = ConstrainedNormOptimal::mimo(&model, &profile, &limits(Some(1e4), None)).unwrap();
     let qp = wide.solve_qp(&u, &e).unwrap();
-    for (a, b) in qp.channels().iter().zip(free.channels()) {
-        let scale = peak(&b.values);
-        let worst = a
-            .values
-            .iter()
-            .zip(&b.values)
-            .map(|(x, y)| (x - y).abs())
-            .fold(0.0, f64::max);
-        assert!(
-            worst <= 1e-7 * scale,
-            "{}: QP differs by {worst:e} of {scale:e}",
-            a.name
-        );
-    }
+    assert_close(&qp, &free, 1e-7);
     // Tight limits: inside them, and the predicted error is smaller than with no change.
     let cap = 0.5 * free.channels().iter().map(|c| peak(&c.values)).fold(0.0, f64::max);
     let lim = limits(Some(cap), None);

@@ -4,21 +4,15 @@
 
 use faer::Mat;
 use faer::linalg::solvers::Solve;
-use ilc::core::{Channel, LearningFilter, Signals};
+use ilc::core::{LearningFilter, Signals};
 use ilc::dsp::{StateSpace, TransferOperator, lifted_matrix};
 use ilc::learn::{NormOptimal, NormOptimalWeights, RiccatiNormOptimal, WeightProfile};
 use proptest::prelude::*;
 
+mod common;
+use common::{assert_close, gm, max_abs, resonant, signals};
+
 const FS: f64 = 250.0;
-
-fn gm() -> TransferOperator {
-    TransferOperator::new(&[0.03], &[1.0, -0.97], -5).unwrap()
-}
-
-/// A second-order resonant model with a delay and a direct-feedthrough-free numerator.
-fn resonant(delay: i64) -> TransferOperator {
-    TransferOperator::new(&[0.0, 0.02, 0.015], &[1.0, -1.6, 0.7], -delay).unwrap()
-}
 
 /// Deterministic test signal: two tones and a chirp-like burst, different per `seed`.
 fn signal(n: usize, seed: u64) -> Vec<f64> {
@@ -29,36 +23,6 @@ fn signal(n: usize, seed: u64) -> Vec<f64> {
             (2.0 * t + s).sin() + 0.3 * ((11.0 + s) * t).cos() * (-(t - 1.0).powi(2)).exp()
         })
         .collect()
-}
-
-fn signals(channels: Vec<Vec<f64>>) -> Signals {
-    let chans = channels
-        .into_iter()
-        .enumerate()
-        .map(|(i, v)| Channel::new(format!("c{i}"), "rad", v))
-        .collect();
-    Signals::new(1.0 / FS, chans).unwrap()
-}
-
-fn max_abs(v: &[f64]) -> f64 {
-    v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
-}
-
-fn assert_close(got: &Signals, want: &Signals, rel: f64) {
-    for (g, w) in got.channels().iter().zip(want.channels()) {
-        let scale = max_abs(&w.values);
-        let worst = g
-            .values
-            .iter()
-            .zip(&w.values)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
-        assert!(
-            worst <= rel * scale,
-            "{}: worst {worst:e} against scale {scale:e}",
-            g.name
-        );
-    }
 }
 
 #[test]

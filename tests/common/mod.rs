@@ -41,3 +41,46 @@ pub fn max_rel_err(a: &[f64], b: &[f64]) -> f64 {
     let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(f64::MIN_POSITIVE);
     a.iter().zip(b).fold(0.0f64, |m, (x, y)| m.max((x - y).abs())) / if scale > 0.0 { scale } else { 1.0 }
 }
+
+/// The paper's design model Gm (eq. 20): `q⁻⁵ · 0.03/(1 − 0.97 q⁻¹)`.
+pub fn gm() -> ilc::dsp::TransferOperator {
+    ilc::dsp::TransferOperator::new(&[0.03], &[1.0, -0.97], -5).unwrap()
+}
+
+/// A second-order resonant model with a delay and no direct feedthrough.
+pub fn resonant(delay: i64) -> ilc::dsp::TransferOperator {
+    ilc::dsp::TransferOperator::new(&[0.0, 0.02, 0.015], &[1.0, -1.6, 0.7], -delay).unwrap()
+}
+
+/// Channels `c0, c1, …` in rad at 250 Hz.
+pub fn signals(channels: Vec<Vec<f64>>) -> ilc::core::Signals {
+    let chans = channels
+        .into_iter()
+        .enumerate()
+        .map(|(i, v)| ilc::core::Channel::new(format!("c{i}"), "rad", v))
+        .collect();
+    ilc::core::Signals::new(1.0 / 250.0, chans).unwrap()
+}
+
+/// Largest |x|.
+pub fn max_abs(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+}
+
+/// Every channel of `got` within `rel` × the channel's largest |value| of `want`.
+pub fn assert_close(got: &ilc::core::Signals, want: &ilc::core::Signals, rel: f64) {
+    for (g, w) in got.channels().iter().zip(want.channels()) {
+        let scale = max_abs(&w.values);
+        let worst = g
+            .values
+            .iter()
+            .zip(&w.values)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            worst <= rel * scale,
+            "{}: worst {worst:e} against scale {scale:e}",
+            g.name
+        );
+    }
+}

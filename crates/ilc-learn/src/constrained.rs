@@ -175,7 +175,7 @@ impl ConstrainedNormOptimal {
             self.last_iterations += prog.solve(&self.limits, u, error, &mut out)?;
             self.last_solved += 1;
         }
-        signals_like(u, out)
+        crate::norm_optimal::signals_like(u, out)
     }
 
     fn violates(&self, values: &[f64]) -> bool {
@@ -233,16 +233,6 @@ fn check_finite(u: &Signals, error: &Signals) -> Result<(), LearnError> {
     Ok(())
 }
 
-fn signals_like(u: &Signals, out: Vec<Vec<f64>>) -> Result<Signals, LearnError> {
-    let channels = u
-        .channels()
-        .iter()
-        .zip(out)
-        .map(|(c, values)| ilc_core::Channel::new(c.name.clone(), c.unit.clone(), values))
-        .collect();
-    Ok(Signals::new(u.sample_time_s(), channels)?)
-}
-
 impl LearningFilter for ConstrainedNormOptimal {
     fn name(&self) -> String {
         let mut limits = Vec::new();
@@ -270,7 +260,7 @@ impl LearningFilter for ConstrainedNormOptimal {
                 self.last_solved += 1;
             }
         }
-        signals_like(u, out)
+        crate::norm_optimal::signals_like(u, out)
     }
 }
 

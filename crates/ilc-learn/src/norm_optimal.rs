@@ -150,6 +150,17 @@ pub(crate) fn check_layout(channels: usize, samples: usize, u: &Signals, error: 
     Ok(())
 }
 
+/// New values in the layout (names, units, sample time) of `u`.
+pub(crate) fn signals_like(u: &Signals, out: Vec<Vec<f64>>) -> Result<Signals, LearnError> {
+    let channels = u
+        .channels()
+        .iter()
+        .zip(out)
+        .map(|(c, values)| ilc_core::Channel::new(c.name.clone(), c.unit.clone(), values))
+        .collect();
+    Ok(Signals::new(u.sample_time_s(), channels)?)
+}
+
 /// `TᵀT` of a lower-triangular Toeplitz `T` (`T[i, j] = c[i − j]`, c its first column), by
 /// `G[i+1, j+1] = G[i, j] − c[N−1−i] c[N−1−j]` from the first row.
 pub fn toeplitz_gram(t: &Mat<f64>) -> Mat<f64> {

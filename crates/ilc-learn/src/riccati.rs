@@ -454,12 +454,6 @@ impl LearningFilter for RiccatiNormOptimal {
                 outs[c] = values;
             }
         }
-        let channels = u
-            .channels()
-            .iter()
-            .zip(outs)
-            .map(|(c, values)| ilc_core::Channel::new(c.name.clone(), c.unit.clone(), values))
-            .collect();
-        Ok(Signals::new(u.sample_time_s(), channels)?)
+        crate::norm_optimal::signals_like(u, outs)
     }
 }
