@@ -63,7 +63,17 @@ enum Row {
     StepLower,
 }
 
-/// Norm-optimal ILC with the input limits inside the optimisation (see the module docs).
+/// Norm-optimal ILC with the input limits inside the optimisation: `u_{k+1}` minimises the cost
+/// of [`RiccatiNormOptimal`] subject to `|u_{k+1}[t]| ≤ max_abs` and
+/// `|u_{k+1}[t] − u_{k+1}[t−1]| ≤ max_step` (`u[−1] = 0`), the limits of [`InputLimits`].
+///
+/// Each update first computes the free optimum by Riccati (O(N)); if it respects every limit it
+/// is the answer (the problem is convex). Otherwise a sparse QP on the state-space model — the
+/// input change, predicted error and state of every sample as variables, the dynamics as
+/// equality rows — is solved by Clarabel's interior-point method, with memory linear in N and
+/// 40–130 iterations of one sparse factorisation each. The QP keeps a relative margin of 10⁻⁷
+/// inside each limit and checks its answer against the limits; with `S = 0` and a feasible
+/// `u_k` the error on the model never grows (`u_{k+1} = u_k` is a candidate).
 #[derive(Debug, Clone)]
 pub struct ConstrainedNormOptimal {
     unconstrained: RiccatiNormOptimal,
