@@ -230,12 +230,30 @@ fn check(registry: &Registry, file: &Path, seed: Option<u64>) -> Result<ExitCode
             for (ch, c) in lifted {
                 say!(
                     "  {ch}: lifted ‖Q(I - L T)‖₂ over {n} samples = {:.3} ({})",
-                    c.spectral_norm,
-                    if c.monotone() {
+                    c.norm.spectral_norm,
+                    if c.norm.monotone() {
                         "monotone"
                     } else {
                         "not monotone from every start: a padded zero-phase Q is no contraction"
                     }
+                );
+                let verdict = if c.radius < 1.0 {
+                    "converges from every start".to_owned()
+                } else {
+                    format!(
+                        "one input direction grows {:.2} % per iteration in the end, doubling in ≈ {:.0} iterations",
+                        100.0 * (c.radius - 1.0),
+                        std::f64::consts::LN_2 / c.radius.ln().max(f64::MIN_POSITIVE)
+                    )
+                };
+                say!(
+                    "  {ch}: lifted ρ(Q(I - L T)) = {:.4}{} ({verdict})",
+                    c.radius,
+                    if c.radius_converged {
+                        ""
+                    } else {
+                        ", Arnoldi not converged"
+                    },
                 );
             }
         }

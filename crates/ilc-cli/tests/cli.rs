@@ -212,6 +212,8 @@ fn check_ident_and_compare_estimators_run() {
         text.contains("eq. 8") && text.contains("lifted") && text.contains("closest links"),
         "{text}"
     );
+    // The spectral radius of each channel's finite-trial iteration, matrix-free.
+    assert!(text.contains("lifted ρ(Q(I - L T)) = "), "{text}");
     let g = run(&["check", experiments().join("case2_gradient.toml").to_str().unwrap()]);
     assert!(g.status.success(), "{}", stderr(&g));
     let text = String::from_utf8_lossy(&g.stdout);

@@ -28,7 +28,7 @@ pub use compare::{Row, Summary, compare_estimators, table as compare_table};
 pub use error::ExperimentError;
 pub use file::{DesignOverrides, ExperimentFile, IdentOverrides, LawKind, LawSpec, Loaded, load};
 pub use pipeline::{
-    Design, DesignedLaw, Identified, Plants, RunOutcome, build_estimator, check, check_capability,
+    Design, DesignedLaw, Identified, Plants, RunOutcome, TrialCheck, build_estimator, check, check_capability,
     complementary_candidates, design_grid, design_law, design_on_models, ekf, ident_plan, identify, identity,
     learning_channels, lifted_check, problem, run, run_files, run_on, tool_kalman, tune_complementary, worst,
 };

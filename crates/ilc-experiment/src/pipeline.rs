@@ -716,16 +716,28 @@ pub fn run_on(
     })
 }
 
+/// The finite-trial checks of a Q/L design on one channel's validation model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrialCheck {
+    /// `‖Q(I − L T)‖₂`: below 1, monotone convergence in the 2-norm from every start.
+    pub norm: ilc_learn::lifted::LiftedCheck,
+    /// `ρ(Q(I − L T))` (restarted Arnoldi): below 1, convergence from every start, possibly
+    /// after a transient; above 1, some input grows by this factor per iteration in the end.
+    pub radius: f64,
+    /// Whether the Arnoldi estimate of `radius` met its stopping rule.
+    pub radius_converged: bool,
+}
+
 /// The finite-trial check of a Q/L design on the validation models over the first `samples`
-/// samples: `‖Q(I − L T)‖₂` per channel (see [`ilc_learn::lifted`]; a padded zero-phase Q is
-/// never a contraction, so this reports, it does not refuse). `None` for norm-optimal ILC,
-/// which is monotone on its model by construction.
+/// samples: `‖Q(I − L T)‖₂` and `ρ(Q(I − L T))` per channel (see [`ilc_learn::lifted`]; a
+/// padded zero-phase Q is never a contraction, so this reports, it does not refuse). `None`
+/// for norm-optimal ILC, which is monotone on its model by construction.
 pub fn lifted_check(
     law: LawChoice,
     design: &Design,
     samples: usize,
     fs: f64,
-) -> Result<Option<Vec<(String, ilc_learn::lifted::LiftedCheck)>>, ExperimentError> {
+) -> Result<Option<Vec<(String, TrialCheck)>>, ExperimentError> {
     if let LawChoice::NormOptimal { .. } | LawChoice::ConstrainedNormOptimal { .. } = law {
         return Ok(None);
     }
@@ -733,10 +745,17 @@ pub fn lifted_check(
     let ql = q_learning(law, &id.models, design.q_cutoff_hz, fs)?;
     let mut out = Vec::new();
     for (i, name) in id.channels.iter().enumerate() {
+        // Matrix-free: O(N) per product, so the check costs no N×N matrix at any trial length.
+        let t = &id.validation[i];
+        let norm = ilc_learn::lifted::q_learning_norm_matrix_free(&ql, i, t, samples, 1e-9, 20_000)?;
+        let (radius, radius_converged) = ilc_learn::lifted::q_learning_radius_matrix_free(&ql, i, t, samples, 1e-6)?;
         out.push((
             name.clone(),
-            // Matrix-free: O(N) per step, so the check costs no N×N matrix at any trial length.
-            ilc_learn::lifted::q_learning_norm_matrix_free(&ql, i, &id.validation[i], samples, 1e-9, 20_000)?,
+            TrialCheck {
+                norm,
+                radius,
+                radius_converged,
+            },
         ));
     }
     Ok(Some(out))
