@@ -56,8 +56,8 @@ fn inputs(n: usize) -> (Signals, Signals) {
 }
 
 /// Runs `design` then one `update`, returning (design s, update s, peak resident MB above
-/// what the process held before).
-fn measure<L: LearningFilter>(n: usize, design: impl FnOnce() -> L) -> (f64, f64, f64) {
+/// what the process held before, the law after its update).
+fn measure<L: LearningFilter>(n: usize, design: impl FnOnce() -> L) -> (f64, f64, f64, L) {
     let (u, e) = inputs(n);
     // Writing 5 to clear_refs resets the peak (VmHWM) to the resident size now (Linux ≥ 4.0).
     let _ = std::fs::write("/proc/self/clear_refs", "5");
@@ -70,7 +70,12 @@ fn measure<L: LearningFilter>(n: usize, design: impl FnOnce() -> L) -> (f64, f64
     let t_update = t1.elapsed().as_secs_f64();
     std::hint::black_box(next);
     let peak = status_mb("VmHWM") - base;
-    (t_design, t_update, peak)
+    (t_design, t_update, peak, law)
+}
+
+/// The three figures of a measurement, and 0 iterations for a law that has none.
+fn figures<L>((d, u, m, _): (f64, f64, f64, L)) -> (f64, f64, f64, u32) {
+    (d, u, m, 0)
 }
 
 fn main() {
@@ -79,28 +84,33 @@ fn main() {
         && flag == "--one"
     {
         let n: usize = n.parse().expect("N");
-        let (d, u, m) = match solver.as_str() {
-            "riccati" => measure(n, || {
+        let (d, u, m, it) = match solver.as_str() {
+            "riccati" => figures(measure(n, || {
                 let profile = WeightProfile::uniform(W, 3, n).expect("weights");
                 RiccatiNormOptimal::per_channel(&models(), &profile).expect("design")
-            }),
+            })),
             // Weights that change every sample: no stationary gains, the full sweep is kept.
-            "riccati-varying" => measure(n, || {
+            "riccati-varying" => figures(measure(n, || {
                 let profile = WeightProfile::from_fn(3, n, |_, t| NormOptimalWeights {
                     error: 1.0 + 0.5 * (t % 2) as f64,
                     ..W
                 })
                 .expect("weights");
                 RiccatiNormOptimal::per_channel(&models(), &profile).expect("design")
-            }),
+            })),
             // |u| ≤ 1.05 and |Δu| ≤ 0.01 per sample: the start is feasible, the free optimum is not.
-            "constrained" => measure(n, || {
-                let profile = WeightProfile::uniform(W, 3, n).expect("weights");
-                ConstrainedNormOptimal::per_channel(&models(), &profile, &LIMITS).expect("design")
-            }),
-            _ => measure(n, || NormOptimal::per_channel(&models(), n, W).expect("design")),
+            "constrained" => {
+                let (d, u, m, law) = measure(n, || {
+                    let profile = WeightProfile::uniform(W, 3, n).expect("weights");
+                    ConstrainedNormOptimal::per_channel(&models(), &profile, &LIMITS).expect("design")
+                });
+                (d, u, m, law.last_iterations())
+            }
+            _ => figures(measure(n, || {
+                NormOptimal::per_channel(&models(), n, W).expect("design")
+            })),
         };
-        println!("{d} {u} {m}");
+        println!("{d} {u} {m} {it}");
         return;
     }
     let mut lifted_max = 3_000;
@@ -124,10 +134,10 @@ fn main() {
     );
     println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for &n in &sizes {
-        let (rd, ru, rm) = one(&["riccati", &n.to_string()]);
-        let (vd, vu, vm) = one(&["riccati-varying", &n.to_string()]);
+        let (rd, ru, rm, _) = one(&["riccati", &n.to_string()]);
+        let (vd, vu, vm, _) = one(&["riccati-varying", &n.to_string()]);
         let lifted = if n <= lifted_max {
-            let (ld, lu, lm) = one(&["lifted", &n.to_string()]);
+            let (ld, lu, lm, _) = one(&["lifted", &n.to_string()]);
             format!("{} | {} | {lm:.0} MB", secs(ld), secs(lu))
         } else {
             // T and its Cholesky factor kept per channel, N² doubles each.
@@ -142,16 +152,16 @@ fn main() {
         );
     }
     println!();
-    println!("| N | constrained (QP) design | update, limits active | peak memory |");
-    println!("|---:|---:|---:|---:|");
+    println!("| N | constrained (QP) design | update, limits active | interior-point iterations | peak memory |");
+    println!("|---:|---:|---:|---:|---:|");
     for &n in sizes.iter().filter(|&&n| n <= constrained_max) {
-        let (cd, cu, cm) = one(&["constrained", &n.to_string()]);
-        println!("| {n} | {} | {} | {cm:.0} MB |", secs(cd), secs(cu));
+        let (cd, cu, cm, ci) = one(&["constrained", &n.to_string()]);
+        println!("| {n} | {} | {} | {ci:.0} | {cm:.0} MB |", secs(cd), secs(cu));
     }
 }
 
 /// One measurement in a fresh process, so memory freed by an earlier one cannot hide a peak.
-fn one(args: &[&str]) -> (f64, f64, f64) {
+fn one(args: &[&str]) -> (f64, f64, f64, f64) {
     let exe = std::env::current_exe().expect("own path");
     let out = std::process::Command::new(exe)
         .arg("--one")
@@ -161,7 +171,7 @@ fn one(args: &[&str]) -> (f64, f64, f64) {
     let text = String::from_utf8_lossy(&out.stdout);
     let v: Vec<f64> = text.split_whitespace().filter_map(|x| x.parse().ok()).collect();
     match v.as_slice() {
-        [d, u, m] => (*d, *u, *m),
+        [d, u, m, it] => (*d, *u, *m, *it),
         _ => panic!("measurement {args:?} failed: {}", String::from_utf8_lossy(&out.stderr)),
     }
 }

@@ -259,18 +259,19 @@ fn law_choice(law: &LawSpec, file: &Path, nyquist: f64) -> Result<LawChoice, Con
                 unused("max_step", law.max_step.is_some())?;
                 return Ok(LawChoice::NormOptimal { weights });
             }
-            for (key, v) in [("max_abs", law.max_abs), ("max_step", law.max_step)] {
-                if let Some(v) = v
-                    && !(v.is_finite() && v > 0.0)
-                {
-                    return Err(ConfigError::new(
-                        file,
-                        format!("law.{key}"),
-                        format!("{v} must be finite and > 0"),
-                    ));
-                }
+            let limits = ilc_core::InputLimits {
+                max_abs: law.max_abs,
+                max_step: law.max_step,
+                ..Default::default()
+            };
+            if let Some((key, v)) = limits.invalid() {
+                return Err(ConfigError::new(
+                    file,
+                    format!("law.{key}"),
+                    format!("{v} must be finite and > 0"),
+                ));
             }
-            if law.max_abs.is_none() && law.max_step.is_none() {
+            if !limits.any() {
                 return Err(ConfigError::new(
                     file,
                     "law.max_abs",

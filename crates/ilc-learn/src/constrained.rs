@@ -13,12 +13,13 @@
 //! - `e_t = ε_k[t] − C x_t − D v_{t−d}`;
 //! - minimise `Σ_t ‖e_t‖²_{W_t} + ‖u_k[t] + v_t‖²_{S_t} + ‖v_t‖²_{R_t}`.
 //!
-//! The model enters in contractive coordinates (`‖A‖₂ < 1`, [`StateSpace::contractive`]) so
-//! the constraints stay well conditioned over any horizon. The KKT matrix is banded after
-//! ordering, so one interior-point step costs O(N·(n + m)³) and memory is linear in N. When the unconstrained optimum already respects every limit it
-//! is the constrained optimum too (the problem is convex), so an update first runs the
-//! O(N) Riccati law and solves the QP only for the channels (or the coupled model) where that
-//! optimum leaves a limit.
+//! A model whose canonical powers `A^k` grow enters in contractive coordinates (`‖A‖₂ < 1`,
+//! [`StateSpace::contractive`]) so the constraints stay well conditioned over any horizon. The
+//! KKT matrix is banded after ordering, so one interior-point step costs O(N·(n + m)³) and
+//! memory is linear in N. When the unconstrained optimum already respects every limit it is the
+//! constrained optimum too (the problem is convex), so an update first runs the O(N) Riccati
+//! law and solves the QP only for the channels (or the coupled model) where that optimum leaves
+//! a limit.
 
 use crate::{RiccatiNormOptimal, WeightProfile};
 use clarabel::algebra::CscMatrix;
@@ -71,7 +72,8 @@ enum Row {
 /// is the answer (the problem is convex). Otherwise a sparse QP on the state-space model — the
 /// input change, predicted error and state of every sample as variables, the dynamics as
 /// equality rows — is solved by Clarabel's interior-point method, with memory linear in N and
-/// 40–130 iterations of one sparse factorisation each. The QP keeps a relative margin of 10⁻⁷
+/// tens of iterations of one sparse factorisation each (54–68 per QP in
+/// `examples/optimal_ilc_scaling`). The QP keeps a relative margin of 10⁻⁷
 /// inside each limit and checks its answer against the limits; with `S = 0` and a feasible
 /// `u_k` the error on the model never grows (`u_{k+1} = u_k` is a candidate).
 #[derive(Debug, Clone)]
@@ -94,6 +96,8 @@ impl ConstrainedNormOptimal {
         profile: &WeightProfile,
         limits: &InputLimits,
     ) -> Result<Self, LearnError> {
+        check_limits(limits)?;
+        // Refuses advances (no causal realisation), so every shift below is a delay.
         let unconstrained = RiccatiNormOptimal::per_channel(models, profile)?;
         let programs = models
             .iter()
@@ -102,9 +106,6 @@ impl ConstrainedNormOptimal {
                 // The delay stays out of the states: v_{t−d} drives the model directly, so the
                 // five delay states of eq. 20 cost no variables and no KKT rows.
                 let fail = |e: ilc_dsp::DspError| LearnError::Failed(format!("constrained norm-optimal: {e}"));
-                if op.shift() > 0 {
-                    return Err(fail(StateSpace::from_operator(op).unwrap_err()));
-                }
                 let delay = op.shift().unsigned_abs() as usize;
                 let undelayed = TransferOperator::new(op.b(), op.a(), 0).map_err(fail)?;
                 let model = StateSpace::from_operator(&undelayed).map_err(fail)?;
@@ -116,6 +117,7 @@ impl ConstrainedNormOptimal {
 
     /// Coupled channels through one MIMO model (as [`RiccatiNormOptimal::mimo`]).
     pub fn mimo(model: &StateSpace, profile: &WeightProfile, limits: &InputLimits) -> Result<Self, LearnError> {
+        check_limits(limits)?;
         let unconstrained = RiccatiNormOptimal::mimo(model, profile)?;
         let program = Program::new(
             (0..model.inputs()).collect(),
@@ -133,19 +135,6 @@ impl ConstrainedNormOptimal {
         limits: &InputLimits,
         profile: &WeightProfile,
     ) -> Result<Self, LearnError> {
-        for (key, v) in [("max_abs", limits.max_abs), ("max_step", limits.max_step)] {
-            if let Some(v) = v
-                && !(v.is_finite() && v > 0.0)
-            {
-                return Err(LearnError::Failed(format!("limits.{key} = {v} must be finite and > 0")));
-            }
-        }
-        if limits.max_abs.is_none() && limits.max_step.is_none() {
-            return Err(LearnError::Failed(
-                "constrained norm-optimal needs limits.max_abs or limits.max_step (without limits use norm-optimal)"
-                    .into(),
-            ));
-        }
         Ok(Self {
             unconstrained,
             programs,
@@ -187,23 +176,26 @@ impl ConstrainedNormOptimal {
         }
         crate::norm_optimal::signals_like(u, out)
     }
+}
 
-    fn violates(&self, values: &[f64]) -> bool {
-        let mut prev = 0.0;
-        values.iter().any(|&v| {
-            let abs = self.limits.max_abs.is_some_and(|m| v.abs() > m);
-            let step = self.limits.max_step.is_some_and(|d| (v - prev).abs() > d);
-            prev = v;
-            abs || step
-        })
+/// Refuses limits the law cannot optimise under, naming the key.
+fn check_limits(limits: &InputLimits) -> Result<(), LearnError> {
+    if let Some((key, v)) = limits.invalid() {
+        return Err(LearnError::Failed(format!("limits.{key} = {v} must be finite and > 0")));
     }
+    if !limits.any() {
+        return Err(LearnError::Failed(
+            "constrained norm-optimal needs limits.max_abs or limits.max_step (without limits use norm-optimal)".into(),
+        ));
+    }
+    Ok(())
 }
 
 /// Largest `‖A^k‖` (Frobenius, k ≤ 10⁴) of a realisation, stopping once the powers decay
 /// below 10⁻³ of the largest seen.
 fn power_growth(a: &nalgebra::DMatrix<f64>) -> f64 {
     let mut ak = a.clone();
-    let mut worst = ak.norm();
+    let mut worst = 0.0f64;
     for _ in 0..10_000 {
         let size = ak.norm();
         worst = worst.max(size);
@@ -265,7 +257,11 @@ impl LearningFilter for ConstrainedNormOptimal {
         self.last_solved = 0;
         self.last_iterations = 0;
         for prog in &self.programs {
-            if prog.channels.iter().any(|&c| self.violates(&out[c])) {
+            if prog
+                .channels
+                .iter()
+                .any(|&c| self.limits.first_violation(&out[c]).is_some())
+            {
                 self.last_iterations += prog.solve(&self.limits, u, error, &mut out)?;
                 self.last_solved += 1;
             }
@@ -395,7 +391,8 @@ impl Program {
             .reduced_tol_gap_abs(REDUCED_TOLERANCE)
             .reduced_tol_gap_rel(REDUCED_TOLERANCE)
             .reduced_tol_feas(REDUCED_TOLERANCE)
-            // Limits binding over long stretches take this method 40–130 iterations here.
+            // Limits binding over long stretches take this method 50–70 iterations per QP in
+            // examples/optimal_ilc_scaling; 200 leaves room for harder data.
             .max_iter(200)
             // The data are scaled to O(1) already; Clarabel's own equilibration on top of that
             // cost 2–3× the iterations (and failed to converge within 100) on the benches and
@@ -445,18 +442,17 @@ impl Program {
                 q[t * width + c] = 2.0 * self.profile.at(c, t).input * uk[c][t] * inv;
             }
         }
-        // Per sample: n dynamics rows (= 0), then p output rows (= ε_k[t]).
-        let ek = &ek;
-        let mut b: Vec<f64> = (0..samples)
-            .flat_map(|t| std::iter::repeat_n(0.0, n).chain((0..p).map(move |c| ek[c][t] * inv)))
-            .collect();
-        b.reserve(self.rows.len());
-        let shrink = 1.0 - MARGIN;
+        // Per sample: n dynamics rows (= 0), then p output rows (= ε_k[t]); then the limits.
+        let mut b = Vec::with_capacity(self.a.m);
+        for t in 0..samples {
+            b.extend(std::iter::repeat_n(0.0, n));
+            b.extend(ek.iter().map(|c| c[t] * inv));
+        }
+        let amax = limits.max_abs.unwrap_or(0.0) * inv * (1.0 - MARGIN);
+        let dmax = limits.max_step.unwrap_or(0.0) * inv * (1.0 - MARGIN);
         for &(c, t, kind) in &self.rows {
             let here = uk[c][t] * inv;
             let before = if t > 0 { uk[c][t - 1] * inv } else { 0.0 };
-            let amax = limits.max_abs.unwrap_or(0.0) * inv * shrink;
-            let dmax = limits.max_step.unwrap_or(0.0) * inv * shrink;
             b.push(match kind {
                 Row::AbsUpper => amax - here,
                 Row::AbsLower => amax + here,
@@ -482,19 +478,11 @@ impl Program {
         // The margin keeps the solution inside; a violation here means the solver's answer is
         // not the optimum it claims, and sending it would break the promise of the law.
         for &c in &self.channels {
-            let mut prev = 0.0;
-            for (t, &v) in out[c].iter().enumerate() {
-                let abs = limits.max_abs.filter(|&l| v.abs() > l).map(|l| ("max_abs", v, l));
-                let step = limits
-                    .max_step
-                    .filter(|&l| (v - prev).abs() > l)
-                    .map(|l| ("max_step", v - prev, l));
-                if let Some((key, got, l)) = abs.or(step) {
-                    return Err(LearnError::Failed(format!(
-                        "constrained norm-optimal: the QP solution leaves limits.{key} = {l} at channel {c}, sample {t} ({got}); solver accuracy too low for these data"
-                    )));
-                }
-                prev = v;
+            if let Some(v) = limits.first_violation(&out[c]) {
+                return Err(LearnError::Failed(format!(
+                    "constrained norm-optimal: the QP solution leaves limits.{} = {} at channel {c}, sample {} ({}); solver accuracy too low for these data",
+                    v.limit_name, v.limit, v.sample, v.value
+                )));
             }
         }
         Ok(sol.iterations)

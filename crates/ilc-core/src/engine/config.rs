@@ -43,6 +43,56 @@ pub struct InputLimits {
     pub action: LimitAction,
 }
 
+/// The first sample of a signal outside [`InputLimits`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LimitViolation {
+    /// Sample index.
+    pub sample: usize,
+    /// `"max_abs"` or `"max_step"`.
+    pub limit_name: &'static str,
+    /// `u[t]` for `max_abs`, `u[t] − u[t−1]` for `max_step` (units of `u`).
+    pub value: f64,
+    /// The limit it exceeds.
+    pub limit: f64,
+}
+
+impl InputLimits {
+    /// The first limit that is set but not finite and > 0, as `(key, value)`.
+    pub fn invalid(&self) -> Option<(&'static str, f64)> {
+        [("max_abs", self.max_abs), ("max_step", self.max_step)]
+            .into_iter()
+            .find_map(|(key, v)| v.filter(|x| !(x.is_finite() && *x > 0.0)).map(|x| (key, x)))
+    }
+
+    /// Whether any limit is set.
+    pub fn any(&self) -> bool {
+        self.max_abs.is_some() || self.max_step.is_some()
+    }
+
+    /// The first sample of `values` outside the limits (amplitude checked before rate, with
+    /// `u[−1] = 0`), or `None`.
+    pub fn first_violation(&self, values: &[f64]) -> Option<LimitViolation> {
+        let mut prev = 0.0;
+        for (sample, &v) in values.iter().enumerate() {
+            let abs = self.max_abs.filter(|&l| v.abs() > l).map(|l| ("max_abs", v, l));
+            let step = self
+                .max_step
+                .filter(|&l| (v - prev).abs() > l)
+                .map(|l| ("max_step", v - prev, l));
+            if let Some((limit_name, value, limit)) = abs.or(step) {
+                return Some(LimitViolation {
+                    sample,
+                    limit_name,
+                    value,
+                    limit,
+                });
+            }
+            prev = v;
+        }
+        None
+    }
+}
+
 /// What the engine does when `u_{k+1}` violates [`InputLimits`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

@@ -9,7 +9,7 @@ mod record;
 mod run;
 
 pub use checkpoint::{CHECKPOINT_FORMAT, Checkpoint, fnv1a};
-pub use config::{EngineConfig, InputLimits, LimitAction};
+pub use config::{EngineConfig, InputLimits, LimitAction, LimitViolation};
 pub use error::EngineError;
 pub use observer::{IterationView, Observer, ObserverError, RunStart};
 pub use problem::Problem;

@@ -426,30 +426,28 @@ fn measure(
 
 /// Applies amplitude then rate limits in place; returns how many samples changed.
 fn apply_limits(u: &mut Signals, limits: &InputLimits, k: usize) -> Result<usize, EngineError> {
-    if limits.max_abs.is_none() && limits.max_step.is_none() {
+    if !limits.any() {
         return Ok(0);
     }
     let names: Vec<String> = u.names().map(str::to_owned).collect();
+    if limits.action == LimitAction::Refuse {
+        for (ci, name) in names.iter().enumerate() {
+            if let Some(v) = limits.first_violation(&u.channels()[ci].values) {
+                return Err(refusal(k, name, v.sample, v.value, v.limit_name, v.limit));
+            }
+        }
+        return Ok(0);
+    }
     let mut changed = 0;
-    for (ci, name) in names.iter().enumerate() {
+    for ci in 0..names.len() {
         let values = u.values_mut(ci);
         let mut prev = 0.0;
-        for (i, v) in values.iter_mut().enumerate() {
+        for v in values.iter_mut() {
             let mut w = *v;
-            if let Some(m) = limits.max_abs
-                && w.abs() > m
-            {
-                if limits.action == LimitAction::Refuse {
-                    return Err(refusal(k, name, i, w, "max_abs", m));
-                }
+            if let Some(m) = limits.max_abs {
                 w = w.clamp(-m, m);
             }
-            if let Some(d) = limits.max_step
-                && (w - prev).abs() > d
-            {
-                if limits.action == LimitAction::Refuse {
-                    return Err(refusal(k, name, i, w - prev, "max_step", d));
-                }
+            if let Some(d) = limits.max_step {
                 w = w.clamp(prev - d, prev + d);
             }
             if w != *v {
