@@ -32,6 +32,7 @@ pub(crate) fn dispatch(registry: &Registry, command: Command) -> Result<ExitCode
             let options = RunOptions {
                 resume,
                 allow_failing_design,
+                ..RunOptions::default()
             };
             run(registry, &experiment, out, seed, options, replace, mode)
         }
@@ -120,11 +121,33 @@ fn run(
     file: &Path,
     out: Option<PathBuf>,
     seed: Option<u64>,
-    options: RunOptions,
+    mut options: RunOptions,
     replace: bool,
     mode: progress::Mode,
 ) -> Result<ExitCode, Failure> {
     let loaded = load_with_seed(registry, file, seed)?;
+    let out = out.unwrap_or(loaded.output.clone());
+    // The page shows how to start this run afresh: the same whether it was resumed or not.
+    options.command = Some(format!(
+        "ilc run {} --out {}{}{}",
+        file.display(),
+        out.display(),
+        seed.map_or(String::new(), |s| format!(" --seed {s}")),
+        if options.allow_failing_design {
+            " --allow-failing-design"
+        } else {
+            ""
+        }
+    ));
+    let text = std::fs::read_to_string(file).map_err(|e| format!("{}: {e}", file.display()))?;
+    let parameters = loaded.robot.parameters();
+    let parameters = serde_json::from_str::<serde_json::Value>(&parameters)
+        .and_then(|v| serde_json::to_string_pretty(&v))
+        .unwrap_or(parameters);
+    options.files = vec![
+        (file.display().to_string(), text),
+        (format!("{} parameters (as loaded)", loaded.robot.name()), parameters),
+    ];
     if loaded.spec.model.is_some() {
         return Err(format!(
             "{}: law.model: used by `ilc step` only (`ilc run` identifies its own model)",
@@ -132,7 +155,6 @@ fn run(
         )
         .into());
     }
-    let out = out.unwrap_or(loaded.output.clone());
     // One writer per folder, for the whole command.
     let mut folder = RunFolder::open(&out, &format!("ilc run {}", file.display()))?;
     let has_run = ["checkpoint.json", "report.json"].iter().any(|f| out.join(f).exists());
@@ -359,13 +381,45 @@ fn verify(dir: &Path, report: &Report) -> Result<(), Failure> {
 }
 
 fn report(dir: &Path) -> Result<ExitCode, Failure> {
-    if !dir.join("report.json").exists() {
-        return Err(format!("{}: no report.json: not a finished run's folder", dir.display()).into());
+    let runs = ilc_experiment::page::find_runs(dir).map_err(|e| e.to_string())?;
+    let is_run = dir.join("report.json").exists();
+    if !is_run && runs.is_empty() {
+        return Err(format!(
+            "{}: no report.json, and no run in the folders below: not a finished run's folder",
+            dir.display()
+        )
+        .into());
     }
+    if is_run {
+        report_run(dir)?;
+    }
+    if !runs.is_empty() {
+        let mut folder = RunFolder::open(dir, &format!("ilc report {}", dir.display()))?;
+        let mut entries = runs;
+        if is_run {
+            let report = Report::load(&dir.join("report.json"))?;
+            entries.insert(
+                0,
+                ilc_experiment::page::IndexEntry {
+                    rel: ".".into(),
+                    report,
+                },
+            );
+        }
+        let title = format!("runs under {}", dir.display());
+        let html = ilc_experiment::page::render_index(&title, &entries);
+        let path = folder.write(ilc_experiment::page::INDEX_FILE, html.as_bytes())?;
+        say!("index of {} runs: {}", entries.len(), path.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn report_run(dir: &Path) -> Result<(), Failure> {
     let mut folder = RunFolder::open(dir, &format!("ilc report {}", dir.display()))?;
     let figures = plots::PLOT_FILES
         .iter()
-        .flat_map(|f| [f.to_string(), f.replace(".svg", ".png")]);
+        .flat_map(|f| [f.to_string(), f.replace(".svg", ".png")])
+        .chain([ilc_experiment::page::PAGE_FILE.to_string()]);
     folder.claim(figures)?;
     let read = |name: &str| -> Result<String, Failure> {
         let p = dir.join(name);
@@ -376,10 +430,11 @@ fn report(dir: &Path) -> Result<ExitCode, Failure> {
     let design: Design = serde_json::from_str(&read("design.json")?)
         .map_err(|e| format!("{}: {e}", dir.join("design.json").display()))?;
     verify(dir, &report)?;
-    let files = plots::plots_from(&report.case, &report.iterations, &design, dir)?;
+    let files = plots::plots_from(&report, &design, dir)?;
     for p in &files {
         png::render(p)?;
     }
+    let page = ilc_experiment::page::write(&report, &design, dir, None)?;
     say!(
         "{} ({}): {} iterations, stop {}, best k = {}",
         report.case,
@@ -395,6 +450,7 @@ fn report(dir: &Path) -> Result<ExitCode, Failure> {
         .map(|(a, v)| format!("{} {v:.2} %", a.to_uppercase()))
         .collect();
     say!("Table 3 (mean of eq. 18 over iterations 5-10): {}", t3.join(", "));
-    say!("plots: {} SVG + PNG in {}", files.len(), dir.display());
-    Ok(ExitCode::SUCCESS)
+    say!("figures: {} SVG + PNG in {}", files.len(), dir.display());
+    say!("page: {}", page.display());
+    Ok(())
 }

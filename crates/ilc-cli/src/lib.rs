@@ -146,8 +146,11 @@ pub enum Command {
         #[arg(long)]
         allow_failing_design: bool,
     },
-    /// Re-render the plots (SVG, PNG) and the summary of a finished run.
-    #[command(after_help = "Example:\n  ilc report /tmp/case2")]
+    /// Re-render the figures (SVG, PNG), the page `report.html` and the summary of a finished
+    /// run; over a folder of runs, write `index.html` linking each.
+    #[command(
+        after_help = "Examples:\n  ilc report /tmp/case2\n  ilc report out        # index.html over out/case1, out/case2, ..."
+    )]
     Report {
         /// The run's output folder.
         dir: PathBuf,

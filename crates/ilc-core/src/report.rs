@@ -241,31 +241,86 @@ pub fn write_signals_csv(path: &Path, groups: &[(&str, &Signals)]) -> Result<(),
 /// Reads the named columns (full header text, e.g. `truth.x [m]`) of a CSV written by
 /// [`write_signals_csv`]; errors name the file, the missing column or the bad line.
 pub fn read_csv_columns(path: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>, ReportError> {
-    let mut r = csv::Reader::from_path(path).map_err(|e| ReportError::at(path, e))?;
-    let header = r.headers().map_err(|e| ReportError::at(path, e))?.clone();
-    let idx: Vec<usize> = names
+    let mut table = SignalTable::read(path)?;
+    names
         .iter()
         .map(|n| {
-            header
+            let i = table
+                .header
                 .iter()
                 .position(|h| h == *n)
-                .ok_or_else(|| ReportError::at(path, format!("no column `{n}`")))
+                .ok_or_else(|| ReportError::at(path, format!("no column `{n}`")))?;
+            Ok(std::mem::take(&mut table.columns[i]))
         })
-        .collect::<Result<_, _>>()?;
-    let mut cols = vec![Vec::new(); names.len()];
-    for (line, rec) in r.records().enumerate() {
-        let rec = rec.map_err(|e| ReportError::at(path, e))?;
-        for (c, &i) in idx.iter().enumerate() {
-            let v: f64 = rec
-                .get(i)
-                .unwrap_or("")
-                .trim()
-                .parse()
-                .map_err(|e| ReportError::at(path, format!("line {}: column `{}`: {e}", line + 2, names[c])))?;
-            cols[c].push(v);
+        .collect()
+}
+
+/// Every column of a CSV written by [`write_signals_csv`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct SignalTable {
+    /// Column headers (`t_s`, then `PREFIX.NAME [UNIT]`).
+    pub header: Vec<String>,
+    /// One vector per header entry.
+    pub columns: Vec<Vec<f64>>,
+}
+
+/// One channel of a [`SignalTable`] group.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TableChannel<'a> {
+    /// Channel name (`x`, `theta_m1`).
+    pub name: &'a str,
+    /// Unit (`m`, `rad`).
+    pub unit: &'a str,
+    /// Samples.
+    pub values: &'a [f64],
+}
+
+impl SignalTable {
+    /// Reads `path`; errors name the file and the bad line and column.
+    pub fn read(path: &Path) -> Result<Self, ReportError> {
+        let mut r = csv::Reader::from_path(path).map_err(|e| ReportError::at(path, e))?;
+        let header: Vec<String> = r
+            .headers()
+            .map_err(|e| ReportError::at(path, e))?
+            .iter()
+            .map(str::to_owned)
+            .collect();
+        let mut columns = vec![Vec::new(); header.len()];
+        for (line, rec) in r.records().enumerate() {
+            let rec = rec.map_err(|e| ReportError::at(path, e))?;
+            for (c, col) in columns.iter_mut().enumerate() {
+                let v: f64 =
+                    rec.get(c).unwrap_or("").trim().parse().map_err(|e| {
+                        ReportError::at(path, format!("line {}: column `{}`: {e}", line + 2, header[c]))
+                    })?;
+                col.push(v);
+            }
         }
+        Ok(Self { header, columns })
     }
-    Ok(cols)
+
+    /// The column headed `name`.
+    pub fn column(&self, name: &str) -> Option<&[f64]> {
+        let i = self.header.iter().position(|h| h == name)?;
+        Some(&self.columns[i])
+    }
+
+    /// The channels written under `prefix` (`eps`, `u`, `truth`), in file order.
+    pub fn group(&self, prefix: &str) -> Vec<TableChannel<'_>> {
+        self.header
+            .iter()
+            .zip(&self.columns)
+            .filter_map(|(h, values)| {
+                let rest = h.strip_prefix(prefix)?.strip_prefix('.')?;
+                let (name, unit) = rest.split_once(" [")?;
+                Some(TableChannel {
+                    name,
+                    unit: unit.strip_suffix(']')?,
+                    values,
+                })
+            })
+            .collect()
+    }
 }
 
 /// Observer writing `DIR/signals/iter_K.csv` after each iteration: `r`, `u`, `zhat`, `eps`,

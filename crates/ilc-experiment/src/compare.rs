@@ -157,7 +157,7 @@ pub fn compare_estimators(
                 )
             })
             .collect();
-        let series: Vec<svg::Series> = um.iter().map(|(n, v)| svg::Series { label: n, x: &t, y: v }).collect();
+        let lines: Vec<svg::Line> = um.into_iter().map(|(n, v)| svg::Line::new(n, t.clone(), v)).collect();
         let title = format!(
             "Tool position estimation error, {} (seed {first_seed})",
             axis.to_uppercase()
@@ -166,7 +166,7 @@ pub fn compare_estimators(
             &title,
             "time (s)",
             &format!("estimate − truth, {} (µm)", axis.to_uppercase()),
-            &series,
+            lines,
         );
         let file = out.join(format!("estimation_error_{axis}.svg"));
         ilc_core::folder::write_atomic(&file, doc.as_bytes()).map_err(ReportError::from)?;

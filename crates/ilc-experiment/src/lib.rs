@@ -11,13 +11,15 @@
 //! 4. the design of L and Q, with eq. 8 checked on the independent data (measured response
 //!    where coherent) and the lifted `‖Q(I − L T)‖₂`;
 //! 5. the engine's iterations with a checkpoint after each, keyed by the run's identity;
-//! 6. `report.json`, `design.json`, CSV, and the figures ([`plots`]).
+//! 6. `report.json`, `design.json`, CSV, the figures ([`plots`]) and one self-contained page,
+//!    `report.html`, rewritten after every iteration ([`page`]).
 //!
 //! Nothing here assumes a sample rate, a channel name or an axis: all come from the robot.
 
 mod compare;
 mod error;
 mod file;
+pub mod page;
 mod pipeline;
 pub mod plots;
 mod registry;

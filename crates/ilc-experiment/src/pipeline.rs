@@ -48,6 +48,9 @@ pub struct Design {
     pub q_cutoff_hz: Option<f64>,
     /// The identification behind the design.
     pub identified: Identified,
+    /// Where the run came from, for its page (empty in a `design.json` of an older run).
+    #[serde(default)]
+    pub provenance: crate::page::Provenance,
 }
 
 /// A law designed on identified models.
@@ -578,6 +581,7 @@ fn design(
             stability,
             q_cutoff_hz: designed.q_cutoff_hz,
             identified,
+            provenance: Default::default(),
         },
         designed.law,
     ))
@@ -647,11 +651,17 @@ pub struct Plants<'a> {
 /// Every file [`run_on`] and [`crate::plots::write_plots`] write into a run folder of a run of
 /// at most `iterations` iterations (paths relative to the folder): what the run owns.
 pub fn run_files(iterations: usize) -> Vec<String> {
-    let mut files: Vec<String> = ["checkpoint.json", "report.json", "design.json", "iterations.csv"]
-        .iter()
-        .chain(&crate::plots::PLOT_FILES)
-        .map(|f| f.to_string())
-        .collect();
+    let mut files: Vec<String> = [
+        "checkpoint.json",
+        "report.json",
+        "design.json",
+        "iterations.csv",
+        crate::page::PAGE_FILE,
+    ]
+    .iter()
+    .chain(&crate::plots::PLOT_FILES)
+    .map(|f| f.to_string())
+    .collect();
     files.extend((0..=iterations).map(|k| format!("signals/{}", ilc_core::report::signal_file(k))));
     files
 }
@@ -672,9 +682,16 @@ pub fn run_on(
     robot.check_path(path, spec.controlled == Controlled::ToolMeasurement)?;
     let problem = problem(robot, spec.controlled, path)?;
     let mut estimator = build_estimator(robot, spec.controlled, spec.seed, path)?;
-    let (design, mut law) = match plants.identification {
+    let (mut design, mut law) = match plants.identification {
         Some(p) => design(spec, robot, p, estimator.as_mut(), path.len())?,
         None => design(spec, robot, plant, estimator.as_mut(), path.len())?,
+    };
+    let identity = identity(spec, robot, &design);
+    design.provenance = crate::page::Provenance {
+        command: options.command.clone(),
+        files: options.files.clone(),
+        identity: identity.clone(),
+        published_table3: robot.published_table3(spec.controlled),
     };
     let config = EngineConfig {
         iterations: spec.engine.iterations,
@@ -686,16 +703,10 @@ pub fn run_on(
     // Refuse before anything is written.
     let engine = Engine::new(problem.clone(), config)?
         .with_design_check(design.stability, options.allow_failing_design)?
-        .with_identity(identity(spec, robot, &design))
+        .with_identity(identity)
         .with_checkpoint(out.join("checkpoint.json"))
         .resuming(options.resume);
     std::fs::create_dir_all(out).map_err(|e| ReportError::at(out, e))?;
-    let result = engine.run(
-        plant,
-        estimator.as_mut(),
-        law.as_mut(),
-        &mut (SignalCsvWriter::new(out), observer),
-    )?;
     let labels = RunLabels {
         robot: robot.name().into(),
         case: spec.label.clone(),
@@ -703,10 +714,19 @@ pub fn run_on(
         learning: design.learning.clone(),
         seed: spec.seed,
     };
+    // The signals of an iteration are on disk before its page is drawn from them.
+    let page = crate::page::PageWriter::new(out, &design, labels.clone(), &problem);
+    let result = engine.run(
+        plant,
+        estimator.as_mut(),
+        law.as_mut(),
+        &mut (SignalCsvWriter::new(out), (page, observer)),
+    )?;
     let report = Report::new(labels, &problem, &result, Some(design.stability));
     report.write(out)?;
     write_iterations_csv(out, &result.records)?;
     write_json(&out.join("design.json"), &design)?;
+    crate::page::write(&report, &design, out, None)?;
     Ok(RunOutcome {
         spec: spec.clone(),
         design,

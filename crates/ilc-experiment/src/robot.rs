@@ -106,6 +106,13 @@ pub trait Robot {
     fn command_check(&self) -> CommandCheck;
     /// The identification defaults at `injection` (amplitude, PRBS, orders, delays).
     fn identification(&self, injection: InjectionPoint) -> IdentPlan;
+    /// The result a publication reports for this robot in case `controlled`, per tool axis, %
+    /// of iteration 0 (the mean of eq. 18 over iterations 5–10, like the paper's Table 3), with
+    /// where it is from: shown beside a run's own on its page. Default: none.
+    fn published_table3(&self, controlled: crate::Controlled) -> Option<(String, ilc_core::PerChannel)> {
+        let _ = controlled;
+        None
+    }
     /// The simulated robot (noise `seed`) inside the EGM position loop `law`, played at
     /// `injection`, for `ilc serve` (default: refused, naming the robot: a robot offers it once
     /// its simulation can be played one sample at a time, [`StreamingPlant`]).

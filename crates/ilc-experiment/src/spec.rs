@@ -267,11 +267,17 @@ impl ExperimentSpec {
     }
 }
 
-/// How a run treats its folder and its design check: the two meanings `--force` once had.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+/// How a run treats its folder and its design check (the two meanings `--force` once had),
+/// and where it came from (shown on its page).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct RunOptions {
     /// Continue from the checkpoint in the folder (it must be the same run).
     pub resume: bool,
     /// Run a design that fails eq. 8 (a deliberate experiment with an unstable law).
     pub allow_failing_design: bool,
+    /// The command that starts this run afresh, for its page (None: a program's own call).
+    pub command: Option<String>,
+    /// The files the run read, as (path, text), for its page: the experiment file, a robot
+    /// configuration.
+    pub files: Vec<(String, String)>,
 }

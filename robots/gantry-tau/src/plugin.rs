@@ -6,10 +6,12 @@ use crate::egm;
 use crate::{GantryTauConfig, GantryTauSim, MOTOR_CHANNELS, path};
 use ilc_core::config::ConfigError;
 use ilc_core::file_plant::CommandCheck;
-use ilc_core::{Channel, InjectionPoint, Kinematics, Plant, PlantError, SignalError, Signals, StreamingPlant};
+use ilc_core::{
+    Channel, InjectionPoint, Kinematics, PerChannel, Plant, PlantError, SignalError, Signals, StreamingPlant,
+};
 use ilc_egm::{ControllerModel, LoopLaw};
 use ilc_estimate::{AxisMode, EkfParams};
-use ilc_experiment::{AxisSensors, EgmSimulation, IdentPlan, MotorChannel, Robot, RobotPlugin, Sensors};
+use ilc_experiment::{AxisSensors, Controlled, EgmSimulation, IdentPlan, MotorChannel, Robot, RobotPlugin, Sensors};
 use std::path::Path;
 
 /// The registry entry: `robot = "gantry-tau"`, parameters from `gantry_tau.toml`.
@@ -169,6 +171,17 @@ impl Robot for GantryTau {
     fn command_check(&self) -> CommandCheck {
         let model = self.model.clone();
         Box::new(move |cmd| model.check_command(cmd).map(|_| ()))
+    }
+
+    fn published_table3(&self, controlled: Controlled) -> Option<(String, PerChannel)> {
+        // Wallén Axehill et al. 2014, Table 3: the mean of eq. 18 over iterations 5-10.
+        let (x, y) = match controlled {
+            Controlled::MotorAngles => (13.3, 36.1),
+            Controlled::Estimate { .. } => (12.6, 23.9),
+            Controlled::ToolMeasurement => (10.3, 24.9),
+        };
+        let row = [("x".to_owned(), x), ("y".to_owned(), y)].into_iter().collect();
+        Some((format!("the paper, {} (Table 3)", controlled.case()), row))
     }
 
     fn identification(&self, injection: InjectionPoint) -> IdentPlan {

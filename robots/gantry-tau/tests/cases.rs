@@ -14,7 +14,7 @@ fn run(spec: &ExperimentSpec) -> CaseRun {
     let dir = tempfile::tempdir().unwrap();
     let r = run_case(spec, dir.path(), RunOptions::default()).unwrap();
     assert!(dir.path().join("report.json").exists() && dir.path().join("design.json").exists());
-    assert_eq!(write_plots(&r, dir.path()).unwrap().len(), 3);
+    assert_eq!(write_plots(&r, dir.path()).unwrap().len(), 7);
     r
 }
 

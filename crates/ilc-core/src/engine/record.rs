@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 pub type PerChannel = BTreeMap<String, f64>;
 
 /// Summary of iteration k. Percentages are relative to iteration 0 of the same run.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct IterationRecord {
     /// Iteration index (0 = first trial, `u_0`).
     pub k: usize,

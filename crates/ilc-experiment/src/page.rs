@@ -1,0 +1,506 @@
+//! `report.html`: one self-contained page per run (inline SVG figures, inline CSS, no script,
+//! no network), so it opens from a USB stick; and `index.html` over a folder of runs.
+//!
+//! The page is a function of the folder's state only (the records, the design, the signals,
+//! the provenance): no clock, no host name. A run interrupted and resumed therefore ends with
+//! the same page as an uninterrupted one.
+
+use crate::plots::figures;
+use crate::{Design, ExperimentError};
+use ilc_core::report::{Report, ReportError, RunLabels, Stability, table3};
+use ilc_core::{
+    Checkpoint, IterationRecord, IterationView, Observer, ObserverError, PerChannel, Problem, RunStart, StopReason,
+};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::fmt::Write;
+use std::path::{Path, PathBuf};
+
+/// The page of a run, in its folder.
+pub const PAGE_FILE: &str = "report.html";
+/// The page over a folder of runs.
+pub const INDEX_FILE: &str = "index.html";
+
+/// Where a run came from: what its page shows so that it can be run again.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Provenance {
+    /// The command that started it (as it would start it afresh: without `--resume`).
+    pub command: Option<String>,
+    /// The files it read, as (path, text): the experiment file, a robot configuration.
+    pub files: Vec<(String, String)>,
+    /// What defines the run, key by key (the checkpoint's identity: seed, robot digest, law…).
+    pub identity: BTreeMap<String, String>,
+    /// The robot's published result for this case, per tool axis, % (the paper's Table 3 row
+    /// for the Gantry-Tau), with where it is from.
+    pub published_table3: Option<(String, PerChannel)>,
+}
+
+/// A run still under way: the last iteration finished and the last planned.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct InProgress {
+    /// Iterations finished (the last finished k + 1).
+    pub done: usize,
+    /// The last iteration planned.
+    pub last_k: usize,
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+const STYLE: &str = "body{font-family:system-ui,'DejaVu Sans',sans-serif;margin:0 auto;max-width:1240px;padding:0 16px 40px;color:#222}\
+h1{font-size:24px;margin:18px 0 4px}h2{font-size:19px;margin:28px 0 8px;border-bottom:1px solid #ccc}\
+.status{font-size:15px;margin:0 0 10px}.ok{color:#17692c}.bad{color:#a31515}.run{color:#8a5a00}\
+nav a{margin-right:14px}table{border-collapse:collapse;margin:6px 0;font-size:13px}\
+td,th{border:1px solid #ccc;padding:3px 8px;text-align:right}th{background:#f3f3f3}td.l,th.l{text-align:left}\
+figure{margin:12px 0}figure svg{max-width:100%;height:auto;border:1px solid #eee}figcaption{font-size:13px;color:#555}\
+pre{background:#f6f6f6;padding:8px;overflow-x:auto;font-size:12px}";
+
+/// The HTML of the page of the run in `dir` (figures from [`figures`]).
+pub fn render(
+    report: &Report,
+    design: &Design,
+    dir: &Path,
+    progress: Option<InProgress>,
+) -> Result<String, ExperimentError> {
+    let figs = figures(report, design, dir)?;
+    let mut h = String::with_capacity(1 << 20);
+    let title = format!("{} on {}", report.case, report.robot);
+    let _ = write!(
+        h,
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
+    );
+    if progress.is_some() {
+        // Reloads itself while the run goes on; a finished page does not.
+        h.push_str("<meta http-equiv=\"refresh\" content=\"10\">\n");
+    }
+    let _ = writeln!(h, "<title>{}</title><style>{STYLE}</style></head><body>", esc(&title));
+    let _ = writeln!(h, "<h1>{}</h1>", esc(&title));
+    let n = report.iterations.len();
+    let (class, status) = match progress {
+        Some(p) => (
+            "run",
+            format!(
+                "running: {} of {} iterations done (this page reloads every 10 s)",
+                p.done,
+                p.last_k + 1
+            ),
+        ),
+        None => match report.stop {
+            StopReason::Diverged => (
+                "bad",
+                format!("diverged after {n} iterations; best k = {}", report.best_k),
+            ),
+            StopReason::AwaitingTrial => ("run", format!("{n} iterations; waiting for the next trial")),
+            s => ("ok", format!("{s} after {n} iterations; best k = {}", report.best_k)),
+        },
+    };
+    let _ = writeln!(h, "<p class=\"status {class}\">{}</p>", esc(&status));
+    h.push_str("<nav><a href=\"#summary\">summary</a><a href=\"#design\">identification and design</a><a href=\"#learning\">learning</a><a href=\"#estimation\">estimation</a><a href=\"#iterations\">iterations</a><a href=\"#source\">source</a></nav>\n");
+
+    summary(&mut h, report, design);
+    let fig = |h: &mut String, name: &str, caption: &str| {
+        if let Some((_, svg)) = figs.iter().find(|(n, _)| *n == name) {
+            let png = name.replace(".svg", ".png");
+            let _ = writeln!(
+                h,
+                "<figure id=\"{}\">{svg}<figcaption>{} (<a href=\"{name}\">{name}</a>, <a href=\"{png}\">{png}</a>)</figcaption></figure>",
+                name.trim_end_matches(".svg"),
+                esc(caption)
+            );
+        }
+    };
+    h.push_str("<h2 id=\"design\">Identification and design</h2>\n");
+    design_section(&mut h, design);
+    fig(
+        &mut h,
+        "bode.svg",
+        "The identified map T from the ILC input to the controlled variable (through the estimator): design model, independent validation model and the Welch estimate of the validation trials, with their coherence.",
+    );
+    fig(
+        &mut h,
+        "criterion.svg",
+        "The convergence criterion: |1 − L T| against |Q⁻¹| (the paper's Fig. 12) and |Q(1 − L T)| against the threshold (eq. 8), on the validation data.",
+    );
+    h.push_str("<h2 id=\"learning\">Learning</h2>\n");
+    fig(
+        &mut h,
+        "error_reduction.svg",
+        "The 2-norm of the error per iteration in % of iteration 0: tool (eq. 18, from the truth or the tool sensor) and motor (eq. 17).",
+    );
+    fig(
+        &mut h,
+        "error_time.svg",
+        "The error the law learns from, ε_k = r − ẑ_k, of chosen iterations over the trial (dark: early, light: late).",
+    );
+    fig(&mut h, "input.svg", "The learned input u_k of the same iterations.");
+    fig(
+        &mut h,
+        "xy_path.svg",
+        "The tool path of iterations 0 and last against the reference.",
+    );
+    h.push_str("<h2 id=\"estimation\">Estimation</h2>\n");
+    fig(
+        &mut h,
+        "estimation.svg",
+        "The estimate's error against the truth over the trial (the paper's Fig. 8), iterations 0 and last.",
+    );
+    if figs.iter().any(|(n, _)| *n == "link.svg") {
+        h.push_str("<h2 id=\"diagnostics\">Plant diagnostics</h2>\n");
+        fig(
+            &mut h,
+            "link.svg",
+            "What the plant reported per trial (an EGM link: messages lost and late, the period's and the reply's 99th percentiles).",
+        );
+    }
+    iterations_table(&mut h, &report.iterations);
+    source(&mut h, design, dir);
+    h.push_str("</body></html>\n");
+    Ok(h)
+}
+
+fn summary(h: &mut String, report: &Report, design: &Design) {
+    h.push_str("<h2 id=\"summary\">Summary</h2>\n<table>");
+    let rows = [
+        ("robot", report.robot.clone()),
+        ("case", report.case.clone()),
+        ("estimator", report.estimator.clone()),
+        ("learning law", report.learning.clone()),
+        ("seed", report.seed.to_string()),
+        (
+            "trial",
+            format!(
+                "{} samples × {} ms = {:.2} s",
+                report.samples,
+                report.sample_time * 1e3,
+                report.samples as f64 * report.sample_time
+            ),
+        ),
+        ("stop", report.stop.to_string()),
+        ("best iteration", report.best_k.to_string()),
+    ];
+    for (k, v) in rows {
+        let _ = write!(h, "<tr><th class=\"l\">{k}</th><td class=\"l\">{}</td></tr>", esc(&v));
+    }
+    h.push_str("</table>\n");
+    let t3 = &report.table3;
+    if !t3.is_empty() {
+        h.push_str("<p>Table 3: the mean of eq. 18 over iterations 5–10, % of iteration 0.</p><table><tr><th class=\"l\"></th>");
+        for a in t3.keys() {
+            let _ = write!(h, "<th>{}</th>", esc(&a.to_uppercase()));
+        }
+        h.push_str("</tr><tr><th class=\"l\">this run</th>");
+        for v in t3.values() {
+            let _ = write!(h, "<td>{}</td>", pct(*v));
+        }
+        h.push_str("</tr>");
+        if let Some((from, row)) = &design.provenance.published_table3 {
+            let _ = write!(h, "<tr><th class=\"l\">{}</th>", esc(from));
+            for a in t3.keys() {
+                let _ = write!(h, "<td>{}</td>", row.get(a).map_or("–".into(), |v| pct(*v)));
+            }
+            h.push_str("</tr>");
+        }
+        h.push_str("</table>\n");
+        if report.iterations.len() < 11 {
+            h.push_str("<p>Fewer than 11 iterations: the mean is over the iterations from 5 that ran.</p>\n");
+        }
+    }
+}
+
+fn pct(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:.1} %")
+    } else {
+        "–".into()
+    }
+}
+
+fn design_section(h: &mut String, design: &Design) {
+    let id = &design.identified;
+    h.push_str("<table><tr><th class=\"l\">channel</th><th>order</th><th>delay (samples)</th><th>cross-validated fit</th><th>max |Q(1 − L T)|</th></tr>");
+    for (i, ch) in id.channels.iter().enumerate() {
+        let m = &id.models[i];
+        let c = design.criteria.iter().find(|(n, _)| n == ch).map(|(_, c)| c);
+        let max = c.map_or(f64::NAN, |c| c.magnitude.iter().copied().fold(0.0, f64::max));
+        let _ = write!(
+            h,
+            "<tr><td class=\"l\">{}</td><td>{}</td><td>{}</td><td>{:.1} %</td><td>{max:.3}</td></tr>",
+            esc(ch),
+            m.a().len() - 1,
+            -m.shift(),
+            id.fit_percent.get(i).copied().unwrap_or(f64::NAN)
+        );
+    }
+    h.push_str("</table>\n");
+    let s: &Stability = &design.stability;
+    let _ = writeln!(
+        h,
+        "<p>eq. 8 on independent data: max |Q(1 − L T)| = {:.3} at {:.1} Hz, threshold {}: <b class=\"{}\">{}</b>. Q: {}.</p>",
+        s.max_magnitude,
+        s.argmax_hz,
+        s.threshold,
+        if s.satisfied { "ok" } else { "bad" },
+        if s.satisfied { "passes" } else { "fails" },
+        design
+            .q_cutoff_hz
+            .map_or("none".into(), |f| format!("zero-phase Butterworth, cutoff {f} Hz"))
+    );
+}
+
+fn iterations_table(h: &mut String, recs: &[IterationRecord]) {
+    h.push_str("<h2 id=\"iterations\">Iterations</h2>\n");
+    let Some(first) = recs.first() else {
+        h.push_str("<p>No iteration has finished yet.</p>\n");
+        return;
+    };
+    let axes: Vec<&String> = first.tool_error_percent.keys().collect();
+    let inputs: Vec<&String> = first.input_rms.keys().collect();
+    let plant: std::collections::BTreeSet<&String> = recs.iter().flat_map(|r| r.plant.keys()).collect();
+    h.push_str("<table><tr><th>k</th>");
+    for c in 0..first.motor_error_percent.len() {
+        let _ = write!(h, "<th>motor {} (%)</th>", c + 1);
+    }
+    for a in &axes {
+        let _ = write!(h, "<th>tool {} (%)</th>", esc(&a.to_uppercase()));
+    }
+    for a in &axes {
+        let _ = write!(h, "<th>est. error {} (µm rms)</th>", esc(&a.to_uppercase()));
+    }
+    for c in &inputs {
+        let _ = write!(h, "<th>u {} (rms)</th>", esc(c));
+    }
+    h.push_str("<th>limited samples</th>");
+    for k in &plant {
+        let _ = write!(h, "<th>{}</th>", esc(k));
+    }
+    h.push_str("</tr>\n");
+    let num = |v: Option<&f64>, scale: f64, digits: usize| match v {
+        Some(v) if v.is_finite() => format!("{:.*}", digits, v * scale),
+        _ => "–".into(),
+    };
+    for r in recs {
+        let _ = write!(h, "<tr><td>{}</td>", r.k);
+        for m in &r.motor_error_percent {
+            let _ = write!(h, "<td>{}</td>", num(Some(m), 1.0, 2));
+        }
+        for a in &axes {
+            let _ = write!(h, "<td>{}</td>", num(r.tool_error_percent.get(*a), 1.0, 2));
+        }
+        for a in &axes {
+            let _ = write!(h, "<td>{}</td>", num(r.estimate_error_rms.get(*a), 1e6, 1));
+        }
+        for c in &inputs {
+            let _ = write!(
+                h,
+                "<td>{}</td>",
+                esc(&format!("{:.4e}", r.input_rms.get(*c).copied().unwrap_or(f64::NAN)))
+            );
+        }
+        let _ = write!(h, "<td>{}</td>", r.limited_samples);
+        for k in &plant {
+            let _ = write!(h, "<td>{}</td>", num(r.plant.get(*k), 1.0, 3));
+        }
+        h.push_str("</tr>\n");
+    }
+    h.push_str("</table>\n");
+}
+
+fn source(h: &mut String, design: &Design, dir: &Path) {
+    let p = &design.provenance;
+    h.push_str("<h2 id=\"source\">Source</h2>\n");
+    if let Some(c) = &p.command {
+        let _ = writeln!(h, "<p>Command:</p><pre>{}</pre>", esc(c));
+    }
+    for (path, text) in &p.files {
+        let _ = writeln!(h, "<p>{}:</p><pre>{}</pre>", esc(path), esc(text));
+    }
+    if !p.identity.is_empty() {
+        h.push_str("<p>What defines the run (a resume that differs in any of it is refused):</p><table>");
+        for (k, v) in &p.identity {
+            let _ = write!(
+                h,
+                "<tr><th class=\"l\">{}</th><td class=\"l\">{}</td></tr>",
+                esc(k),
+                esc(v)
+            );
+        }
+        h.push_str("</table>\n");
+    }
+    h.push_str("<p>Files of the run: ");
+    let files = ["report.json", "design.json", "iterations.csv", "checkpoint.json"];
+    let links: Vec<String> = files
+        .iter()
+        .filter(|f| dir.join(f).exists())
+        .map(|f| format!("<a href=\"{f}\">{f}</a>"))
+        .chain(std::iter::once(
+            "<a href=\"signals/\">signals/</a> (one CSV per iteration)".into(),
+        ))
+        .collect();
+    let _ = writeln!(h, "{}.</p>", links.join(", "));
+}
+
+/// Writes the page of the run in `dir` atomically.
+pub fn write(
+    report: &Report,
+    design: &Design,
+    dir: &Path,
+    progress: Option<InProgress>,
+) -> Result<PathBuf, ExperimentError> {
+    let html = render(report, design, dir, progress)?;
+    let path = dir.join(PAGE_FILE);
+    ilc_core::folder::write_atomic(&path, html.as_bytes()).map_err(ReportError::from)?;
+    Ok(path)
+}
+
+/// The report of a run so far (`stop` is not yet known: [`StopReason::AwaitingTrial`]).
+fn report_so_far(labels: &RunLabels, problem: &Problem, records: &[IterationRecord], stability: Stability) -> Report {
+    let best_k = records
+        .iter()
+        .filter(|r| r.total_control_error().is_finite())
+        .min_by(|a, b| a.total_control_error().total_cmp(&b.total_control_error()))
+        .map_or(0, |r| r.k);
+    Report {
+        robot: labels.robot.clone(),
+        case: labels.case.clone(),
+        estimator: labels.estimator.clone(),
+        learning: labels.learning.clone(),
+        sample_time: problem.reference.sample_time_s(),
+        samples: problem.reference.len(),
+        seed: labels.seed,
+        iterations: records.to_vec(),
+        table3: table3(records),
+        stability: Some(stability),
+        stop: StopReason::AwaitingTrial,
+        best_k,
+    }
+}
+
+/// The observer that rewrites the page after every iteration of a run (after the signals of
+/// the iteration are written: put it after a [`ilc_core::report::SignalCsvWriter`]).
+pub struct PageWriter<'a> {
+    dir: PathBuf,
+    design: &'a Design,
+    labels: RunLabels,
+    problem: &'a Problem,
+    records: Vec<IterationRecord>,
+    last_k: usize,
+}
+
+impl<'a> PageWriter<'a> {
+    /// A writer for the run in `dir`.
+    pub fn new(dir: &Path, design: &'a Design, labels: RunLabels, problem: &'a Problem) -> Self {
+        Self {
+            dir: dir.to_owned(),
+            design,
+            labels,
+            problem,
+            records: Vec::new(),
+            last_k: 0,
+        }
+    }
+}
+
+impl Observer for PageWriter<'_> {
+    fn on_start(&mut self, s: &RunStart<'_>) -> Result<(), ObserverError> {
+        self.last_k = s.last_k;
+        if s.first_k > 0 {
+            // Resumed: the iterations before come from the checkpoint the engine resumed.
+            let c = Checkpoint::load(&self.dir.join("checkpoint.json")).map_err(|e| e.to_string())?;
+            self.records = c.records.into_iter().take(s.first_k).collect();
+        }
+        Ok(())
+    }
+
+    fn on_iteration(&mut self, v: &IterationView<'_>) -> Result<(), ObserverError> {
+        // An iteration repeated after a crash replaces its first record.
+        self.records.retain(|r| r.k < v.record.k);
+        self.records.push(v.record.clone());
+        let report = report_so_far(&self.labels, self.problem, &self.records, self.design.stability);
+        let progress = InProgress {
+            done: v.record.k + 1,
+            last_k: v.last_k,
+        };
+        write(&report, self.design, &self.dir, Some(progress)).map_err(|e| e.to_string())?;
+        Ok(())
+    }
+}
+
+/// One run found under a folder of runs, for [`write_index`].
+#[derive(Debug, Clone)]
+pub struct IndexEntry {
+    /// Its folder, relative to the index.
+    pub rel: String,
+    /// Its report.
+    pub report: Report,
+}
+
+/// The runs under `root` (its sub-folders, recursively, that hold a `report.json`), sorted by
+/// path; a `report.json` that does not parse is an error naming it.
+pub fn find_runs(root: &Path) -> Result<Vec<IndexEntry>, ExperimentError> {
+    let mut out = Vec::new();
+    let mut stack = vec![root.to_owned()];
+    while let Some(d) = stack.pop() {
+        let entries = std::fs::read_dir(&d).map_err(|e| ReportError::at(&d, e))?;
+        for e in entries {
+            let e = e.map_err(|e| ReportError::at(&d, e))?;
+            let p = e.path();
+            if p.is_dir() && e.file_name() != ".ilc" && e.file_name() != "signals" {
+                if p.join("report.json").is_file() {
+                    let report = Report::load(&p.join("report.json"))?;
+                    let rel = p.strip_prefix(root).unwrap_or(&p).to_string_lossy().replace('\\', "/");
+                    out.push(IndexEntry { rel, report });
+                }
+                stack.push(p);
+            }
+        }
+    }
+    out.sort_by(|a, b| a.rel.cmp(&b.rel));
+    Ok(out)
+}
+
+/// The HTML of `index.html` over `runs`: a row per run with its Table 3 and a link to its page.
+pub fn render_index(title: &str, runs: &[IndexEntry]) -> String {
+    let mut h = String::new();
+    let _ = writeln!(
+        h,
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{}</title><style>{STYLE}</style></head><body><h1>{}</h1>",
+        esc(title),
+        esc(title)
+    );
+    let axes: std::collections::BTreeSet<&String> = runs.iter().flat_map(|r| r.report.table3.keys()).collect();
+    let _ = write!(
+        h,
+        "<p>{} runs.</p><table><tr><th class=\"l\">run</th><th class=\"l\">robot</th><th class=\"l\">case</th><th class=\"l\">estimator</th><th class=\"l\">learning</th><th>seed</th><th>iterations</th><th class=\"l\">stop</th>",
+        runs.len()
+    );
+    for a in &axes {
+        let _ = write!(h, "<th>Table 3 {} (%)</th>", esc(&a.to_uppercase()));
+    }
+    h.push_str("</tr>\n");
+    for r in runs {
+        let rep = &r.report;
+        let _ = write!(
+            h,
+            "<tr><td class=\"l\"><a href=\"{}/{PAGE_FILE}\">{}</a></td><td class=\"l\">{}</td><td class=\"l\">{}</td><td class=\"l\">{}</td><td class=\"l\">{}</td><td>{}</td><td>{}</td><td class=\"l\">{}</td>",
+            esc(&r.rel),
+            esc(&r.rel),
+            esc(&rep.robot),
+            esc(&rep.case),
+            esc(&rep.estimator),
+            esc(&rep.learning),
+            rep.seed,
+            rep.iterations.len(),
+            rep.stop
+        );
+        for a in &axes {
+            let _ = write!(h, "<td>{}</td>", rep.table3.get(*a).map_or("–".into(), |v| pct(*v)));
+        }
+        h.push_str("</tr>\n");
+    }
+    h.push_str("</table></body></html>\n");
+    h
+}
