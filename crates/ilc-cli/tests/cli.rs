@@ -75,12 +75,22 @@ fn run_writes_the_report_plots_and_json_progress() {
     }
     assert_eq!(report["case"], "case2");
     assert!(report["table3"]["y"].as_f64().unwrap() < 10.0);
-    for plot in ["error_reduction", "xy_path", "criterion"] {
-        assert!(out.join(format!("{plot}.svg")).exists());
-        let png = std::fs::read(out.join(format!("{plot}.png"))).unwrap();
+    // Every figure of a simulated run (no link statistics: the plant reports none).
+    for plot in ilc_experiment::plots::PLOT_FILES.iter().filter(|f| **f != "link.svg") {
+        let svg = std::fs::read_to_string(out.join(plot)).unwrap();
+        assert!(svg.starts_with("<svg") && !svg.contains("no data to show"), "{plot}");
+        let png = std::fs::read(out.join(plot.replace(".svg", ".png"))).unwrap();
         assert_eq!(&png[1..4], b"PNG");
     }
+    assert!(!out.join("link.svg").exists());
     assert!(out.join("signals/iter_10.csv").exists() && out.join("iterations.csv").exists());
+    // The page: finished, every figure inline, the paper's Table 3 row beside the run's.
+    let page = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(page.contains("completed after 11 iterations") && !page.contains("http-equiv=\"refresh\""));
+    assert_eq!(page.matches("<figure").count(), 7);
+    assert!(page.contains("the paper, case2 (Table 3)</th><td>12.6 %</td><td>23.9 %</td>"));
+    assert!(page.contains(&format!("ilc run {} --out {}", file.display(), out.display())));
+    assert!(!page.contains("src=\"http") && !page.contains("<script"));
 
     // A finished run is not replaced without --replace, and stays as it was.
     let before = std::fs::read(out.join("report.json")).unwrap();
@@ -88,12 +98,14 @@ fn run_writes_the_report_plots_and_json_progress() {
     assert_clean_failure(&again, out.to_str().unwrap(), "--replace");
     assert_eq!(std::fs::read(out.join("report.json")).unwrap(), before);
 
-    // `report` re-renders the plots from the folder alone.
+    // `report` re-renders the figures and the page from the folder alone, to the same bytes.
     std::fs::remove_file(out.join("xy_path.png")).unwrap();
+    std::fs::remove_file(out.join("report.html")).unwrap();
     let r = run(&["report", out.to_str().unwrap()]);
     assert!(r.status.success(), "{}", stderr(&r));
     assert!(String::from_utf8_lossy(&r.stdout).contains("Table 3"));
     assert!(out.join("xy_path.png").exists());
+    assert_eq!(std::fs::read_to_string(out.join("report.html")).unwrap(), page);
 }
 
 #[test]

@@ -149,6 +149,27 @@ fn assert_no_temporaries(dir: &Path) {
     assert!(!dir.join(".ilc/stage").exists(), "stage left behind");
 }
 
+/// The page is rewritten after every iteration: a run killed after iteration 1 leaves a page
+/// that says so (and reloads itself), with the two iterations' rows and figures.
+#[test]
+fn the_page_shows_a_run_in_progress() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = short_case1(tmp.path());
+    let out = tmp.path().join("cut");
+    let mut cmd = ilc();
+    cmd.args(["run", arg(&file), "--out", arg(&out), "--quiet"]);
+    crash(cmd, "after report.html#2");
+    let page = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(page.contains("running: 2 of 3 iterations done"), "{page}");
+    assert!(page.contains("http-equiv=\"refresh\""));
+    assert!(page.contains("<tr><td>1</td>") && !page.contains("<tr><td>2</td>"));
+    assert_eq!(page.matches("<figure").count(), 7);
+    // Resumed, it ends as a finished run's page.
+    assert!(run(&file, &out, &["--resume"]).status.success());
+    let page = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(page.contains("completed after 3 iterations") && !page.contains("refresh"));
+}
+
 /// Item 5: a crash at every write of `ilc run` (each temporary durable, then each rename), then
 /// `--resume`: the folder is readable and the final report and checkpoint equal an
 /// uninterrupted run's, bit for bit.
@@ -158,24 +179,27 @@ fn a_crash_at_every_write_of_run_resumes_to_the_uninterrupted_report() {
     let file = short_case1(tmp.path());
     let whole = tmp.path().join("whole");
     assert!(run(&file, &whole, &[]).status.success());
-    // Every write of a run of iterations 0..=2, in order (`#n`: its n-th time): 31 points.
+    // Every write of a run of iterations 0..=2, in order (`#n`: its n-th time): per iteration its
+    // signals, its page, its checkpoint; then the report, the design, the final page; then the
+    // figures, of which the first and the last stand for all (one code path writes them).
     let mut points = vec!["before .ilc/manifest.json".to_string()];
     for k in 0..=2 {
         for when in ["before", "after"] {
             points.push(format!("{when} iter_{k}.csv"));
+            points.push(format!("{when} report.html#{}", k + 1));
             points.push(format!("{when} checkpoint.json#{}", k + 1));
         }
     }
-    for f in ["design.json", "report.json", "iterations.csv"] {
+    for f in ["design.json", "report.json", "iterations.csv", "report.html#4"] {
         points.extend([format!("before {f}"), format!("after {f}")]);
     }
-    for f in ["error_reduction", "xy_path", "criterion"] {
+    for f in ["error_reduction", "estimation"] {
         for ext in ["svg", "png"] {
             points.extend([format!("before {f}.{ext}"), format!("after {f}.{ext}")]);
         }
     }
     let chunks: Vec<Vec<String>> = points.chunks(points.len().div_ceil(2)).map(|c| c.to_vec()).collect();
-    assert_eq!(points.len(), 31);
+    assert_eq!(points.len(), 35);
     std::thread::scope(|s| {
         for (i, chunk) in chunks.iter().enumerate() {
             let (tmp, file, whole) = (tmp.path(), &file, &whole);
@@ -194,6 +218,13 @@ fn a_crash_at_every_write_of_run_resumes_to_the_uninterrupted_report() {
                     assert!(again.status.success(), "after `{point}`: {}", stderr(&again));
                     let files = ["report.json", "checkpoint.json", "iterations.csv", "signals/iter_2.csv"];
                     assert_same_files(whole, &out, &files, &format!("after `{point}`"));
+                    // The page too, but for the folder its command names.
+                    let page = |dir: &Path| {
+                        std::fs::read_to_string(dir.join("report.html"))
+                            .unwrap()
+                            .replace(&dir.display().to_string(), "OUT")
+                    };
+                    assert_eq!(page(whole), page(&out), "report.html after `{point}`");
                     assert_no_temporaries(&out);
                     std::fs::remove_dir_all(&out).unwrap();
                 }
