@@ -22,6 +22,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         estimator: EstimatorChoice::Complementary { cutoff_hz: Some(3.0) },
     };
     let spec = ExperimentSpec::new(controlled, seed);
+    let _folder = ilc::experiment::claim_run_folder(&out, "example custom_robot", spec.engine.iterations)?;
     let run = ilc::experiment::run(
         &spec,
         robot.as_ref(),

@@ -72,6 +72,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         loss * 100.0
     );
     let mut design = egm::controller(&setup, seed + 10, LoopLaw::default())?;
+    let _folder = ilc::experiment::claim_run_folder(&out, "example egm_loopback", spec.engine.iterations)?;
     let run = ilc::experiment::run_on(
         &spec,
         &setup.robot()?,

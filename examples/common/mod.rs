@@ -26,6 +26,7 @@ pub fn run_gantry_case(
     dir: &std::path::Path,
 ) -> Result<ilc::experiment::RunOutcome, Box<dyn std::error::Error>> {
     use ilc::experiment::plots::{table, write_plots};
+    let _folder = ilc::experiment::claim_run_folder(dir, &format!("example, {}", spec.label), spec.engine.iterations)?;
     let run = gantry_tau::cases::run_case(spec, dir, Default::default())?;
     let d = &run.design;
     println!("\n== {} ==", spec.label);

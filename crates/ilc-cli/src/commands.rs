@@ -83,13 +83,6 @@ fn load_with_seed(registry: &Registry, file: &Path, seed: Option<u64>) -> Result
     Ok(loaded)
 }
 
-/// Every file `ilc run` writes: the pipeline's and a PNG beside each figure.
-fn run_files(iterations: usize) -> Vec<String> {
-    let mut files = ilc_experiment::run_files(iterations);
-    files.extend(plots::PLOT_FILES.iter().map(|f| f.replace(".svg", ".png")));
-    files
-}
-
 /// The observer that takes the folder over once the engine starts, i.e. once the new
 /// experiment has passed every check: only then are a replaced run's files removed and the new
 /// run's claimed.
@@ -168,7 +161,7 @@ fn run(
         )
         .into());
     }
-    let files = run_files(loaded.spec.engine.iterations);
+    let files = ilc_experiment::run_files(loaded.spec.engine.iterations);
     // A file of the user's where the run would write is refused now, not after identification.
     folder.check_claim(&files)?;
     let mut progress = progress::Progress::new(mode);

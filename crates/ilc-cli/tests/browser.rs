@@ -47,7 +47,11 @@ impl Driver {
             .unwrap();
         let d = Self { child, port };
         let t0 = Instant::now();
-        while d.call("GET", "/status", None).map(|v| v["value"]["ready"] != true).unwrap_or(true) {
+        while d
+            .call("GET", "/status", None)
+            .map(|v| v["value"]["ready"] != true)
+            .unwrap_or(true)
+        {
             assert!(t0.elapsed() < Duration::from_secs(30), "chromedriver did not start");
             std::thread::sleep(Duration::from_millis(100));
         }
@@ -143,13 +147,24 @@ fn the_report_page_renders_in_chromium() {
     let id = session["sessionId"].as_str().unwrap().to_owned();
     let url = |p: &Path| format!("file://{}", p.canonicalize().unwrap().display());
 
-    d.ok("POST", &format!("/session/{id}/url"), Some(json!({"url": url(&out.join("report.html"))})));
-    let page = d.ok("POST", &format!("/session/{id}/execute/sync"), Some(json!({"script": SCRIPT, "args": []})));
+    d.ok(
+        "POST",
+        &format!("/session/{id}/url"),
+        Some(json!({"url": url(&out.join("report.html"))})),
+    );
+    let page = d.ok(
+        "POST",
+        &format!("/session/{id}/execute/sync"),
+        Some(json!({"script": SCRIPT, "args": []})),
+    );
     assert_eq!(page["title"], "case2 on gantry-tau");
     let figures = page["figures"].as_array().unwrap();
     assert_eq!(figures.len(), 7, "{page}");
     for f in figures {
-        assert!(f[0].as_f64().unwrap() > 300.0 && f[1].as_f64().unwrap() > 200.0, "a figure of size {f}");
+        assert!(
+            f[0].as_f64().unwrap() > 300.0 && f[1].as_f64().unwrap() > 200.0,
+            "a figure of size {f}"
+        );
     }
     for i in page["images"].as_array().unwrap() {
         assert!(i[0].as_f64().unwrap() > 0.0, "an image that did not load: {page}");
@@ -161,7 +176,11 @@ fn the_report_page_renders_in_chromium() {
             assert!(out.join(l).exists(), "link to a missing file: {l}");
         }
     }
-    let logs = d.ok("POST", &format!("/session/{id}/se/log"), Some(json!({"type": "browser"})));
+    let logs = d.ok(
+        "POST",
+        &format!("/session/{id}/se/log"),
+        Some(json!({"type": "browser"})),
+    );
     let errors: Vec<&Value> = logs
         .as_array()
         .unwrap()
@@ -190,8 +209,16 @@ fn the_report_page_renders_in_chromium() {
     );
 
     // The index over the folder links the run's page.
-    d.ok("POST", &format!("/session/{id}/url"), Some(json!({"url": url(&runs.join("index.html"))})));
-    let index = d.ok("POST", &format!("/session/{id}/execute/sync"), Some(json!({"script": SCRIPT, "args": []})));
+    d.ok(
+        "POST",
+        &format!("/session/{id}/url"),
+        Some(json!({"url": url(&runs.join("index.html"))})),
+    );
+    let index = d.ok(
+        "POST",
+        &format!("/session/{id}/execute/sync"),
+        Some(json!({"script": SCRIPT, "args": []})),
+    );
     assert_eq!(index["links"], json!(["case2/report.html"]), "{index}");
     d.ok("DELETE", &format!("/session/{id}"), None);
 }

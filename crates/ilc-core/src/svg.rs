@@ -88,6 +88,8 @@ pub struct Panel {
     pub levels: Vec<(f64, String)>,
     /// Fixed ordinate range (None: the data's, padded).
     pub y_range: Option<(f64, f64)>,
+    /// Abscissa ticks at whole numbers only (an iteration axis).
+    pub integer_x: bool,
 }
 
 impl Panel {
@@ -117,6 +119,12 @@ impl Panel {
     /// The same panel with a horizontal reference level.
     pub fn level(mut self, value: f64, label: impl Into<String>) -> Self {
         self.levels.push((value, label.into()));
+        self
+    }
+
+    /// The same panel with abscissa ticks at whole numbers only.
+    pub fn integer_x(mut self) -> Self {
+        self.integer_x = true;
         self
     }
 
@@ -167,7 +175,7 @@ pub fn ramp(t: f64) -> String {
 
 const MARGIN: (f64, f64, f64, f64) = (72.0, 16.0, 30.0, 46.0); // left, right, top, bottom
 const TITLE_H: f64 = 34.0;
-const CHAR_W: f64 = 6.8; // mean advance of a 12 px sans-serif glyph, for layout only
+const CHAR_W: f64 = 7.2; // mean advance of a 12 px sans-serif glyph, for layout only
 
 /// Linear tick positions covering `[lo, hi]` at a 1-2-5 step, about `target` of them.
 fn linear_ticks(lo: f64, hi: f64, target: usize) -> Vec<f64> {
@@ -420,9 +428,12 @@ impl Figure {
             s,
             "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" viewBox=\"0 0 {w} {h}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>"
         );
+        // A long title shrinks to fit rather than run off the figure (bold glyphs ≈ 0.6 em).
+        let chars = self.title.chars().count().max(1) as f64;
+        let size = (0.95 * w / (0.6 * chars)).clamp(9.0, 16.0).floor();
         let _ = writeln!(
             s,
-            "<text x=\"{}\" y=\"23\" text-anchor=\"middle\" font-size=\"16\" font-weight=\"bold\">{}</text>",
+            "<text x=\"{}\" y=\"23\" text-anchor=\"middle\" font-size=\"{size}\" font-weight=\"bold\">{}</text>",
             w / 2.0,
             escape(&self.title)
         );
@@ -478,7 +489,13 @@ fn panel_svg(s: &mut String, p: &Panel, ox: f64, oy: f64, pw: f64, ph: f64) {
         p0: b,
         p1: t,
     };
-    let (xmaj, xmin) = xa.ticks();
+    let (mut xmaj, xmin) = xa.ticks();
+    if p.integer_x && p.x_scale == Scale::Linear {
+        xmaj.retain(|v| v.fract() == 0.0);
+        if xmaj.len() < 2 {
+            xmaj = (x0.ceil() as i64..=x1.floor() as i64).map(|v| v as f64).collect();
+        }
+    }
     let (ymaj, ymin) = ya.ticks();
     for v in xmin {
         if let Some(x) = xa.px(v) {
@@ -585,7 +602,16 @@ fn panel_svg(s: &mut String, p: &Panel, ox: f64, oy: f64, pw: f64, ph: f64) {
                     let _ = write!(s, "<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"2.6\" fill=\"{color}\"/>");
                 }
             }
-            drawn.extend(run.iter().step_by(if line.markers { 1 } else { 8 }));
+            // What the legend would hide: the vertices and points every 4 px along long segments.
+            for w in run.windows(2) {
+                let (p, q) = (w[0], w[1]);
+                let n = ((q.0 - p.0).hypot(q.1 - p.1) / 4.0).ceil().max(1.0) as usize;
+                drawn.extend((0..n).map(|i| {
+                    let f = i as f64 / n as f64;
+                    (p.0 + f * (q.0 - p.0), p.1 + f * (q.1 - p.1))
+                }));
+            }
+            drawn.extend(run.last());
         }
         let dash = if line.dashed { " stroke-dasharray=\"6 3\"" } else { "" };
         let width = if line.width > 0.0 { line.width } else { 1.3 };
@@ -608,7 +634,8 @@ fn panel_svg(s: &mut String, p: &Panel, ox: f64, oy: f64, pw: f64, ph: f64) {
     legend_svg(s, &legend, &drawn, (l, r, t, b));
 }
 
-/// The legend in the corner of the plot area that covers the fewest drawn points.
+/// The legend where it covers the fewest drawn points: a corner of the plot area, or half-way
+/// down one side.
 fn legend_svg(s: &mut String, entries: &[(String, String, bool)], drawn: &[(f64, f64)], area: (f64, f64, f64, f64)) {
     if entries.is_empty() {
         return;
@@ -616,11 +643,14 @@ fn legend_svg(s: &mut String, entries: &[(String, String, bool)], drawn: &[(f64,
     let (l, r, t, b) = area;
     let widest = entries.iter().map(|e| e.0.chars().count()).max().unwrap_or(0) as f64;
     let (w, h) = (36.0 + widest * CHAR_W, 8.0 + 17.0 * entries.len() as f64);
+    let mid = (t + b - h) / 2.0;
     let corners = [
         (r - w - 6.0, t + 6.0),
         (l + 6.0, t + 6.0),
         (r - w - 6.0, b - h - 6.0),
         (l + 6.0, b - h - 6.0),
+        (r - w - 6.0, mid),
+        (l + 6.0, mid),
     ];
     let covered = |(x, y): (f64, f64)| {
         drawn

@@ -6,6 +6,7 @@ use crate::robot::{AXES, Robot};
 use crate::{
     Controlled, DesignPlan, EstimatorChoice, ExperimentError, ExperimentSpec, IdentPlan, LawChoice, RunOptions,
 };
+use ilc_core::folder::RunFolder;
 use ilc_core::report::{Report, ReportError, RunLabels, SignalCsvWriter, Stability, write_iterations_csv, write_json};
 use ilc_core::*;
 use ilc_dsp::{Complex, TransferOperator, frequency_grid};
@@ -649,7 +650,8 @@ pub struct Plants<'a> {
 }
 
 /// Every file [`run_on`] and [`crate::plots::write_plots`] write into a run folder of a run of
-/// at most `iterations` iterations (paths relative to the folder): what the run owns.
+/// at most `iterations` iterations, and the PNG beside each figure (paths relative to the
+/// folder): what the run owns.
 pub fn run_files(iterations: usize) -> Vec<String> {
     let mut files: Vec<String> = [
         "checkpoint.json",
@@ -662,8 +664,19 @@ pub fn run_files(iterations: usize) -> Vec<String> {
     .chain(&crate::plots::PLOT_FILES)
     .map(|f| f.to_string())
     .collect();
+    files.extend(crate::plots::PLOT_FILES.iter().map(|f| f.replace(".svg", ".png")));
     files.extend((0..=iterations).map(|k| format!("signals/{}", ilc_core::report::signal_file(k))));
     files
+}
+
+/// Opens `dir` for a run of at most `iterations` iterations by `command` (a program of one's
+/// own, an example) and claims the run's files ([`run_files`]): a file of someone else's where
+/// the run would write is refused, a second writer is refused, and `ilc report DIR` may later
+/// re-render the folder. Keep the folder for as long as the run writes.
+pub fn claim_run_folder(dir: &Path, command: &str, iterations: usize) -> Result<RunFolder, ExperimentError> {
+    let mut folder = RunFolder::open(dir, command).map_err(ReportError::from)?;
+    folder.claim(run_files(iterations)).map_err(ReportError::from)?;
+    Ok(folder)
 }
 
 /// [`run`] on given [`Plants`]. Writes `report.json`, `iterations.csv`, `signals/iter_K.csv`,

@@ -116,7 +116,8 @@ fn error_reduction(label: &str, recs: &[IterationRecord]) -> String {
         "iteration k",
         "error (% of k = 0)",
     )
-    .scales(Scale::Linear, Scale::Log);
+    .scales(Scale::Linear, Scale::Log)
+    .integer_x();
     let axes: Vec<String> = recs
         .first()
         .map(|r| r.tool_error_percent.keys().cloned().collect())
@@ -282,9 +283,16 @@ fn bode(label: &str, design: &Design, fs_hz: f64) -> String {
     panels.extend(phases);
     panels.extend(cohs);
     Figure::new(
-        format!("{label}: identified T (input → estimate) against the measured response"),
+        format!("{label}: identified T (ILC input → controlled variable) against the measured response"),
         n.max(1),
-        (if n > 2 { 460.0 } else { 560.0 }, 300.0),
+        (
+            match n {
+                0 | 1 => 800.0,
+                2 => 560.0,
+                _ => 460.0,
+            },
+            300.0,
+        ),
         panels,
     )
     .to_svg()
@@ -374,7 +382,9 @@ fn path(label: &str, tables: &[(usize, SignalTable)]) -> String {
             .line(Line::new("reference r", r.0, r.1).color("black").dashed())
             .line(Line::new(format!("{name}, k = 0"), p0.0, p0.1).color(iteration_color(0, 1)))
             .line(Line::new(format!("{name}, k = {last}"), pn.0, pn.1).color("#d62728"));
-        return Figure::new(format!("{label}: tool path"), 1, (700.0, 560.0), vec![panel]).to_svg();
+        // On a path much longer than its error the two paths coincide: the error beside it.
+        let error = tracking_error(first, *last, end, what);
+        return Figure::new(format!("{label}: tool path"), 2, (560.0, 520.0), vec![panel, error]).to_svg();
     }
     // No XY pair: each learned axis (those with an estimate) over time.
     let t = first.column("t_s").unwrap_or_default().to_vec();
@@ -403,6 +413,40 @@ fn path(label: &str, tables: &[(usize, SignalTable)]) -> String {
         panels
     };
     Figure::new(format!("{label}: tool path"), 1, (900.0, 300.0), panels).to_svg()
+}
+
+/// `r − z` per learned axis (those with an estimate) over time, iterations 0 and `last`.
+fn tracking_error(first: &SignalTable, last: usize, end: &SignalTable, what: &str) -> Panel {
+    let t = first.column("t_s").unwrap_or_default().to_vec();
+    let err = |tab: &SignalTable, a: &str| -> Option<Vec<f64>> {
+        let r = tab.column(&format!("r.{a} [m]"))?;
+        let z = tab.column(&format!("{what}.{a} [m]"))?;
+        Some(r.iter().zip(z).map(|(r, z)| r - z).collect())
+    };
+    let axes: Vec<(String, Vec<f64>, Vec<f64>)> = first
+        .group("zhat")
+        .iter()
+        .filter_map(|c| Some((c.name.to_uppercase(), err(first, c.name)?, err(end, c.name)?)))
+        .collect();
+    let (scale, unit) = prefixed(peak(axes.iter().flat_map(|(_, a, b)| a.iter().chain(b))), "m");
+    let source = if what == "truth" { "truth" } else { "estimate" };
+    let mut p = Panel::new(
+        format!("tool error r − z ({source})"),
+        "time (s)",
+        format!("error ({unit})"),
+    );
+    for (i, (a, e0, en)) in axes.into_iter().enumerate() {
+        let color = ilc_core::svg::PALETTE[i % ilc_core::svg::PALETTE.len()];
+        let s = |v: Vec<f64>| v.into_iter().map(|x| x * scale).collect();
+        p = p
+            .line(Line::new(format!("{a}, k = 0"), t.clone(), s(e0)).color(color).dashed())
+            .line(
+                Line::new(format!("{a}, k = {last}"), t.clone(), s(en))
+                    .color(color)
+                    .width(1.8),
+            );
+    }
+    p
 }
 
 fn mm(v: &[f64]) -> Vec<f64> {
@@ -475,15 +519,26 @@ fn link(label: &str, recs: &[IterationRecord]) -> String {
             .map(|r| r.plant.get(key).copied().unwrap_or(f64::NAN))
             .collect()
     };
-    let mut times = Panel::new("times per trial", "iteration k", "time (ms)");
-    let mut counts = Panel::new("counts per trial", "iteration k", "messages (-)");
+    let mut times = Panel::new("times per trial", "iteration k", "time (ms)").integer_x();
+    let mut counts = Panel::new("counts per trial", "iteration k", "messages (-)").integer_x();
+    let mut zero = Vec::new();
     for key in keys {
-        let line = Line::new(key.clone(), k.clone(), series(key)).markers();
+        let y: Vec<f64> = series(key);
+        // A counter that stayed 0 gets no line of its own: one grey line stands for them all.
+        if !key.ends_with("_ms") && y.iter().all(|v| *v == 0.0) {
+            zero.push(key.as_str());
+            continue;
+        }
+        let line = Line::new(key.clone(), k.clone(), y).markers();
         if key.ends_with("_ms") {
             times = times.line(line);
         } else {
             counts = counts.line(line);
         }
+    }
+    if !zero.is_empty() {
+        let label = format!("{} more: 0 throughout", zero.len());
+        counts = counts.line(Line::new(label, k.clone(), vec![0.0; k.len()]).color("#aaa"));
     }
     Figure::new(
         format!("{label}: plant link statistics"),

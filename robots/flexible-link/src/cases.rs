@@ -33,11 +33,14 @@ pub fn run_cases(out: &Path, seed: u64) -> Result<Vec<RunOutcome>, ExperimentErr
         .iter()
         .map(|c| {
             let spec = shipped(*c, seed);
+            let dir = out.join(c.case());
+            // The run's files are claimed, so `ilc report` may re-render the folder later.
+            let _folder = ilc_experiment::claim_run_folder(&dir, "flexible-link cases", spec.engine.iterations)?;
             ilc_experiment::run(
                 &spec,
                 &robot,
                 &path,
-                &out.join(c.case()),
+                &dir,
                 RunOptions::default(),
                 &mut () as &mut dyn Observer,
             )
