@@ -45,7 +45,7 @@ pub(crate) fn dispatch(registry: &Registry, command: Command) -> Result<ExitCode
             seeds,
         } => compare(registry, robot.as_deref(), robot_config.as_deref(), &out, seed, seeds),
         Command::Ident { experiment, seed, out } => ident(registry, &experiment, seed, &out),
-        Command::Report { dir } => report(&dir),
+        Command::Report { dir, export } => report(&dir, &export),
         Command::Serve(args) => crate::serve::serve(registry, args),
         Command::Step {
             experiment,
@@ -373,7 +373,7 @@ fn verify(dir: &Path, report: &Report) -> Result<(), Failure> {
     Ok(())
 }
 
-fn report(dir: &Path) -> Result<ExitCode, Failure> {
+fn report(dir: &Path, export: &[crate::ExportFormat]) -> Result<ExitCode, Failure> {
     let runs = ilc_experiment::page::find_runs(dir).map_err(|e| e.to_string())?;
     let is_run = dir.join("report.json").exists();
     if !is_run && runs.is_empty() {
@@ -383,8 +383,15 @@ fn report(dir: &Path) -> Result<ExitCode, Failure> {
         )
         .into());
     }
+    if !is_run && !export.is_empty() {
+        return Err(format!(
+            "{}: --export needs a run's folder (one with report.json)",
+            dir.display()
+        )
+        .into());
+    }
     if is_run {
-        report_run(dir)?;
+        report_run(dir, export)?;
     }
     if !runs.is_empty() {
         let mut folder = RunFolder::open(dir, &format!("ilc report {}", dir.display()))?;
@@ -407,12 +414,21 @@ fn report(dir: &Path) -> Result<ExitCode, Failure> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn report_run(dir: &Path) -> Result<(), Failure> {
+fn report_run(dir: &Path, export: &[crate::ExportFormat]) -> Result<(), Failure> {
+    use ilc_experiment::export::Format;
+    let formats: Vec<Format> = export
+        .iter()
+        .map(|f| match f {
+            crate::ExportFormat::Mat => Format::Mat,
+            crate::ExportFormat::Npz => Format::Npz,
+        })
+        .collect();
     let mut folder = RunFolder::open(dir, &format!("ilc report {}", dir.display()))?;
     let figures = plots::PLOT_FILES
         .iter()
         .flat_map(|f| [f.to_string(), f.replace(".svg", ".png")])
-        .chain([ilc_experiment::page::PAGE_FILE.to_string()]);
+        .chain([ilc_experiment::page::PAGE_FILE.to_string()])
+        .chain(formats.iter().map(|f| f.file_name().to_string()));
     folder.claim(figures)?;
     let read = |name: &str| -> Result<String, Failure> {
         let p = dir.join(name);
@@ -428,6 +444,11 @@ fn report_run(dir: &Path) -> Result<(), Failure> {
         png::render(p)?;
     }
     let page = ilc_experiment::page::write(&report, &design, dir, None)?;
+    for f in formats {
+        let bytes = ilc_experiment::export::export(dir, &report, &design, f)?;
+        let path = folder.write(f.file_name(), &bytes)?;
+        say!("export: {} ({} kB)", path.display(), bytes.len() / 1000);
+    }
     say!(
         "{} ({}): {} iterations, stop {}, best k = {}",
         report.case,

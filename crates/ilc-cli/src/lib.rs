@@ -149,11 +149,14 @@ pub enum Command {
     /// Re-render the figures (SVG, PNG), the page `report.html` and the summary of a finished
     /// run; over a folder of runs, write `index.html` linking each.
     #[command(
-        after_help = "Examples:\n  ilc report /tmp/case2\n  ilc report out        # index.html over out/case1, out/case2, ..."
+        after_help = "Examples:\n  ilc report /tmp/case2\n  ilc report /tmp/case2 --export mat,npz   # run.mat (MATLAB), run.npz (NumPy)\n  ilc report out        # index.html over out/case1, out/case2, ..."
     )]
     Report {
         /// The run's output folder.
         dir: PathBuf,
+        /// Also write the run as `run.mat` (MATLAB level 5) and/or `run.npz` (NumPy).
+        #[arg(long, value_enum, value_delimiter = ',')]
+        export: Vec<ExportFormat>,
     },
     /// A simulated ABB EGM controller around a robot's simulation, on real UDP: it sends
     /// first, every cycle, one session per trial, with fault injection.
@@ -198,4 +201,13 @@ pub fn finish(result: Result<ExitCode, Failure>) -> ExitCode {
 /// Runs one subcommand on `registry`'s robots.
 pub fn run(registry: &Registry, command: Command) -> Result<ExitCode, Failure> {
     commands::dispatch(registry, command)
+}
+
+/// A file format of `ilc report --export`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ExportFormat {
+    /// MATLAB level-5 MAT-file (`load run.mat`, `scipy.io.loadmat`).
+    Mat,
+    /// NumPy archive (`numpy.load`).
+    Npz,
 }

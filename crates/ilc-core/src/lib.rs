@@ -37,6 +37,7 @@
 pub mod config;
 mod engine;
 mod estimator;
+pub mod export;
 pub mod file_plant;
 pub mod folder;
 mod kinematics;

@@ -18,6 +18,7 @@
 
 mod compare;
 mod error;
+pub mod export;
 mod file;
 pub mod page;
 mod pipeline;

@@ -1,0 +1,282 @@
+//! A finished run as one MATLAB (`run.mat`) or NumPy (`run.npz`) file, from its folder: every
+//! iteration's signals with their units, the per-iteration records, the run's labels and the
+//! design (models, eq. 8 curves, the measured response).
+
+use crate::{Design, ExperimentError};
+use ilc_core::export::{MatValue, NpyArray, mat_file, mat_name, npz};
+use ilc_core::report::{Report, ReportError, SignalTable, signal_file};
+use ilc_core::{IterationRecord, PerChannel};
+use std::path::Path;
+
+/// A file format of [`export`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// MATLAB level-5 MAT-file, `run.mat`: variables `run`, `design`, `iterations` (a 1 × K
+    /// struct array: `iterations(k+1).signals.eps.x`, `iterations(k+1).units.eps.x`, …).
+    Mat,
+    /// NumPy archive, `run.npz`: `meta` (JSON: labels, units, the whole design), `k`, the records
+    /// per iteration (`tool_error_percent.x`, …), `iter_K/GROUP.CHANNEL` per signal, and the
+    /// design's curves (`design/CHANNEL/freq_hz`, …).
+    Npz,
+}
+
+impl Format {
+    /// The file it writes in the run folder.
+    pub fn file_name(self) -> &'static str {
+        match self {
+            Self::Mat => "run.mat",
+            Self::Npz => "run.npz",
+        }
+    }
+}
+
+fn err(dir: &Path, f: Format, e: impl std::fmt::Display) -> ExperimentError {
+    ReportError::at(&dir.join(f.file_name()), e).into()
+}
+
+fn signals(dir: &Path, report: &Report) -> Result<Vec<(usize, SignalTable)>, ExperimentError> {
+    report
+        .iterations
+        .iter()
+        .map(|r| Ok((r.k, SignalTable::read(&dir.join("signals").join(signal_file(r.k)))?)))
+        .collect()
+}
+
+/// Each `GROUP.NAME [UNIT]` column of `t` (all but `t_s`), split.
+fn columns(t: &SignalTable) -> Vec<(&str, &str, &str, &[f64])> {
+    t.header
+        .iter()
+        .zip(&t.columns)
+        .filter_map(|(h, v)| {
+            let (group, rest) = h.split_once('.')?;
+            let (name, unit) = rest.split_once(" [")?;
+            Some((group, name, unit.strip_suffix(']')?, v.as_slice()))
+        })
+        .collect()
+}
+
+/// The bytes of the run in `dir` as `format`.
+pub fn export(dir: &Path, report: &Report, design: &Design, format: Format) -> Result<Vec<u8>, ExperimentError> {
+    let tables = signals(dir, report)?;
+    match format {
+        Format::Mat => {
+            let vars = vec![
+                ("run".to_owned(), mat_run(report)),
+                ("design".to_owned(), mat_design(design)),
+                ("iterations".to_owned(), mat_iterations(&report.iterations, &tables)),
+            ];
+            let what = format!("ilc run {} on {}", report.case, report.robot);
+            mat_file(&what, &vars).map_err(|e| err(dir, format, e))
+        }
+        Format::Npz => {
+            let arrays = npz_arrays(report, design, &tables).map_err(|e| err(dir, format, e))?;
+            npz(&arrays).map_err(|e| err(dir, format, e))
+        }
+    }
+}
+
+fn text(s: &str) -> MatValue {
+    MatValue::Char(s.to_owned())
+}
+
+fn per_channel(m: &PerChannel) -> MatValue {
+    MatValue::record(m.iter().map(|(k, v)| (mat_name(k), MatValue::scalar(*v))).collect())
+}
+
+fn mat_run(r: &Report) -> MatValue {
+    MatValue::record(vec![
+        ("robot".into(), text(&r.robot)),
+        ("case_label".into(), text(&r.case)),
+        ("estimator".into(), text(&r.estimator)),
+        ("learning".into(), text(&r.learning)),
+        ("seed".into(), MatValue::scalar(r.seed as f64)),
+        ("sample_time_s".into(), MatValue::scalar(r.sample_time)),
+        ("samples".into(), MatValue::scalar(r.samples as f64)),
+        ("stop".into(), text(&r.stop.to_string())),
+        ("best_k".into(), MatValue::scalar(r.best_k as f64)),
+        ("table3_percent".into(), per_channel(&r.table3)),
+    ])
+}
+
+fn mat_design(d: &Design) -> MatValue {
+    let id = &d.identified;
+    let channels = id
+        .channels
+        .iter()
+        .enumerate()
+        .map(|(i, ch)| {
+            let mut f: Vec<(String, MatValue)> = vec![
+                ("b".into(), MatValue::column(id.models[i].b())),
+                ("a".into(), MatValue::column(id.models[i].a())),
+                ("shift".into(), MatValue::scalar(id.models[i].shift() as f64)),
+                ("fit_percent".into(), MatValue::scalar(id.fit_percent[i])),
+            ];
+            if let Some(v) = id.validation.get(i) {
+                f.push(("validation_b".into(), MatValue::column(v.b())));
+                f.push(("validation_a".into(), MatValue::column(v.a())));
+                f.push(("validation_shift".into(), MatValue::scalar(v.shift() as f64)));
+            }
+            if let Some(m) = id.measured.get(i) {
+                f.push(("welch_freq_hz".into(), MatValue::column(&m.freq_hz)));
+                let re: Vec<f64> = m.response.iter().map(|z| z.re).collect();
+                let im: Vec<f64> = m.response.iter().map(|z| z.im).collect();
+                f.push(("welch_re".into(), MatValue::column(&re)));
+                f.push(("welch_im".into(), MatValue::column(&im)));
+                f.push(("coherence".into(), MatValue::column(&m.coherence)));
+            }
+            if let Some((_, c)) = d.criteria.iter().find(|(n, _)| n == ch) {
+                f.push(("criterion_freq_hz".into(), MatValue::column(&c.freq_hz)));
+                f.push(("q_one_minus_lt".into(), MatValue::column(&c.magnitude)));
+                f.push(("one_minus_lt".into(), MatValue::column(&c.magnitude_without_q)));
+                f.push(("q_magnitude".into(), MatValue::column(&c.q_magnitude)));
+            }
+            (mat_name(ch), MatValue::record(f))
+        })
+        .collect();
+    MatValue::record(vec![
+        ("learning".into(), text(&d.learning)),
+        ("estimator".into(), text(&d.estimator)),
+        (
+            "q_cutoff_hz".into(),
+            MatValue::scalar(d.q_cutoff_hz.unwrap_or(f64::NAN)),
+        ),
+        ("eq8_max".into(), MatValue::scalar(d.stability.max_magnitude)),
+        ("eq8_argmax_hz".into(), MatValue::scalar(d.stability.argmax_hz)),
+        ("eq8_threshold".into(), MatValue::scalar(d.stability.threshold)),
+        (
+            "eq8_satisfied".into(),
+            MatValue::scalar(f64::from(u8::from(d.stability.satisfied))),
+        ),
+        ("channels".into(), MatValue::record(channels)),
+    ])
+}
+
+/// Groups of a table as nested records: `GROUP.NAME` → values (or units).
+fn grouped(t: &SignalTable, value: impl Fn(&str, &[f64]) -> MatValue) -> MatValue {
+    let mut groups: Vec<(String, Vec<(String, MatValue)>)> = Vec::new();
+    for (g, name, unit, v) in columns(t) {
+        let g = mat_name(g);
+        let entry = (mat_name(name), value(unit, v));
+        match groups.iter_mut().find(|(n, _)| *n == g) {
+            Some((_, fields)) => fields.push(entry),
+            None => groups.push((g, vec![entry])),
+        }
+    }
+    MatValue::record(groups.into_iter().map(|(g, f)| (g, MatValue::record(f))).collect())
+}
+
+fn mat_iterations(recs: &[IterationRecord], tables: &[(usize, SignalTable)]) -> MatValue {
+    let fields = [
+        "k",
+        "t_s",
+        "signals",
+        "units",
+        "tool_error_percent",
+        "motor_error_percent",
+        "estimate_error_rms_m",
+        "control_error_percent",
+        "input_rms",
+        "limited_samples",
+        "plant",
+    ];
+    let elements = recs
+        .iter()
+        .zip(tables)
+        .map(|(r, (_, t))| {
+            vec![
+                MatValue::scalar(r.k as f64),
+                MatValue::column(t.column("t_s").unwrap_or_default()),
+                grouped(t, |_, v| MatValue::column(v)),
+                grouped(t, |unit, _| text(unit)),
+                per_channel(&r.tool_error_percent),
+                MatValue::column(&r.motor_error_percent),
+                per_channel(&r.estimate_error_rms),
+                per_channel(&r.control_error_percent),
+                per_channel(&r.input_rms),
+                MatValue::scalar(r.limited_samples as f64),
+                per_channel(&r.plant),
+            ]
+        })
+        .collect();
+    MatValue::Struct {
+        fields: fields.iter().map(|f| f.to_string()).collect(),
+        elements,
+    }
+}
+
+/// One per-channel field of a record.
+type Field<'a> = &'a dyn Fn(&IterationRecord) -> &PerChannel;
+
+fn npz_arrays(
+    report: &Report,
+    design: &Design,
+    tables: &[(usize, SignalTable)],
+) -> Result<Vec<(String, NpyArray)>, serde_json::Error> {
+    let recs = &report.iterations;
+    let mut units = serde_json::Map::new();
+    if let Some((_, t)) = tables.first() {
+        for (g, name, unit, _) in columns(t) {
+            units.insert(format!("{g}.{name}"), unit.into());
+        }
+    }
+    let meta = serde_json::json!({
+        "robot": report.robot,
+        "case": report.case,
+        "estimator": report.estimator,
+        "learning": report.learning,
+        "seed": report.seed,
+        "sample_time_s": report.sample_time,
+        "samples": report.samples,
+        "stop": report.stop,
+        "best_k": report.best_k,
+        "table3_percent": report.table3,
+        "units": units,
+        "design": design,
+    });
+    let mut out = vec![
+        ("meta".to_owned(), NpyArray::Text(serde_json::to_string(&meta)?)),
+        ("k".to_owned(), NpyArray::F64(recs.iter().map(|r| r.k as f64).collect())),
+    ];
+    let over = |f: Field| -> Vec<String> { recs.first().map(|r| f(r).keys().cloned().collect()).unwrap_or_default() };
+    let maps: [(&str, Field); 4] = [
+        ("tool_error_percent", &|r| &r.tool_error_percent),
+        ("estimate_error_rms_m", &|r| &r.estimate_error_rms),
+        ("control_error_percent", &|r| &r.control_error_percent),
+        ("input_rms", &|r| &r.input_rms),
+    ];
+    for (name, f) in maps {
+        for key in over(f) {
+            let v = recs
+                .iter()
+                .map(|r| f(r).get(&key).copied().unwrap_or(f64::NAN))
+                .collect();
+            out.push((format!("{name}.{key}"), NpyArray::F64(v)));
+        }
+    }
+    for m in 0..recs.first().map_or(0, |r| r.motor_error_percent.len()) {
+        let v = recs.iter().map(|r| r.motor_error_percent[m]).collect();
+        out.push((format!("motor_error_percent.{}", m + 1), NpyArray::F64(v)));
+    }
+    for (k, t) in tables {
+        out.push((
+            format!("iter_{k}/t_s"),
+            NpyArray::F64(t.column("t_s").unwrap_or_default().to_vec()),
+        ));
+        for (g, name, _, v) in columns(t) {
+            out.push((format!("iter_{k}/{g}.{name}"), NpyArray::F64(v.to_vec())));
+        }
+    }
+    for (ch, c) in &design.criteria {
+        out.push((format!("design/{ch}/freq_hz"), NpyArray::F64(c.freq_hz.clone())));
+        out.push((
+            format!("design/{ch}/q_one_minus_lt"),
+            NpyArray::F64(c.magnitude.clone()),
+        ));
+        out.push((
+            format!("design/{ch}/one_minus_lt"),
+            NpyArray::F64(c.magnitude_without_q.clone()),
+        ));
+        out.push((format!("design/{ch}/q_magnitude"), NpyArray::F64(c.q_magnitude.clone())));
+    }
+    Ok(out)
+}
