@@ -186,9 +186,7 @@ fn run(
         &mut takeover,
     )
     .map_err(explain)?;
-    for p in plots::write_plots(&run, &out)? {
-        png::render(&p)?;
-    }
+    png::render_all(&plots::write_plots(&run, &out)?)?;
     if mode != progress::Mode::Json {
         if mode == progress::Mode::Bar {
             say!(
@@ -440,9 +438,7 @@ fn report_run(dir: &Path, export: &[crate::ExportFormat]) -> Result<(), Failure>
         .map_err(|e| format!("{}: {e}", dir.join("design.json").display()))?;
     verify(dir, &report)?;
     let files = plots::plots_from(&report, &design, dir)?;
-    for p in &files {
-        png::render(p)?;
-    }
+    png::render_all(&files)?;
     let page = ilc_experiment::page::write(&report, &design, dir, None)?;
     for f in formats {
         let bytes = ilc_experiment::export::export(dir, &report, &design, f)?;

@@ -35,7 +35,7 @@ mod serve;
 mod step;
 
 pub use ilc_experiment::Registry;
-pub use png::render as render_png;
+pub use png::{render as render_png, render_all as render_pngs};
 pub use serve::{Serve, parse_disconnect};
 
 use clap::{Parser, Subcommand};

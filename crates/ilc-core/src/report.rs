@@ -299,6 +299,22 @@ impl SignalTable {
         Ok(Self { header, columns })
     }
 
+    /// The table [`write_signals_csv`] writes for `groups`, without the file: the same header
+    /// and the same values (the file's numbers read back to the bit).
+    pub fn from_groups(groups: &[(&str, &Signals)]) -> Self {
+        let n = groups.first().map_or(0, |(_, s)| s.len());
+        let ts = groups.first().map_or(0.0, |(_, s)| s.sample_time_s());
+        let mut header = vec!["t_s".to_owned()];
+        let mut columns = vec![(0..n).map(|i| i as f64 * ts).collect::<Vec<f64>>()];
+        for (prefix, s) in groups {
+            for c in s.channels() {
+                header.push(format!("{prefix}.{} [{}]", c.name, c.unit));
+                columns.push(c.values.clone());
+            }
+        }
+        Self { header, columns }
+    }
+
     /// The column headed `name`.
     pub fn column(&self, name: &str) -> Option<&[f64]> {
         let i = self.header.iter().position(|h| h == name)?;
@@ -342,20 +358,68 @@ impl SignalCsvWriter {
     }
 }
 
+/// The signals of an iteration as `signals/iter_K.csv` holds them: `r`, `u`, `zhat`, `eps`,
+/// the measurements `y`, and the truth when the plant has one.
+pub fn signal_groups<'a>(v: &IterationView<'a>) -> Vec<(&'static str, &'a Signals)> {
+    let mut groups = vec![
+        ("r", &v.command.reference),
+        ("u", &v.command.input),
+        ("zhat", v.estimate),
+        ("eps", v.error),
+        ("y", &v.trial.measured),
+    ];
+    if let Some(t) = &v.trial.truth {
+        groups.push(("truth", t));
+    }
+    groups
+}
+
 impl Observer for SignalCsvWriter {
     fn on_iteration(&mut self, v: &IterationView<'_>) -> Result<(), ObserverError> {
         let path = self.dir.join("signals").join(signal_file(v.record.k));
-        let mut groups = vec![
-            ("r", &v.command.reference),
-            ("u", &v.command.input),
-            ("zhat", v.estimate),
-            ("eps", v.error),
-            ("y", &v.trial.measured),
-        ];
-        if let Some(t) = &v.trial.truth {
-            groups.push(("truth", t));
-        }
-        write_signals_csv(&path, &groups)?;
+        write_signals_csv(&path, &signal_groups(v))?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Channel;
+
+    #[test]
+    fn a_table_from_memory_equals_the_file_read_back_to_the_bit() {
+        let dir = tempfile::tempdir().unwrap();
+        let awkward = [0.1, -1.0 / 3.0, 1e-300, f64::NAN, 2.5e17, -0.0];
+        let a = Signals::new(
+            0.004,
+            vec![
+                Channel::new("x", "m", awkward.to_vec()),
+                Channel::new("theta_m1", "rad", awkward.iter().map(|v| v * 7.0).collect()),
+            ],
+        )
+        .unwrap();
+        let b = Signals::new(0.004, vec![Channel::new("acc_x", "m/s^2", vec![9.81; 6])]).unwrap();
+        let groups = [("eps", &a), ("y", &b)];
+        let path = dir.path().join("t.csv");
+        write_signals_csv(&path, &groups).unwrap();
+        let read = SignalTable::read(&path).unwrap();
+        let mem = SignalTable::from_groups(&groups);
+        assert_eq!(read.header, mem.header);
+        for (r, m) in read.columns.iter().zip(&mem.columns) {
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
+            // NaN reads back as the canonical NaN the file names.
+            let canon = |v: &[f64]| {
+                bits(
+                    &v.iter()
+                        .map(|x| if x.is_nan() { f64::NAN } else { *x })
+                        .collect::<Vec<_>>(),
+                )
+            };
+            assert_eq!(bits(r), canon(m));
+        }
+        let g = read.group("eps");
+        assert_eq!((g[1].name, g[1].unit), ("theta_m1", "rad"));
+        assert!(read.group("e").is_empty());
     }
 }

@@ -224,6 +224,22 @@ fn log_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>) {
     )
 }
 
+/// `v` with one decimal, as `{v:.1}` writes it, by integer formatting: a path holds tens of
+/// thousands of coordinates, and float formatting was most of a page's cost.
+fn push_tenths(s: &mut String, v: f64) {
+    let n = (v * 10.0).round();
+    if !n.is_finite() || n.abs() > 1e15 {
+        let _ = write!(s, "{v:.1}");
+        return;
+    }
+    let n = n as i64;
+    if n < 0 {
+        s.push('-');
+    }
+    let a = n.unsigned_abs();
+    let _ = write!(s, "{}.{}", a / 10, a % 10);
+}
+
 fn escape(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
@@ -342,17 +358,42 @@ fn range(values: impl Iterator<Item = f64>, scale: Scale, pad: f64) -> Option<(f
 /// drawn envelope is exact; elsewhere (a path) a point closer than 0.4 px to the last kept is
 /// dropped.
 fn pixel_runs(line: &Line, xa: &Axis, ya: &Axis) -> Vec<Vec<(f64, f64)>> {
+    let area = (xa.p0.min(xa.p1), xa.p0.max(xa.p1), ya.p0.min(ya.p1), ya.p0.max(ya.p1));
     let mut runs: Vec<Vec<(f64, f64)>> = Vec::new();
     let mut run: Vec<(f64, f64)> = Vec::new();
+    let mut prev: Option<(f64, f64)> = None;
     for (x, y) in line.x.iter().zip(&line.y) {
-        match (xa.px(*x), ya.px(*y)) {
-            (Some(px), Some(py)) => run.push((px, py)),
-            _ => {
+        let Some(p) = xa.px(*x).zip(ya.px(*y)) else {
+            prev = None;
+            continue;
+        };
+        match prev {
+            // A lone point (the first of a run) is kept where the area holds it.
+            None if inside(p, area) => {
                 if !run.is_empty() {
                     runs.push(std::mem::take(&mut run));
                 }
+                run.push(p);
             }
+            None => {}
+            Some(q) => match clip((q, p), area) {
+                Some((a, b)) => {
+                    if run.last() != Some(&a) {
+                        if !run.is_empty() {
+                            runs.push(std::mem::take(&mut run));
+                        }
+                        run.push(a);
+                    }
+                    run.push(b);
+                }
+                None => {
+                    if !run.is_empty() {
+                        runs.push(std::mem::take(&mut run));
+                    }
+                }
+            },
         }
+        prev = Some(p);
     }
     if !run.is_empty() {
         runs.push(run);
@@ -361,6 +402,45 @@ fn pixel_runs(line: &Line, xa: &Axis, ya: &Axis) -> Vec<Vec<(f64, f64)>> {
     runs.into_iter()
         .map(|r| if monotone { thin_columns(&r) } else { thin_distance(&r) })
         .collect()
+}
+
+fn inside(p: (f64, f64), (x0, x1, y0, y1): (f64, f64, f64, f64)) -> bool {
+    p.0 >= x0 && p.0 <= x1 && p.1 >= y0 && p.1 <= y1
+}
+
+/// The part of segment `a → b` inside the rectangle (Liang–Barsky), or None. Lines are clipped
+/// here rather than by an SVG clip: a clip path needs an id, and ids collide when figures are
+/// inlined side by side into one page (a nested `<svg>` clips too, at a renderer's layer cost).
+fn clip((a, b): ((f64, f64), (f64, f64)), (x0, x1, y0, y1): (f64, f64, f64, f64)) -> Option<((f64, f64), (f64, f64))> {
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for (p, q) in [(-dx, a.0 - x0), (dx, x1 - a.0), (-dy, a.1 - y0), (dy, y1 - a.1)] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return None;
+            }
+        } else {
+            let t = q / p;
+            if p < 0.0 {
+                t0 = t0.max(t);
+            } else {
+                t1 = t1.min(t);
+            }
+        }
+    }
+    if t0 > t1 {
+        return None;
+    }
+    let at = |t: f64| {
+        if t == 0.0 {
+            a
+        } else if t == 1.0 {
+            b
+        } else {
+            (a.0 + t * dx, a.1 + t * dy)
+        }
+    };
+    Some((at(t0), at(t1)))
 }
 
 fn thin_columns(r: &[(f64, f64)]) -> Vec<(f64, f64)> {
@@ -568,16 +648,6 @@ fn panel_svg(s: &mut String, p: &Panel, ox: f64, oy: f64, pw: f64, ph: f64) {
         (t + b) / 2.0,
         escape(&p.y_label)
     );
-    // Lines are clipped to the plot area, drawn in a nested <svg> (no ids, so figures can be
-    // inlined into one HTML page side by side).
-    let _ = writeln!(
-        s,
-        "<svg x=\"{l}\" y=\"{t}\" width=\"{}\" height=\"{}\" viewBox=\"{l} {t} {} {}\" overflow=\"hidden\">",
-        r - l,
-        b - t,
-        r - l,
-        b - t
-    );
     let mut legend: Vec<(String, String, bool)> = Vec::new();
     let mut drawn: Vec<(f64, f64)> = Vec::new();
     for (k, (v, label)) in p.levels.iter().enumerate() {
@@ -597,7 +667,11 @@ fn panel_svg(s: &mut String, p: &Panel, ox: f64, oy: f64, pw: f64, ph: f64) {
         let mut d = String::new();
         for run in pixel_runs(line, &xa, &ya) {
             for (i, (x, y)) in run.iter().enumerate() {
-                let _ = write!(d, "{}{x:.1},{y:.1} ", if i == 0 { "M" } else { "L" });
+                d.push(if i == 0 { 'M' } else { 'L' });
+                push_tenths(&mut d, *x);
+                d.push(',');
+                push_tenths(&mut d, *y);
+                d.push(' ');
                 if line.markers {
                     let _ = write!(s, "<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"2.6\" fill=\"{color}\"/>");
                 }
@@ -624,7 +698,6 @@ fn panel_svg(s: &mut String, p: &Panel, ox: f64, oy: f64, pw: f64, ph: f64) {
             legend.push((line.label.clone(), color, line.dashed));
         }
     }
-    s.push_str("</svg>\n");
     let _ = writeln!(
         s,
         "<rect x=\"{l}\" y=\"{t}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"black\"/>",
@@ -779,6 +852,47 @@ mod tests {
         // The empty panel says so instead of drawing nothing.
         assert!(svg.contains("no data to show"));
         assert!(svg.contains("width=\"800\" height=\"334\""));
+    }
+
+    #[test]
+    fn lines_are_clipped_to_the_plot_area() {
+        let area = (0.0, 10.0, 0.0, 10.0);
+        assert_eq!(clip(((-5.0, 5.0), (5.0, 5.0)), area), Some(((0.0, 5.0), (5.0, 5.0))));
+        assert_eq!(clip(((5.0, -5.0), (5.0, 15.0)), area), Some(((5.0, 0.0), (5.0, 10.0))));
+        assert_eq!(clip(((-5.0, -5.0), (-1.0, 20.0)), area), None);
+        // A line leaving the area and coming back is two runs.
+        let xa = Axis {
+            scale: Scale::Linear,
+            lo: 0.0,
+            hi: 4.0,
+            p0: 0.0,
+            p1: 4.0,
+        };
+        let ya = Axis {
+            scale: Scale::Linear,
+            lo: 0.0,
+            hi: 1.0,
+            p0: 0.0,
+            p1: 1.0,
+        };
+        let runs = pixel_runs(
+            &Line::new("", vec![0.0, 1.0, 2.0, 3.0, 4.0], vec![0.5, 0.5, 9.0, 0.5, 0.5]),
+            &xa,
+            &ya,
+        );
+        assert_eq!(runs.len(), 2, "{runs:?}");
+        assert!(runs.iter().flatten().all(|p| p.1 <= 1.0 && p.1 >= 0.0));
+    }
+
+    #[test]
+    fn tenths_are_written_as_float_formatting_writes_them() {
+        for v in [0.0, 0.04, 0.05, -0.04, -0.06, 12.25, 12.35, 799.96, -3.0, 1e6 + 0.07] {
+            let mut s = String::new();
+            push_tenths(&mut s, v);
+            let want = format!("{:.1}", (v * 10.0f64).round() / 10.0);
+            // -0.0 prints as "-0.0"; a path coordinate of 0 either way draws the same.
+            assert_eq!(s.trim_start_matches('-'), want.trim_start_matches('-'), "{v}");
+        }
     }
 
     #[test]

@@ -5,7 +5,7 @@
 //! the provenance): no clock, no host name. A run interrupted and resumed therefore ends with
 //! the same page as an uninterrupted one.
 
-use crate::plots::figures;
+use crate::plots::FigureCache;
 use crate::{Design, ExperimentError};
 use ilc_core::report::{Report, ReportError, RunLabels, Stability, table3};
 use ilc_core::{
@@ -66,7 +66,18 @@ pub fn render(
     dir: &Path,
     progress: Option<InProgress>,
 ) -> Result<String, ExperimentError> {
-    let figs = figures(report, design, dir)?;
+    render_with(&mut FigureCache::default(), report, design, dir, progress)
+}
+
+/// [`render`] reusing what `cache` read and drew for an earlier page of the same run.
+pub fn render_with(
+    cache: &mut FigureCache,
+    report: &Report,
+    design: &Design,
+    dir: &Path,
+    progress: Option<InProgress>,
+) -> Result<String, ExperimentError> {
+    let figs = cache.figures(report, design, dir)?;
     let mut h = String::with_capacity(1 << 20);
     let title = format!("{} on {}", report.case, report.robot);
     let _ = write!(
@@ -350,7 +361,17 @@ pub fn write(
     dir: &Path,
     progress: Option<InProgress>,
 ) -> Result<PathBuf, ExperimentError> {
-    let html = render(report, design, dir, progress)?;
+    write_with(&mut FigureCache::default(), report, design, dir, progress)
+}
+
+fn write_with(
+    cache: &mut FigureCache,
+    report: &Report,
+    design: &Design,
+    dir: &Path,
+    progress: Option<InProgress>,
+) -> Result<PathBuf, ExperimentError> {
+    let html = render_with(cache, report, design, dir, progress)?;
     let path = dir.join(PAGE_FILE);
     ilc_core::folder::write_atomic(&path, html.as_bytes()).map_err(ReportError::from)?;
     Ok(path)
@@ -388,6 +409,7 @@ pub struct PageWriter<'a> {
     problem: &'a Problem,
     records: Vec<IterationRecord>,
     last_k: usize,
+    cache: FigureCache,
 }
 
 impl<'a> PageWriter<'a> {
@@ -400,7 +422,15 @@ impl<'a> PageWriter<'a> {
             problem,
             records: Vec::new(),
             last_k: 0,
+            cache: FigureCache::default(),
         }
+    }
+}
+
+impl PageWriter<'_> {
+    /// Writes the finished run's page (`report`: its final report).
+    pub fn finish(&mut self, report: &Report) -> Result<PathBuf, ExperimentError> {
+        write_with(&mut self.cache, report, self.design, &self.dir, None)
     }
 }
 
@@ -424,7 +454,9 @@ impl Observer for PageWriter<'_> {
             done: v.record.k + 1,
             last_k: v.last_k,
         };
-        write(&report, self.design, &self.dir, Some(progress)).map_err(|e| e.to_string())?;
+        let table = ilc_core::report::SignalTable::from_groups(&ilc_core::report::signal_groups(v));
+        self.cache.insert(v.record.k, table);
+        write_with(&mut self.cache, &report, self.design, &self.dir, Some(progress)).map_err(|e| e.to_string())?;
         Ok(())
     }
 }

@@ -728,18 +728,18 @@ pub fn run_on(
         seed: spec.seed,
     };
     // The signals of an iteration are on disk before its page is drawn from them.
-    let page = crate::page::PageWriter::new(out, &design, labels.clone(), &problem);
+    let mut page = crate::page::PageWriter::new(out, &design, labels.clone(), &problem);
     let result = engine.run(
         plant,
         estimator.as_mut(),
         law.as_mut(),
-        &mut (SignalCsvWriter::new(out), (page, observer)),
+        &mut (SignalCsvWriter::new(out), (&mut page, observer)),
     )?;
     let report = Report::new(labels, &problem, &result, Some(design.stability));
     report.write(out)?;
     write_iterations_csv(out, &result.records)?;
     write_json(&out.join("design.json"), &design)?;
-    crate::page::write(&report, &design, out, None)?;
+    page.finish(&report)?;
     Ok(RunOutcome {
         spec: spec.clone(),
         design,

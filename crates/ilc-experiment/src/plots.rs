@@ -50,32 +50,68 @@ pub fn plots_from(report: &Report, design: &Design, out: &Path) -> Result<Vec<Pa
 /// Every figure of [`PLOT_FILES`] that applies to the run, as (file name, SVG), from the report,
 /// the design and the signal files of the run folder `dir`.
 pub fn figures(report: &Report, design: &Design, dir: &Path) -> Result<Vec<(&'static str, String)>, ExperimentError> {
-    let recs = &report.iterations;
-    let label = report.case.as_str();
-    let chosen = chosen_iterations(recs);
-    let tables: Vec<(usize, SignalTable)> = chosen
-        .iter()
-        .map(|&k| {
-            let p = dir.join("signals").join(ilc_core::report::signal_file(k));
-            SignalTable::read(&p).map(|t| (k, t))
-        })
-        .collect::<Result<_, _>>()?;
-    let mut out = vec![
-        ("error_reduction.svg", error_reduction(label, recs)),
-        ("criterion.svg", criterion(label, design)),
-        ("bode.svg", bode(label, design, 1.0 / report.sample_time)),
-        (
-            "error_time.svg",
-            over_time(label, &tables, "eps", "ε_k = r − ẑ_k (what ILC learns from)"),
-        ),
-        ("input.svg", over_time(label, &tables, "u", "u_k (the learned input)")),
-        ("xy_path.svg", path(label, &tables)),
-        ("estimation.svg", estimation(label, &tables)),
-    ];
-    if recs.iter().any(|r| !r.plant.is_empty()) {
-        out.push(("link.svg", link(label, recs)));
+    FigureCache::default().figures(report, design, dir)
+}
+
+/// [`figures`] for a page redrawn after every iteration: the signal files read once each and
+/// the design's figures drawn once (a run's design does not change).
+#[derive(Debug, Default)]
+pub struct FigureCache {
+    tables: std::collections::BTreeMap<usize, SignalTable>,
+    design: Vec<(&'static str, String)>,
+}
+
+impl FigureCache {
+    /// Forgets iteration `k`'s signals (its file was written again).
+    pub fn forget(&mut self, k: usize) {
+        self.tables.remove(&k);
     }
-    Ok(out)
+
+    /// Holds iteration `k`'s signals as its file holds them (an observer has them in memory).
+    pub fn insert(&mut self, k: usize, table: SignalTable) {
+        self.tables.insert(k, table);
+    }
+
+    /// [`figures`], reusing what this cache read and drew before.
+    pub fn figures(
+        &mut self,
+        report: &Report,
+        design: &Design,
+        dir: &Path,
+    ) -> Result<Vec<(&'static str, String)>, ExperimentError> {
+        let recs = &report.iterations;
+        let label = report.case.as_str();
+        let chosen = chosen_iterations(recs);
+        self.tables.retain(|k, _| chosen.contains(k));
+        for &k in &chosen {
+            if !self.tables.contains_key(&k) {
+                let p = dir.join("signals").join(ilc_core::report::signal_file(k));
+                self.tables.insert(k, SignalTable::read(&p)?);
+            }
+        }
+        let tables: Vec<(usize, &SignalTable)> = self.tables.iter().map(|(k, t)| (*k, t)).collect();
+        if self.design.is_empty() {
+            self.design = vec![
+                ("criterion.svg", criterion(label, design)),
+                ("bode.svg", bode(label, design, 1.0 / report.sample_time)),
+            ];
+        }
+        let mut out = vec![("error_reduction.svg", error_reduction(label, recs))];
+        out.extend(self.design.iter().cloned());
+        out.extend([
+            (
+                "error_time.svg",
+                over_time(label, &tables, "eps", "ε_k = r − ẑ_k (what ILC learns from)"),
+            ),
+            ("input.svg", over_time(label, &tables, "u", "u_k (the learned input)")),
+            ("xy_path.svg", path(label, &tables)),
+            ("estimation.svg", estimation(label, &tables)),
+        ]);
+        if recs.iter().any(|r| !r.plant.is_empty()) {
+            out.push(("link.svg", link(label, recs)));
+        }
+        Ok(out)
+    }
 }
 
 /// The iterations drawn over time: all of up to 8, else 0, 1, 2, 4, 8, … and the last.
@@ -323,7 +359,7 @@ fn iteration_color(rank: usize, count: usize) -> String {
 }
 
 /// A panel per channel of `group`, the chosen iterations overlaid, coloured by iteration.
-fn over_time(label: &str, tables: &[(usize, SignalTable)], group: &str, what: &str) -> String {
+fn over_time(label: &str, tables: &[(usize, &SignalTable)], group: &str, what: &str) -> String {
     let Some((_, first)) = tables.first() else {
         return Figure::new(format!("{label}: {what}"), 1, (800.0, 300.0), vec![Panel::default()]).to_svg();
     };
@@ -361,7 +397,7 @@ fn over_time(label: &str, tables: &[(usize, SignalTable)], group: &str, what: &s
 /// The tool path of iterations 0 and last against the reference: in the XY plane where the
 /// run has both, else each learned axis over time. The truth where the run has one (a
 /// simulation), else the estimate (hardware, the file workflow).
-fn path(label: &str, tables: &[(usize, SignalTable)]) -> String {
+fn path(label: &str, tables: &[(usize, &SignalTable)]) -> String {
     let (Some((_, first)), Some((last, end))) = (tables.first(), tables.last()) else {
         return Figure::new(format!("{label}: tool path"), 1, (700.0, 520.0), vec![Panel::default()]).to_svg();
     };
@@ -454,7 +490,7 @@ fn mm(v: &[f64]) -> Vec<f64> {
 }
 
 /// `ẑ − z` per estimated channel that has a truth, iterations 0 and last.
-fn estimation(label: &str, tables: &[(usize, SignalTable)]) -> String {
+fn estimation(label: &str, tables: &[(usize, &SignalTable)]) -> String {
     let title = format!("{label}: estimation error ẑ_k − z_k against the truth (Fig. 8)");
     let Some((_, first)) = tables.first() else {
         return Figure::new(title, 1, (900.0, 300.0), vec![Panel::default()]).to_svg();
