@@ -84,9 +84,9 @@ impl FigureCache {
         let chosen = chosen_iterations(recs);
         self.tables.retain(|k, _| chosen.contains(k));
         for &k in &chosen {
-            if !self.tables.contains_key(&k) {
+            if let std::collections::btree_map::Entry::Vacant(e) = self.tables.entry(k) {
                 let p = dir.join("signals").join(ilc_core::report::signal_file(k));
-                self.tables.insert(k, SignalTable::read(&p)?);
+                e.insert(SignalTable::read(&p)?);
             }
         }
         let tables: Vec<(usize, &SignalTable)> = self.tables.iter().map(|(k, t)| (*k, t)).collect();
