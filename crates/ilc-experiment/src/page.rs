@@ -59,7 +59,7 @@ td,th{border:1px solid #ccc;padding:3px 8px;text-align:right}th{background:#f3f3
 figure{margin:12px 0}figure svg{max-width:100%;height:auto;border:1px solid #eee}figcaption{font-size:13px;color:#555}\
 pre{background:#f6f6f6;padding:8px;overflow-x:auto;font-size:12px}";
 
-/// The HTML of the page of the run in `dir` (figures from [`figures`]).
+/// The HTML of the page of the run in `dir` (figures from [`crate::plots::figures`]).
 pub fn render(
     report: &Report,
     design: &Design,
@@ -461,7 +461,7 @@ impl Observer for PageWriter<'_> {
     }
 }
 
-/// One run found under a folder of runs, for [`write_index`].
+/// One run found under a folder of runs, for [`render_index`].
 #[derive(Debug, Clone)]
 pub struct IndexEntry {
     /// Its folder, relative to the index.
