@@ -3,9 +3,10 @@
 use crate::{Failure, Registry};
 use ilc_core::file_plant::FilePlant;
 use ilc_core::folder::{RunFolder, write_atomic};
-use ilc_core::report::{Report, RunLabels, SignalCsvWriter, write_iterations_csv};
+use ilc_core::report::{Report, RunLabels, SignalCsvWriter, write_iterations_csv, write_json};
 use ilc_core::{Checkpoint, Engine, EngineConfig, EngineError, PlantError, fnv1a};
-use ilc_experiment::{Controlled, EstimatorChoice, ExperimentError, load};
+use ilc_experiment::page::Provenance;
+use ilc_experiment::{Controlled, Design, EstimatorChoice, ExperimentError, Identified, load};
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::ExitCode;
@@ -52,6 +53,7 @@ pub fn step(registry: &Registry, file: &Path, state: &Path, o: StepOptions<'_>) 
         ilc_experiment::design_on_models(spec.law, channels, models, problem.reference.len(), &spec.design, fs)
             .map_err(explain)?;
     let stability = designed.stability(spec.design.threshold);
+    let (criteria, q_cutoff_hz) = (designed.criteria.clone(), designed.q_cutoff_hz);
     let mut law = designed.law;
     let mut estimator =
         ilc_experiment::build_estimator(robot, spec.controlled, spec.seed, &loaded.path).map_err(explain)?;
@@ -137,7 +139,7 @@ pub fn step(registry: &Registry, file: &Path, state: &Path, o: StepOptions<'_>) 
         let engine = Engine::new(problem.clone(), config)?
             .with_design_check(stability, o.allow_failing_design)
             .map_err(|e| format!("{}: law: {e}", file.display()))?
-            .with_identity(identity)
+            .with_identity(identity.clone())
             .with_checkpoint(stage.join("checkpoint.json"))
             .resuming(resume);
         let outcome = engine.run(
@@ -170,6 +172,34 @@ pub fn step(registry: &Registry, file: &Path, state: &Path, o: StepOptions<'_>) 
             };
             Report::new(labels, &problem, &result, Some(stability)).write(&stage)?;
             write_iterations_csv(&stage, &result.records)?;
+            // What `ilc report` draws the figures and the page from: the file's model stands
+            // for the identification (there is none), with no validation data.
+            let channels = ilc_experiment::learning_channels(robot, spec.controlled);
+            let n = channels.len();
+            let design = Design {
+                learning: law.name(),
+                estimator: estimator.name(),
+                criteria: criteria.clone(),
+                stability,
+                q_cutoff_hz,
+                identified: Identified {
+                    channels,
+                    models: vec![spec.model.clone().unwrap_or_else(|| unreachable!("checked above")); n],
+                    validation: Vec::new(),
+                    fit_percent: Vec::new(),
+                    measured: Vec::new(),
+                },
+                provenance: Provenance {
+                    command: Some(format!("ilc step {} --state {}", file.display(), state.display())),
+                    files: vec![(
+                        file.display().to_string(),
+                        std::fs::read_to_string(file).unwrap_or_default(),
+                    )],
+                    identity: identity.clone(),
+                    published_table3: robot.published_table3(spec.controlled),
+                },
+            };
+            write_json(&stage.join("design.json"), &design)?;
             recorded = result.records.last().cloned();
         }
         // Every check has passed: only now does a restart remove the old run's files.

@@ -235,13 +235,14 @@ fn a_crash_at_every_write_of_run_resumes_to_the_uninterrupted_report() {
 
 /// The files a step writes, in order, by the names the crash and full-disk hooks take: the
 /// staged files, then the new manifest and the commit list.
-const STEP_WRITES: [&str; 8] = [
+const STEP_WRITES: [&str; 9] = [
     "iter_0.csv",
     "checkpoint.json",
     "command_1.csv",
     "log_0.csv",
     "report.json",
     "iterations.csv",
+    "design.json",
     ".ilc/manifest.json",
     "COMMIT",
 ];
@@ -263,17 +264,18 @@ fn a_crash_at_every_write_of_step_leaves_the_old_step_or_the_new() {
         assert!(step(&exp, &whole, Some(&log)).status.success());
     }
     // The writes of step 0 (trial 0 in, command 1 out), in order.
-    let staged = &STEP_WRITES[..6];
+    let staged = &STEP_WRITES[..7];
     let moved = [
         ".ilc/manifest.json",
         "command_1.csv",
+        "design.json",
         "iterations.csv",
         "logs/log_0.csv",
         "report.json",
         "signals/iter_0.csv",
         "checkpoint.json",
     ];
-    // 29 points.
+    // 33 points.
     let mut points: Vec<String> = staged
         .iter()
         .flat_map(|f| [format!("before {f}"), format!("after {f}")])
@@ -284,7 +286,7 @@ fn a_crash_at_every_write_of_step_leaves_the_old_step_or_the_new() {
         "commit".into(),
     ]);
     points.extend(moved.iter().flat_map(|f| [format!("move {f}"), format!("moved {f}")]));
-    assert_eq!(points.len(), 29);
+    assert_eq!(points.len(), 33);
     for point in &points {
         let state = tmp.path().join("state");
         assert!(step(&exp, &state, None).status.success());

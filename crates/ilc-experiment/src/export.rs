@@ -109,7 +109,10 @@ fn mat_design(d: &Design) -> MatValue {
                 ("b".into(), MatValue::column(id.models[i].b())),
                 ("a".into(), MatValue::column(id.models[i].a())),
                 ("shift".into(), MatValue::scalar(id.models[i].shift() as f64)),
-                ("fit_percent".into(), MatValue::scalar(id.fit_percent[i])),
+                (
+                    "fit_percent".into(),
+                    MatValue::scalar(id.fit_percent.get(i).copied().unwrap_or(f64::NAN)),
+                ),
             ];
             if let Some(v) = id.validation.get(i) {
                 f.push(("validation_b".into(), MatValue::column(v.b())));

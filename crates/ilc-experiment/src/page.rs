@@ -237,13 +237,16 @@ fn design_section(h: &mut String, design: &Design) {
         let m = &id.models[i];
         let c = design.criteria.iter().find(|(n, _)| n == ch).map(|(_, c)| c);
         let max = c.map_or(f64::NAN, |c| c.magnitude.iter().copied().fold(0.0, f64::max));
+        let fit = id
+            .fit_percent
+            .get(i)
+            .map_or("– (given, not identified)".into(), |f| pct(*f));
         let _ = write!(
             h,
-            "<tr><td class=\"l\">{}</td><td>{}</td><td>{}</td><td>{:.1} %</td><td>{max:.3}</td></tr>",
+            "<tr><td class=\"l\">{}</td><td>{}</td><td>{}</td><td>{fit}</td><td>{max:.3}</td></tr>",
             esc(ch),
             m.a().len() - 1,
             -m.shift(),
-            id.fit_percent.get(i).copied().unwrap_or(f64::NAN)
         );
     }
     h.push_str("</table>\n");

@@ -250,39 +250,45 @@ fn bode(label: &str, design: &Design, fs_hz: f64) -> String {
     let mut phases = Vec::new();
     let mut cohs = Vec::new();
     for (i, ch) in id.channels.iter().enumerate() {
-        let Some(measured) = id.measured.get(i) else { continue };
-        let f = &measured.freq_hz;
-        let model = id.models[i].frequency_response(f, fs_hz);
-        let validation = id.validation.get(i).map(|v| v.frequency_response(f, fs_hz));
-        let fit = id.fit_percent.get(i).copied().unwrap_or(f64::NAN);
-        let mut mag = Panel::new(
-            format!("{ch}: magnitude (design model fit {fit:.1} %)"),
-            "frequency (Hz)",
-            "|T| (dB)",
-        )
-        .scales(Scale::Log, Scale::Linear)
-        .line(
-            Line::new(
-                "Welch estimate (validation)",
-                f.clone(),
-                measured.response.iter().map(db).collect(),
-            )
-            .color("#999")
-            .width(2.5),
-        )
-        .line(Line::new("design model", f.clone(), model.iter().map(db).collect()).color("#1f77b4"));
-        let mut phase = Panel::new(format!("{ch}: phase"), "frequency (Hz)", "∠T (deg)")
-            .scales(Scale::Log, Scale::Linear)
-            .line(
+        let measured = id.measured.get(i);
+        // Without identification trials (`ilc step`: the file's model) the model is drawn on
+        // the design grid, and there is nothing measured to compare it with.
+        let grid = design
+            .criteria
+            .iter()
+            .find(|(n, _)| n == ch)
+            .map(|(_, c)| c.freq_hz.clone())
+            .unwrap_or_default();
+        let f = measured.map_or(grid, |m| m.freq_hz.clone());
+        let Some(model) = id.models.get(i).map(|m| m.frequency_response(&f, fs_hz)) else {
+            continue;
+        };
+        let validation = id.validation.get(i).map(|v| v.frequency_response(&f, fs_hz));
+        let title = match id.fit_percent.get(i) {
+            Some(fit) => format!("{ch}: magnitude (design model fit {fit:.1} %)"),
+            None => format!("{ch}: magnitude (the model given, not identified)"),
+        };
+        let mut mag = Panel::new(title, "frequency (Hz)", "|T| (dB)").scales(Scale::Log, Scale::Linear);
+        let mut phase =
+            Panel::new(format!("{ch}: phase"), "frequency (Hz)", "∠T (deg)").scales(Scale::Log, Scale::Linear);
+        if let Some(m) = measured {
+            mag = mag.line(
                 Line::new(
-                    "Welch estimate",
+                    "Welch estimate (validation)",
                     f.clone(),
-                    unwrap_deg(measured.response.iter().map(deg)),
+                    m.response.iter().map(db).collect(),
                 )
                 .color("#999")
                 .width(2.5),
-            )
-            .line(Line::new("design model", f.clone(), unwrap_deg(model.iter().map(deg))).color("#1f77b4"));
+            );
+            phase = phase.line(
+                Line::new("Welch estimate", f.clone(), unwrap_deg(m.response.iter().map(deg)))
+                    .color("#999")
+                    .width(2.5),
+            );
+        }
+        mag = mag.line(Line::new("design model", f.clone(), model.iter().map(db).collect()).color("#1f77b4"));
+        phase = phase.line(Line::new("design model", f.clone(), unwrap_deg(model.iter().map(deg))).color("#1f77b4"));
         let mut model_db: Vec<f64> = model.iter().map(db).collect();
         if let Some(v) = validation {
             let v_db: Vec<f64> = v.iter().map(db).collect();
@@ -304,16 +310,18 @@ fn bode(label: &str, design: &Design, fs_hz: f64) -> String {
         }
         mags.push(mag);
         phases.push(phase);
-        cohs.push(
-            Panel::new(
-                format!("{ch}: coherence of the validation trials"),
-                "frequency (Hz)",
-                "coherence (-)",
-            )
-            .scales(Scale::Log, Scale::Linear)
-            .y_range(0.0, 1.05)
-            .line(Line::new("", f.clone(), measured.coherence.clone()).color("#444")),
-        );
+        let mut coh = Panel::new(
+            format!("{ch}: coherence of the validation trials"),
+            "frequency (Hz)",
+            "coherence (-)",
+        )
+        .scales(Scale::Log, Scale::Linear)
+        .y_range(0.0, 1.05);
+        match measured {
+            Some(m) => coh = coh.line(Line::new("", f.clone(), m.coherence.clone()).color("#444")),
+            None => coh.title = format!("{ch}: no identification trials, no coherence"),
+        }
+        cohs.push(coh);
     }
     panels.extend(mags);
     panels.extend(phases);
