@@ -237,7 +237,19 @@ fn push_tenths(s: &mut String, v: f64) {
         s.push('-');
     }
     let a = n.unsigned_abs();
-    let _ = write!(s, "{}.{}", a / 10, a % 10);
+    let mut digits = [0u8; 20];
+    let (mut i, mut q) = (digits.len(), a / 10);
+    loop {
+        i -= 1;
+        digits[i] = b'0' + (q % 10) as u8;
+        q /= 10;
+        if q == 0 {
+            break;
+        }
+    }
+    s.extend(digits[i..].iter().map(|d| *d as char));
+    s.push('.');
+    s.push((b'0' + (a % 10) as u8) as char);
 }
 
 fn escape(s: &str) -> String {
@@ -285,9 +297,27 @@ struct Axis {
     hi: f64,
     p0: f64,
     p1: f64,
+    /// `value(lo)` and pixels per unit of `value`: computed once, not per point.
+    origin: f64,
+    gain: f64,
 }
 
 impl Axis {
+    fn new(scale: Scale, lo: f64, hi: f64, p0: f64, p1: f64) -> Self {
+        let mut a = Self {
+            scale,
+            lo,
+            hi,
+            p0,
+            p1,
+            origin: 0.0,
+            gain: 0.0,
+        };
+        let (va, vb) = (a.value(lo), a.value(hi));
+        a.origin = va;
+        a.gain = (p1 - p0) / (vb - va);
+        a
+    }
     fn value(&self, v: f64) -> f64 {
         match self.scale {
             Scale::Linear => v,
@@ -299,8 +329,7 @@ impl Axis {
         if !v.is_finite() || (self.scale == Scale::Log && v <= 0.0) {
             return None;
         }
-        let (a, b) = (self.value(self.lo), self.value(self.hi));
-        Some(self.p0 + (self.value(v) - a) / (b - a) * (self.p1 - self.p0))
+        Some(self.p0 + (self.value(v) - self.origin) * self.gain)
     }
     fn ticks(&self) -> (Vec<f64>, Vec<f64>) {
         match self.scale {
@@ -555,20 +584,8 @@ fn panel_svg(s: &mut String, p: &Panel, ox: f64, oy: f64, pw: f64, ph: f64) {
         return;
     };
     let x1 = if x1 > x0 { x1 } else { x0 + 1.0 };
-    let xa = Axis {
-        scale: p.x_scale,
-        lo: x0,
-        hi: x1,
-        p0: l,
-        p1: r,
-    };
-    let ya = Axis {
-        scale: p.y_scale,
-        lo: y0,
-        hi: y1,
-        p0: b,
-        p1: t,
-    };
+    let xa = Axis::new(p.x_scale, x0, x1, l, r);
+    let ya = Axis::new(p.y_scale, y0, y1, b, t);
     let (mut xmaj, xmin) = xa.ticks();
     if p.integer_x && p.x_scale == Scale::Linear {
         xmaj.retain(|v| v.fract() == 0.0);
@@ -679,7 +696,12 @@ fn panel_svg(s: &mut String, p: &Panel, ox: f64, oy: f64, pw: f64, ph: f64) {
             // What the legend would hide: the vertices and points every 4 px along long segments.
             for w in run.windows(2) {
                 let (p, q) = (w[0], w[1]);
-                let n = ((q.0 - p.0).hypot(q.1 - p.1) / 4.0).ceil().max(1.0) as usize;
+                let d2 = (q.0 - p.0).powi(2) + (q.1 - p.1).powi(2);
+                let n = if d2 <= 16.0 {
+                    1
+                } else {
+                    (d2.sqrt() / 4.0).ceil() as usize
+                };
                 drawn.extend((0..n).map(|i| {
                     let f = i as f64 / n as f64;
                     (p.0 + f * (q.0 - p.0), p.1 + f * (q.1 - p.1))
@@ -815,20 +837,8 @@ mod tests {
         // 10 000 samples of a sawtooth over 200 px: the thinned line keeps every peak.
         let x: Vec<f64> = (0..10_000).map(|i| i as f64).collect();
         let y: Vec<f64> = (0..10_000).map(|i| (i % 50) as f64).collect();
-        let xa = Axis {
-            scale: Scale::Linear,
-            lo: 0.0,
-            hi: 9_999.0,
-            p0: 0.0,
-            p1: 200.0,
-        };
-        let ya = Axis {
-            scale: Scale::Linear,
-            lo: 0.0,
-            hi: 49.0,
-            p0: 100.0,
-            p1: 0.0,
-        };
+        let xa = Axis::new(Scale::Linear, 0.0, 9_999.0, 0.0, 200.0);
+        let ya = Axis::new(Scale::Linear, 0.0, 49.0, 100.0, 0.0);
         let runs = pixel_runs(&Line::new("", x, y), &xa, &ya);
         let pts = &runs[0];
         assert!(pts.len() <= 4 * 201, "{}", pts.len());
@@ -861,20 +871,8 @@ mod tests {
         assert_eq!(clip(((5.0, -5.0), (5.0, 15.0)), area), Some(((5.0, 0.0), (5.0, 10.0))));
         assert_eq!(clip(((-5.0, -5.0), (-1.0, 20.0)), area), None);
         // A line leaving the area and coming back is two runs.
-        let xa = Axis {
-            scale: Scale::Linear,
-            lo: 0.0,
-            hi: 4.0,
-            p0: 0.0,
-            p1: 4.0,
-        };
-        let ya = Axis {
-            scale: Scale::Linear,
-            lo: 0.0,
-            hi: 1.0,
-            p0: 0.0,
-            p1: 1.0,
-        };
+        let xa = Axis::new(Scale::Linear, 0.0, 4.0, 0.0, 4.0);
+        let ya = Axis::new(Scale::Linear, 0.0, 1.0, 0.0, 1.0);
         let runs = pixel_runs(
             &Line::new("", vec![0.0, 1.0, 2.0, 3.0, 4.0], vec![0.5, 0.5, 9.0, 0.5, 0.5]),
             &xa,
