@@ -21,25 +21,6 @@ fn options() -> &'static usvg::Options<'static> {
     })
 }
 
-/// The pixmap as PNG, with the encoder's fast deflate: the default level spent more time
-/// compressing a 2240 × 1868 figure than drawing it, for files about as large.
-fn encode(pixmap: &tiny_skia::Pixmap) -> Result<Vec<u8>, png::EncodingError> {
-    let mut rgba = Vec::with_capacity(pixmap.data().len());
-    for p in pixmap.pixels() {
-        let c = p.demultiply();
-        rgba.extend_from_slice(&[c.red(), c.green(), c.blue(), c.alpha()]);
-    }
-    let mut out = Vec::new();
-    let mut encoder = png::Encoder::new(&mut out, pixmap.width(), pixmap.height());
-    encoder.set_color(png::ColorType::Rgba);
-    encoder.set_depth(png::BitDepth::Eight);
-    encoder.set_compression(png::Compression::Fast);
-    let mut writer = encoder.write_header()?;
-    writer.write_image_data(&rgba)?;
-    writer.finish()?;
-    Ok(out)
-}
-
 /// Renders `svg_file` to a PNG beside it (same name, `.png`), at twice the SVG's size.
 pub fn render(svg_file: &Path) -> Result<PathBuf, String> {
     let text = std::fs::read_to_string(svg_file).map_err(|e| format!("{}: {e}", svg_file.display()))?;
@@ -48,7 +29,7 @@ pub fn render(svg_file: &Path) -> Result<PathBuf, String> {
     let mut pixmap = tiny_skia::Pixmap::new(size.width(), size.height()).ok_or("plot of zero size")?;
     resvg::render(&tree, tiny_skia::Transform::from_scale(2.0, 2.0), &mut pixmap.as_mut());
     let png = svg_file.with_extension("png");
-    let bytes = encode(&pixmap).map_err(|e| format!("{}: {e}", png.display()))?;
+    let bytes = pixmap.encode_png().map_err(|e| format!("{}: {e}", png.display()))?;
     ilc_core::folder::write_atomic(&png, &bytes).map_err(|e| e.to_string())?;
     Ok(png)
 }
