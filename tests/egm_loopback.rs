@@ -32,9 +32,12 @@ fn resuming(resume: bool) -> RunOptions {
 }
 
 fn controller(setup: &Setup, plant: &EgmPlant, faults: Faults) -> ServerHandle {
+    // Everything the adapter's side does between two trials (estimate, update, checkpoint, the
+    // run's page) must fit in the controller's pause, or the next session's first messages are
+    // lost; in a debug build the page alone takes ≈ 0.1 s (5 ms in release).
     egm::simulated_controller(setup, 1, plant, InjectionPoint::ToolReference, faults)
         .unwrap()
-        .with_between_sessions(0.2)
+        .with_between_sessions(0.5)
         .spawn()
         .unwrap()
 }
