@@ -34,7 +34,8 @@ fn resuming(resume: bool) -> RunOptions {
 fn controller(setup: &Setup, plant: &EgmPlant, faults: Faults) -> ServerHandle {
     // Everything the adapter's side does between two trials (estimate, update, checkpoint, the
     // run's page) must fit in the controller's pause, or the next session's first messages are
-    // lost; in a debug build the page alone takes ≈ 0.1 s (5 ms in release).
+    // lost. A debug build draws several times slower than release (`ilc report` on case 2:
+    // 0.8 s against 0.28 s; the page in a run is 5 ms in release).
     egm::simulated_controller(setup, 1, plant, InjectionPoint::ToolReference, faults)
         .unwrap()
         .with_between_sessions(0.5)

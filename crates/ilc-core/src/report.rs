@@ -321,20 +321,25 @@ impl SignalTable {
         Some(&self.columns[i])
     }
 
-    /// The channels written under `prefix` (`eps`, `u`, `truth`), in file order.
-    pub fn group(&self, prefix: &str) -> Vec<TableChannel<'_>> {
+    /// Every `GROUP.NAME [UNIT]` column (all but `t_s`) as (group, channel), in file order.
+    pub fn channels(&self) -> Vec<(&str, TableChannel<'_>)> {
         self.header
             .iter()
             .zip(&self.columns)
             .filter_map(|(h, values)| {
-                let rest = h.strip_prefix(prefix)?.strip_prefix('.')?;
+                let (group, rest) = h.split_once('.')?;
                 let (name, unit) = rest.split_once(" [")?;
-                Some(TableChannel {
-                    name,
-                    unit: unit.strip_suffix(']')?,
-                    values,
-                })
+                let unit = unit.strip_suffix(']')?;
+                Some((group, TableChannel { name, unit, values }))
             })
+            .collect()
+    }
+
+    /// The channels written under `prefix` (`eps`, `u`, `truth`), in file order.
+    pub fn group(&self, prefix: &str) -> Vec<TableChannel<'_>> {
+        self.channels()
+            .into_iter()
+            .filter_map(|(g, c)| (g == prefix).then_some(c))
             .collect()
     }
 }

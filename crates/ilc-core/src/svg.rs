@@ -252,7 +252,8 @@ fn push_tenths(s: &mut String, v: f64) {
     s.push((b'0' + (a % 10) as u8) as char);
 }
 
-fn escape(s: &str) -> String {
+/// `s` safe as XML / HTML text or attribute value (`&`, `<`, `>`, `"`).
+pub fn escape(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")

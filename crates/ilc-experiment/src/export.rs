@@ -42,19 +42,6 @@ fn signals(dir: &Path, report: &Report) -> Result<Vec<(usize, SignalTable)>, Exp
         .collect()
 }
 
-/// Each `GROUP.NAME [UNIT]` column of `t` (all but `t_s`), split.
-fn columns(t: &SignalTable) -> Vec<(&str, &str, &str, &[f64])> {
-    t.header
-        .iter()
-        .zip(&t.columns)
-        .filter_map(|(h, v)| {
-            let (group, rest) = h.split_once('.')?;
-            let (name, unit) = rest.split_once(" [")?;
-            Some((group, name, unit.strip_suffix(']')?, v.as_slice()))
-        })
-        .collect()
-}
-
 /// The bytes of the run in `dir` as `format`.
 pub fn export(dir: &Path, report: &Report, design: &Design, format: Format) -> Result<Vec<u8>, ExperimentError> {
     let tables = signals(dir, report)?;
@@ -157,9 +144,9 @@ fn mat_design(d: &Design) -> MatValue {
 /// Groups of a table as nested records: `GROUP.NAME` → values (or units).
 fn grouped(t: &SignalTable, value: impl Fn(&str, &[f64]) -> MatValue) -> MatValue {
     let mut groups: Vec<(String, Vec<(String, MatValue)>)> = Vec::new();
-    for (g, name, unit, v) in columns(t) {
+    for (g, c) in t.channels() {
         let g = mat_name(g);
-        let entry = (mat_name(name), value(unit, v));
+        let entry = (mat_name(c.name), value(c.unit, c.values));
         match groups.iter_mut().find(|(n, _)| *n == g) {
             Some((_, fields)) => fields.push(entry),
             None => groups.push((g, vec![entry])),
@@ -218,8 +205,8 @@ fn npz_arrays(
     let recs = &report.iterations;
     let mut units = serde_json::Map::new();
     if let Some((_, t)) = tables.first() {
-        for (g, name, unit, _) in columns(t) {
-            units.insert(format!("{g}.{name}"), unit.into());
+        for (g, c) in t.channels() {
+            units.insert(format!("{g}.{}", c.name), c.unit.into());
         }
     }
     let meta = serde_json::json!({
@@ -265,8 +252,8 @@ fn npz_arrays(
             format!("iter_{k}/t_s"),
             NpyArray::F64(t.column("t_s").unwrap_or_default().to_vec()),
         ));
-        for (g, name, _, v) in columns(t) {
-            out.push((format!("iter_{k}/{g}.{name}"), NpyArray::F64(v.to_vec())));
+        for (g, c) in t.channels() {
+            out.push((format!("iter_{k}/{g}.{}", c.name), NpyArray::F64(c.values.to_vec())));
         }
     }
     for (ch, c) in &design.criteria {

@@ -8,6 +8,7 @@
 use crate::plots::FigureCache;
 use crate::{Design, ExperimentError};
 use ilc_core::report::{Report, ReportError, RunLabels, Stability, table3};
+use ilc_core::svg::escape as esc;
 use ilc_core::{
     Checkpoint, IterationRecord, IterationView, Observer, ObserverError, PerChannel, Problem, RunStart, StopReason,
 };
@@ -42,13 +43,6 @@ pub struct InProgress {
     pub done: usize,
     /// The last iteration planned.
     pub last_k: usize,
-}
-
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
 }
 
 const STYLE: &str = "body{font-family:system-ui,'DejaVu Sans',sans-serif;margin:0 auto;max-width:1240px;padding:0 16px 40px;color:#222}\

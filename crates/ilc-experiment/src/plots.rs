@@ -62,11 +62,6 @@ pub struct FigureCache {
 }
 
 impl FigureCache {
-    /// Forgets iteration `k`'s signals (its file was written again).
-    pub fn forget(&mut self, k: usize) {
-        self.tables.remove(&k);
-    }
-
     /// Holds iteration `k`'s signals as its file holds them (an observer has them in memory).
     pub fn insert(&mut self, k: usize, table: SignalTable) {
         self.tables.insert(k, table);
