@@ -56,10 +56,10 @@ fn robot() -> EgmRobot {
         mci_convergence_met: Some(true),
         test_signals: Some(EgmTestSignals { signals: vec![0.0; 12] }),
         rapid_exec_state: Some(EgmRapidCtrlExecState { state: 2 }),
-        measured_force: Some(EgmMeasuredForce {
+        measured_force: Some(codec::encode(&EgmMeasuredForce {
             fc_active: Some(false),
             force: vec![0.0; 6],
-        }),
+        })),
         utilization_rate: Some(20.0),
         move_index: Some(1),
     }

@@ -3,7 +3,7 @@
 
 use crate::{Failure, Registry, commands::plugin};
 use ilc_core::InjectionPoint;
-use ilc_egm::{Disconnect, Faults, LoopLaw, ServerConfig, SimController};
+use ilc_egm::{Disconnect, Faults, LoopLaw, RobotWare, ServerConfig, SimController};
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -61,6 +61,24 @@ pub struct Serve {
     /// Drop the link: SESSION:CYCLE:SECONDS.
     #[arg(long, value_parser = parse_disconnect)]
     pub disconnect: Option<Disconnect>,
+    /// The controller's message set: 6 (RobotWare 6.07.01+, IRC5) or 7 (OmniCore).
+    #[arg(long, default_value = "7", value_parser = parse_robotware)]
+    pub robotware: RobotWare,
+    /// Send no measured force (a RobotWare 6 message then has no field that tells its version).
+    #[arg(long)]
+    pub no_force: bool,
+    /// Send joints in radians and positions in metres, as RobotWare older than 6.07.01.
+    #[arg(long)]
+    pub legacy_units: bool,
+}
+
+/// Parses `6` or `7`.
+pub fn parse_robotware(s: &str) -> Result<RobotWare, String> {
+    match s {
+        "6" => Ok(RobotWare::Rw6),
+        "7" => Ok(RobotWare::Rw7),
+        _ => Err(format!("--robotware takes 6 or 7, got `{s}`")),
+    }
 }
 
 /// Parses `SESSION:CYCLE:SECONDS`.
@@ -101,13 +119,18 @@ pub(crate) fn serve(registry: &Registry, s: Serve) -> Result<ExitCode, Failure> 
         reorder: s.reorder,
         malformed: s.malformed,
         disconnect: s.disconnect,
+        other_version: 0.0,
     };
     cfg.seed = s.seed;
+    cfg.robotware = s.robotware;
+    cfg.measured_force = !s.no_force;
+    cfg.legacy_units = s.legacy_units;
     let controller = SimController::new(model, cfg)?;
     let stream = s.sensor_stream.map_or("none".to_owned(), |a| a.to_string());
     say!(
-        "simulated EGM controller of {} ({}) sending to {}, sensor stream {stream}, {cycles} cycles of {cycle_ms} ms per session",
+        "simulated EGM controller of {} ({}, {}) sending to {}, sensor stream {stream}, {cycles} cycles of {cycle_ms} ms per session",
         robot.name(),
+        s.robotware,
         if s.joint { "EGMRunJoint" } else { "EGMRunPose" },
         s.to,
     );

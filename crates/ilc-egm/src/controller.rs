@@ -70,14 +70,25 @@ impl Reference {
     /// sample and the speed towards it, or, after the last sample, the last with zero speed
     /// (hold).
     pub fn for_reply(columns: &[&[f64]], i: usize, ts: f64) -> Self {
+        let mut r = Self::hold(vec![0.0; columns.len()]);
+        r.set_for_reply(columns, i, ts);
+        r
+    }
+
+    /// [`Reference::for_reply`] written into `self` (the cycle's reference, without
+    /// allocating).
+    pub fn set_for_reply(&mut self, columns: &[&[f64]], i: usize, ts: f64) {
         let n = columns.first().map_or(0, |c| c.len());
-        if i + 1 < n {
-            Self {
-                position: columns.iter().map(|c| c[i + 1]).collect(),
-                speed: columns.iter().map(|c| (c[i + 1] - c[i]) / ts).collect(),
+        self.position.clear();
+        self.speed.clear();
+        for c in columns {
+            if i + 1 < n {
+                self.position.push(c[i + 1]);
+                self.speed.push((c[i + 1] - c[i]) / ts);
+            } else {
+                self.position.push(c[n - 1]);
+                self.speed.push(0.0);
             }
-        } else {
-            Self::hold(columns.iter().map(|c| c[n - 1]).collect())
         }
     }
 

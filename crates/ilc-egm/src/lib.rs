@@ -24,6 +24,7 @@
 
 pub mod codec;
 mod controller;
+mod link;
 mod plant;
 pub mod proto;
 mod safety;
@@ -31,9 +32,13 @@ mod server;
 mod socket;
 pub mod timing;
 pub mod units;
+pub mod version;
+pub mod wire;
 
 pub use controller::{ControllerModel, Feedback, FeedbackMap, LoopLaw, Reference};
-pub use plant::{EgmConfig, EgmPlant, SensorConfig};
+pub use link::{Divergence, MAGIC as RECORDING_MAGIC};
+pub use plant::{EgmConfig, EgmPlant, Replayed, SensorConfig};
 pub use safety::{AxisLimits, Limits};
 pub use server::{Disconnect, Faults, ServerConfig, ServerHandle, SimController, TrialTruth};
-pub use socket::{EgmSocket, Peer, Received};
+pub use socket::Peer;
+pub use version::{RobotWare, VersionSetting};

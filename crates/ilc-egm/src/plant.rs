@@ -1,24 +1,28 @@
 //! [`EgmPlant`]: a trial is one EGM session on a real (or simulated) controller.
 
-use crate::codec;
+use crate::codec::{self, DecodeError, RECV_BUFFER};
 use crate::controller::Reference;
+use crate::link::{self, Divergence, How, Incoming, Recorder, Replay, Transport, Udp};
 use crate::proto::egm::{
-    EgmCartesian, EgmCartesianSpeed, EgmHeader, EgmJoints, EgmPlanned, EgmPose, EgmQuaternion, EgmRobot, EgmSensor,
-    EgmSpeedRef, egm_header::MessageType, egm_mci_state::MciStateType, egm_motor_state::MotorStateType,
-    egm_rapid_ctrl_exec_state::RapidCtrlExecStateType,
+    EgmCartesian, EgmCartesianSpeed, EgmHeader, EgmJoints, EgmPlanned, EgmPose, EgmQuaternion, EgmSensor, EgmSpeedRef,
+    egm_header::MessageType,
 };
 use crate::safety::Limits;
-use crate::socket::{EgmSocket, Peer, Received};
+use crate::socket::Peer;
 use crate::timing::CycleStats;
 use crate::units::{AxisKind, MM_PER_M};
+use crate::version::{self, RobotWare, VersionSetting};
+use crate::wire::RobotView;
 use ilc_core::file_plant::CommandCheck;
 use ilc_core::{
     Channel, ChannelSpec, InjectionPoint, Plant, PlantError, PlantInfo, Signals, TrialCommand, TrialData, fill_gaps,
 };
+use prost::Message;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::net::{SocketAddr, UdpSocket};
-use std::time::{Duration, Instant};
+use std::path::Path;
+use std::time::Duration;
 
 /// An external sensor streamed over UDP as `ilc.sensor.SensorSample`, stamped in the
 /// controller's clock.
@@ -67,6 +71,15 @@ pub struct EgmConfig {
     pub max_lost: usize,
     /// Lost messages in a row a trial tolerates (they are interpolated).
     pub max_consecutive_lost: usize,
+    /// The controller's EGM message set: `"6"` (RobotWare 6.07.01 or later, IRC5), `"7"`
+    /// (RobotWare 7, OmniCore) or `"auto"` (detected from a session's first message; a message
+    /// that cannot tell is refused). Fixed for the adapter's life once a session has started.
+    #[serde(default)]
+    pub robotware: VersionSetting,
+    /// Measured channels of the controller's `measuredForce` (force sensor option), in its
+    /// order: N, then N·m. Empty: the force is not read.
+    #[serde(default)]
+    pub force: Vec<ChannelSpec>,
 }
 
 fn default_controller() -> String {
@@ -76,7 +89,8 @@ fn default_controller() -> String {
 impl EgmConfig {
     /// Defaults for a robot with these joints, pose and tool channels: listen on
     /// 127.0.0.1:6510, 4 ms, start within 10 s, link lost after 250 ms of silence, at most
-    /// 2 % of a 1500-sample trial lost (30) and 4 in a row. No limits: set them.
+    /// 4 % of a 1500-sample trial lost (60) and 4 in a row, RobotWare detected. No limits: set
+    /// them.
     pub fn new(joints: Vec<(String, AxisKind)>, pose: [String; 3], tool: [String; 3]) -> Self {
         Self {
             bind: "127.0.0.1:6510".into(),
@@ -92,6 +106,8 @@ impl EgmConfig {
             link_timeout_s: 0.25,
             max_lost: 60,
             max_consecutive_lost: 4,
+            robotware: VersionSetting::Auto,
+            force: Vec::new(),
         }
     }
 
@@ -117,6 +133,9 @@ impl EgmConfig {
         if self.joints.is_empty() {
             return bad("joints is empty".into());
         }
+        if self.joints.len() > crate::wire::MAX_AXES || self.force.len() > crate::wire::MAX_AXES {
+            return bad(format!("at most {} joints and force values", crate::wire::MAX_AXES));
+        }
         for (name, l) in [("joint_limits", &self.joint_limits), ("tool_limits", &self.tool_limits)] {
             if let Some(l) = l {
                 l.validate()
@@ -132,22 +151,163 @@ impl EgmConfig {
     }
 }
 
+/// A controller datagram that passed the checks: decoded, from the controller.
+#[derive(Clone, Copy)]
+struct Msg {
+    view: RobotView,
+    at: Duration,
+    from: SocketAddr,
+}
+
+/// The adapter's side of the link: the transport, the receive buffer, the sender filter and the
+/// counts of what was skipped.
+struct Link {
+    transport: Box<dyn Transport>,
+    buf: Vec<u8>,
+    peer: Peer,
+    rejected: usize,
+    last_rejection: Option<DecodeError>,
+    foreign: usize,
+    last_foreign: Option<SocketAddr>,
+}
+
+impl Link {
+    /// The next valid controller message read `how`; rejected datagrams and other senders are
+    /// counted and skipped.
+    fn recv(&mut self, how: How, deadline: Duration) -> std::io::Result<Option<Msg>> {
+        loop {
+            let Some(Incoming { len, at, from }) = self.transport.recv(&mut self.buf, how, deadline)? else {
+                return Ok(None);
+            };
+            if !self.peer.admits(from) {
+                self.foreign += 1;
+                self.last_foreign = Some(from);
+                continue;
+            }
+            match RobotView::decode(&self.buf[..len]) {
+                Ok(view) => return Ok(Some(Msg { view, at, from })),
+                Err(e) => {
+                    self.rejected += 1;
+                    self.last_rejection = Some(e);
+                }
+            }
+        }
+    }
+
+    /// Discards every queued datagram (stale messages from before a trial); returns how many.
+    fn drain(&mut self) -> std::io::Result<usize> {
+        let mut n = 0;
+        while self
+            .transport
+            .recv(&mut self.buf, How::Drain, Duration::ZERO)?
+            .is_some()
+        {
+            n += 1;
+        }
+        Ok(n)
+    }
+}
+
+/// The reply of every cycle, built in place: no allocation per cycle.
+struct ReplyBuf {
+    msg: EgmSensor,
+    bytes: Vec<u8>,
+}
+
+impl ReplyBuf {
+    fn new(injection: InjectionPoint, width: usize, orient: Option<EgmQuaternion>) -> Self {
+        let joints = || EgmJoints {
+            joints: Vec::with_capacity(width),
+        };
+        let (planned, speed) = match injection {
+            InjectionPoint::MotorReference => (
+                EgmPlanned {
+                    joints: Some(joints()),
+                    ..Default::default()
+                },
+                EgmSpeedRef {
+                    joints: Some(joints()),
+                    ..Default::default()
+                },
+            ),
+            InjectionPoint::ToolReference => (
+                EgmPlanned {
+                    cartesian: Some(EgmPose {
+                        pos: Some(EgmCartesian { x: 0.0, y: 0.0, z: 0.0 }),
+                        orient,
+                        euler: None,
+                    }),
+                    ..Default::default()
+                },
+                EgmSpeedRef {
+                    cartesians: Some(EgmCartesianSpeed {
+                        value: Vec::with_capacity(6),
+                    }),
+                    ..Default::default()
+                },
+            ),
+        };
+        Self {
+            msg: EgmSensor {
+                header: Some(EgmHeader {
+                    seqno: Some(0),
+                    tm: None,
+                    mtype: Some(MessageType::MsgtypeCorrection as i32),
+                }),
+                planned: Some(planned),
+                speed_ref: Some(speed),
+            },
+            bytes: Vec::with_capacity(codec::MAX_DATAGRAM),
+        }
+    }
+
+    /// Encodes the reply `seqno` commanding `r` (SI) scaled to the wire by `scale`.
+    fn fill(&mut self, seqno: u32, r: &Reference, scale: &[f64]) -> &[u8] {
+        let wire = |v: &[f64], out: &mut Vec<f64>| {
+            out.clear();
+            out.extend(v.iter().zip(scale).map(|(x, s)| x * s));
+        };
+        if let Some(h) = self.msg.header.as_mut() {
+            h.seqno = Some(seqno);
+        }
+        let planned = self.msg.planned.as_mut();
+        let speed = self.msg.speed_ref.as_mut();
+        if let (Some(p), Some(s)) = (planned, speed) {
+            if let (Some(pj), Some(sj)) = (p.joints.as_mut(), s.joints.as_mut()) {
+                wire(&r.position, &mut pj.joints);
+                wire(&r.speed, &mut sj.joints);
+            } else if let (Some(pos), Some(c)) =
+                (p.cartesian.as_mut().and_then(|c| c.pos.as_mut()), s.cartesians.as_mut())
+            {
+                let at = |k: usize| r.position.get(k).zip(scale.get(k)).map_or(0.0, |(x, s)| x * s);
+                (pos.x, pos.y, pos.z) = (at(0), at(1), at(2));
+                wire(&r.speed, &mut c.value);
+                c.value.extend([0.0; 3]);
+            }
+        }
+        self.bytes.clear();
+        // The buffer holds MAX_DATAGRAM bytes and a reply is < 200: encoding cannot fail.
+        let _ = self.msg.encode(&mut self.bytes);
+        &self.bytes
+    }
+}
+
 /// A [`Plant`] on a controller over EGM (module docs of the crate). No truth: it is hardware.
 pub struct EgmPlant {
     cfg: EgmConfig,
-    socket: EgmSocket,
-    sensor: Option<UdpSocket>,
+    link: Link,
     motor_reference: Option<Signals>,
     check: Option<CommandCheck>,
     seqno: u32,
     sessions: Vec<(usize, f64)>,
+    version: Option<RobotWare>,
 }
 
 impl std::fmt::Debug for EgmPlant {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("EgmPlant")
             .field("cfg", &self.cfg)
-            .field("socket", &self.socket)
+            .field("version", &self.version)
             .finish_non_exhaustive()
     }
 }
@@ -155,14 +315,27 @@ impl std::fmt::Debug for EgmPlant {
 /// A seqno this far below the last one is a new session, not a reordered message.
 const RESTART_WINDOW: usize = 16;
 
-/// One sample's feedback: joints, pose (SI) and the controller's time stamp, s.
-type Row = (Vec<f64>, [f64; 3], f64);
+/// The sensor samples of one trial: times (controller clock, s) and values, flat.
+struct SensorLog {
+    width: usize,
+    times: Vec<f64>,
+    values: Vec<f64>,
+    rejected: usize,
+}
 
-/// One trial's log, filled as messages arrive.
+impl SensorLog {
+    fn value(&self, sample: usize, k: usize) -> f64 {
+        self.values[sample * self.width + k]
+    }
+}
+
+/// One trial's log, filled as messages arrive into buffers sized for the whole trial.
 struct Log {
     n: usize,
-    /// Per sample: joints, pose (SI) and the controller's time stamp, s; `None` = lost.
-    rows: Vec<Option<Row>>,
+    /// Per measured column (joints, pose, force, controller time), per sample; NaN = lost.
+    cols: Vec<Vec<f64>>,
+    /// Samples whose feedback arrived, in order.
+    known: Vec<usize>,
     last: Option<usize>,
     lost: usize,
     late: usize,
@@ -170,69 +343,153 @@ struct Log {
     unanswered: usize,
     /// Replies skipped to drain a queue of late replies at the controller.
     resynced: usize,
+    /// Messages of the other RobotWare version's layout, skipped.
+    conflicts: usize,
     periods: Vec<f64>,
     replies: Vec<f64>,
-    previous_arrival: Option<(usize, Instant)>,
-    sensor: Vec<(f64, Vec<f64>)>,
-    sensor_rejected: usize,
+    previous_arrival: Option<(usize, Duration)>,
+    sensor: SensorLog,
 }
 
-/// The reference the controller reports it is using, in wire units.
-fn planned_wire(robot: &EgmRobot, injection: InjectionPoint) -> Option<Vec<f64>> {
-    let p = robot.planned.as_ref()?;
-    match injection {
-        InjectionPoint::MotorReference => Some(p.joints.as_ref()?.joints.clone()),
-        InjectionPoint::ToolReference => {
-            let c = p.cartesian.as_ref()?.pos.as_ref()?;
-            Some(vec![c.x, c.y, c.z])
-        }
-    }
+fn io_failed(e: std::io::Error) -> PlantError {
+    PlantError::Failed(format!("EGM socket: {e}"))
 }
 
-fn clock_s(robot: &EgmRobot) -> Option<f64> {
-    let t = robot.feed_back.as_ref()?.time.as_ref()?;
-    Some(t.sec as f64 + t.usec as f64 * 1e-6)
+/// What a replayed recording did: per trial its command and the adapter's outcome, and where
+/// the adapter's replies or reads left the recording.
+#[derive(Debug)]
+pub struct Replayed {
+    /// Per recorded trial, in order.
+    pub trials: Vec<(TrialCommand, Result<TrialData, PlantError>)>,
+    /// What differed from the recording (nothing, for the adapter that made it).
+    pub divergence: Divergence,
+}
+
+/// The recording's header.
+#[derive(Serialize, Deserialize)]
+struct RecordingHeader {
+    format: u32,
+    config: EgmConfig,
+    motor_reference: Option<Signals>,
+    seqno: u32,
 }
 
 impl EgmPlant {
     /// Binds the sockets of `cfg`.
     pub fn new(cfg: EgmConfig) -> Result<Self, PlantError> {
         cfg.validate()?;
-        let peer = Peer::parse(&cfg.controller).expect("validated");
-        let socket = EgmSocket::bind(&cfg.bind)
-            .map_err(|e| PlantError::Failed(format!("EGM: cannot bind {}: {e}", cfg.bind)))?
-            .accept_only(peer);
+        let egm = UdpSocket::bind(&cfg.bind)
+            .map_err(|e| PlantError::Failed(format!("EGM: cannot bind {}: {e}", cfg.bind)))?;
         let sensor = match &cfg.sensor {
-            Some(s) => {
-                let sock = UdpSocket::bind(&s.bind)
-                    .map_err(|e| PlantError::Failed(format!("EGM sensor: cannot bind {}: {e}", s.bind)))?;
-                sock.set_nonblocking(true)
-                    .map_err(|e| PlantError::Failed(format!("EGM sensor socket: {e}")))?;
-                Some(sock)
-            }
+            Some(s) => Some(
+                UdpSocket::bind(&s.bind)
+                    .map_err(|e| PlantError::Failed(format!("EGM sensor: cannot bind {}: {e}", s.bind)))?,
+            ),
             None => None,
         };
+        let udp = Udp::new(egm, sensor).map_err(|e| PlantError::Failed(format!("EGM sensor socket: {e}")))?;
+        Self::on(cfg, Box::new(udp))
+    }
+
+    fn on(cfg: EgmConfig, transport: Box<dyn Transport>) -> Result<Self, PlantError> {
+        cfg.validate()?;
+        let peer = Peer::parse(&cfg.controller).ok_or_else(|| PlantError::Failed("EGM config: controller".into()))?;
         Ok(Self {
             cfg,
-            socket,
-            sensor,
+            link: Link {
+                transport,
+                buf: vec![0; RECV_BUFFER],
+                peer,
+                rejected: 0,
+                last_rejection: None,
+                foreign: 0,
+                last_foreign: None,
+            },
             motor_reference: None,
             check: None,
             seqno: 0,
             sessions: Vec::new(),
+            version: None,
         })
+    }
+
+    /// Records every datagram of every following trial, both ways, with receive times, into a
+    /// new file at `path` (format: the `link` module docs; an existing file is never
+    /// overwritten). [`EgmPlant::replay`] plays it back as the controller.
+    pub fn record_to(mut self, path: impl AsRef<Path>) -> Result<Self, PlantError> {
+        let path = path.as_ref();
+        let header = serde_json::to_vec(&RecordingHeader {
+            format: 1,
+            config: self.cfg.clone(),
+            motor_reference: self.motor_reference.clone(),
+            seqno: self.seqno,
+        })
+        .map_err(|e| PlantError::Failed(format!("EGM recording header: {e}")))?;
+        let placeholder: Box<dyn Transport> = Box::new(Replay::new(Vec::new()));
+        let live = std::mem::replace(&mut self.link.transport, placeholder);
+        let rec = Recorder::create(live, path, &header)
+            .map_err(|e| PlantError::Failed(format!("EGM recording {}: {e}", path.display())))?;
+        self.link.transport = Box::new(rec);
+        Ok(self)
+    }
+
+    /// Plays a recording back as the controller: an adapter with the recorded configuration
+    /// runs every recorded trial against the recorded datagrams and times. The same adapter
+    /// reproduces the recorded replies, aborts and link statistics exactly; what differs is in
+    /// [`Replayed::divergence`].
+    pub fn replay(path: impl AsRef<Path>) -> Result<Replayed, PlantError> {
+        let path = path.as_ref();
+        let events = link::read_recording(path).map_err(PlantError::Failed)?;
+        let header: RecordingHeader = match events.first() {
+            Some((_, link::Event::Header(json))) => serde_json::from_slice(json)
+                .map_err(|e| PlantError::Failed(format!("{}: recording header: {e}", path.display())))?,
+            _ => {
+                return Err(PlantError::Failed(format!(
+                    "{}: the recording has no header",
+                    path.display()
+                )));
+            }
+        };
+        if header.format != 1 {
+            return Err(PlantError::Failed(format!(
+                "{}: recording format {} (this adapter reads 1)",
+                path.display(),
+                header.format
+            )));
+        }
+        let mut plant = Self::on(header.config, Box::new(Replay::new(events)))?;
+        plant.motor_reference = header.motor_reference;
+        plant.seqno = header.seqno;
+        let mut trials = Vec::new();
+        loop {
+            let Some(json) = plant.link.transport.as_replay().and_then(Replay::next_trial) else {
+                break;
+            };
+            let cmd: TrialCommand = serde_json::from_slice(&json)
+                .map_err(|e| PlantError::Failed(format!("{}: a recorded trial command: {e}", path.display())))?;
+            let out = plant.run_trial(&cmd);
+            trials.push((cmd, out));
+        }
+        let divergence = plant
+            .link
+            .transport
+            .as_replay()
+            .map(|r| r.divergence.clone())
+            .unwrap_or_default();
+        Ok(Replayed { trials, divergence })
     }
 
     /// Where the adapter listens.
     pub fn local_addr(&self) -> Result<SocketAddr, PlantError> {
-        self.socket
+        self.link
+            .transport
             .local_addr()
-            .map_err(|e| PlantError::Failed(format!("EGM socket: {e}")))
+            .ok_or_else(|| PlantError::Failed("EGM: a replay has no socket".into()))
     }
 
     /// Where the external sensor stream is received, if configured.
     pub fn sensor_addr(&self) -> Option<SocketAddr> {
-        self.sensor.as_ref().and_then(|s| s.local_addr().ok())
+        self.link.transport.sensor_addr()
     }
 
     /// The motor references `rm` the input is added to at the motor-reference injection point.
@@ -251,6 +508,11 @@ impl EgmPlant {
     /// identifies the session on the controller's side).
     pub fn sessions(&self) -> &[(usize, f64)] {
         &self.sessions
+    }
+
+    /// The RobotWare version of the sessions so far (`None` before the first).
+    pub fn robotware(&self) -> Option<RobotWare> {
+        self.version
     }
 
     /// The configuration.
@@ -282,138 +544,118 @@ impl EgmPlant {
         }
     }
 
-    fn sensor_message(
-        &mut self,
-        injection: InjectionPoint,
-        r: &Reference,
-        scale: &[f64],
-        orient: &Option<EgmQuaternion>,
-    ) -> EgmSensor {
+    fn reply(&mut self, to: SocketAddr, buf: &mut ReplyBuf, r: &Reference, scale: &[f64]) -> std::io::Result<Duration> {
         self.seqno = self.seqno.wrapping_add(1);
-        let wire = |v: &[f64]| -> Vec<f64> { v.iter().zip(scale).map(|(x, s)| x * s).collect() };
-        let (planned, speed) = match injection {
-            InjectionPoint::MotorReference => (
-                EgmPlanned {
-                    joints: Some(EgmJoints {
-                        joints: wire(&r.position),
-                    }),
-                    ..Default::default()
-                },
-                EgmSpeedRef {
-                    joints: Some(EgmJoints { joints: wire(&r.speed) }),
-                    ..Default::default()
-                },
-            ),
-            InjectionPoint::ToolReference => {
-                let p = wire(&r.position);
-                let mut v = wire(&r.speed);
-                v.extend([0.0; 3]);
-                (
-                    EgmPlanned {
-                        cartesian: Some(EgmPose {
-                            pos: Some(EgmCartesian {
-                                x: p[0],
-                                y: p[1],
-                                z: p[2],
-                            }),
-                            orient: *orient,
-                            euler: None,
-                        }),
-                        ..Default::default()
-                    },
-                    EgmSpeedRef {
-                        cartesians: Some(EgmCartesianSpeed { value: v }),
-                        ..Default::default()
-                    },
-                )
-            }
-        };
-        EgmSensor {
-            header: Some(EgmHeader {
-                seqno: Some(self.seqno),
-                tm: None,
-                mtype: Some(MessageType::MsgtypeCorrection as i32),
-            }),
-            planned: Some(planned),
-            speed_ref: Some(speed),
-        }
+        let bytes = buf.fill(self.seqno, r, scale);
+        self.link.transport.send(to, bytes)
     }
 
     /// The controller's state must be motors on, RAPID running, and no motion error.
-    fn check_state(robot: &EgmRobot) -> Result<(), String> {
-        if let Some(m) = &robot.motor_state
-            && m.state() != MotorStateType::MotorsOn
-        {
-            return Err(format!("motors are {:?}", m.state()));
-        }
-        if let Some(r) = &robot.rapid_exec_state
-            && r.state() != RapidCtrlExecStateType::RapidRunning
-        {
-            return Err(format!("RAPID is {:?}", r.state()));
-        }
-        if let Some(m) = &robot.mci_state
-            && m.state() == MciStateType::MciError
-        {
-            return Err("the motion controller reports an error".into());
-        }
-        if robot.motor_state.is_none() || robot.rapid_exec_state.is_none() {
+    fn check_state(v: &RobotView) -> Result<(), String> {
+        let (Some(motors), Some(rapid)) = (v.motor_state, v.rapid_state) else {
             return Err("the message does not say the motor and RAPID state".into());
+        };
+        if motors != 1 {
+            return Err(format!(
+                "motors are {}",
+                if motors == 2 { "off" } else { "in an undefined state" }
+            ));
+        }
+        if rapid != 2 {
+            return Err(format!(
+                "RAPID is {}",
+                if rapid == 1 { "stopped" } else { "in an undefined state" }
+            ));
+        }
+        if v.mci_state == Some(1) {
+            return Err("the motion controller reports an error".into());
         }
         Ok(())
     }
 
-    /// Joints and pose (SI) from a message's feedback; errors on missing or non-finite values.
-    fn feedback(&self, robot: &EgmRobot) -> Result<(Vec<f64>, [f64; 3]), String> {
-        let fb = robot.feed_back.as_ref().ok_or("no feedback")?;
-        let joints = &fb.joints.as_ref().ok_or("no joint feedback")?.joints;
-        if joints.len() < self.cfg.joints.len() {
-            return Err(format!(
-                "{} joints in the feedback, the robot has {}",
-                joints.len(),
-                self.cfg.joints.len()
-            ));
+    /// Writes the joints (SI), pose (m) and force of a message's feedback into `row`; errors on
+    /// missing or non-finite values.
+    fn feedback(&self, v: &RobotView, version: RobotWare, row: &mut [f64]) -> Result<(), FeedbackError> {
+        let nj = self.cfg.joints.len();
+        if !v.has_feedback {
+            return Err(FeedbackError::Abort("no feedback".into()));
         }
-        let joints: Vec<f64> = self
-            .cfg
+        let joints = v
             .joints
-            .iter()
-            .zip(joints)
-            .map(|((_, k), v)| v / k.wire_per_si())
-            .collect();
-        let pos = fb
-            .cartesian
             .as_ref()
-            .and_then(|c| c.pos.as_ref())
-            .ok_or("no Cartesian feedback")?;
-        let pose = [pos.x / MM_PER_M, pos.y / MM_PER_M, pos.z / MM_PER_M];
-        if joints.iter().chain(&pose).any(|v| !v.is_finite()) {
-            return Err(format!("non-finite feedback: joints {joints:?}, pose {pose:?}"));
+            .ok_or(FeedbackError::Abort("no joint feedback".into()))?;
+        let joints = joints.as_slice();
+        if joints.len() < nj {
+            return Err(FeedbackError::Abort(format!(
+                "{} joints in the feedback, the robot has {nj}",
+                joints.len()
+            )));
         }
-        Ok((joints, pose))
-    }
-
-    fn drain_sensor(&self, log: &mut Log) {
-        let Some(sock) = &self.sensor else { return };
-        let mut buf = [0u8; 2048];
-        let width = self.cfg.sensor.as_ref().map_or(0, |s| s.channels.len());
-        while let Ok((len, _)) = sock.recv_from(&mut buf) {
-            match codec::decode_sample(&buf[..len]) {
-                Ok(s) if s.values.len() == width => log.sensor.push((s.time_s, s.values)),
-                _ => log.sensor_rejected += 1,
+        for (k, ((_, kind), w)) in self.cfg.joints.iter().zip(joints).enumerate() {
+            row[k] = w / kind.wire_per_si();
+        }
+        let pos = v.pos.ok_or(FeedbackError::Abort("no Cartesian feedback".into()))?;
+        for k in 0..3 {
+            row[nj + k] = pos[k] / MM_PER_M;
+        }
+        let nf = self.cfg.force.len();
+        if nf > 0 {
+            match version::force(version, &v.force) {
+                Ok(Some(f)) if f.as_slice().len() >= nf => {
+                    row[nj + 3..nj + 3 + nf].copy_from_slice(&f.as_slice()[..nf])
+                }
+                Ok(Some(f)) => {
+                    return Err(FeedbackError::Abort(format!(
+                        "{} measured force values, `force` names {nf}",
+                        f.as_slice().len()
+                    )));
+                }
+                Ok(None) => {
+                    return Err(FeedbackError::Abort(
+                        "no measuredForce in the feedback, but `force` channels are configured \
+                         (is the controller's force sensor option set up?)"
+                            .into(),
+                    ));
+                }
+                Err(_) => return Err(FeedbackError::OtherVersion),
             }
         }
+        if row[..nj + 3 + nf].iter().any(|x| !x.is_finite()) {
+            return Err(FeedbackError::Abort(format!(
+                "non-finite feedback: {:?}",
+                &row[..nj + 3 + nf]
+            )));
+        }
+        Ok(())
+    }
+
+    fn drain_sensor(&mut self, log: &mut SensorLog, scratch: &mut [f64]) -> Result<(), PlantError> {
+        if self.cfg.sensor.is_none() {
+            return Ok(());
+        }
+        let mut buf = [0u8; 2048];
+        while let Some(len) = self.link.transport.sensor(&mut buf).map_err(io_failed)? {
+            match crate::wire::decode_sample_into(&buf[..len], scratch) {
+                Ok(t) => {
+                    log.times.push(t);
+                    log.values.extend_from_slice(scratch);
+                }
+                Err(_) => log.rejected += 1,
+            }
+        }
+        Ok(())
     }
 
     /// Waits for a session start: a message with seqno 0, or a little later if its first
     /// messages were lost. Messages of a session already under way are skipped.
-    fn await_start(&mut self) -> Result<Received, PlantError> {
-        let deadline = Instant::now() + Duration::from_secs_f64(self.cfg.start_timeout_s);
+    fn await_start(&mut self) -> Result<Msg, PlantError> {
+        let deadline = self.link.transport.now() + Duration::from_secs_f64(self.cfg.start_timeout_s);
         loop {
-            match self.socket.recv_until(deadline).map_err(io_failed)? {
-                Some(m) if (m.seqno() as usize) <= self.cfg.max_consecutive_lost => return Ok(m),
+            match self.link.recv(How::Wait, deadline).map_err(io_failed)? {
+                Some(m) if (m.view.seq() as usize) <= self.cfg.max_consecutive_lost => return Ok(m),
                 Some(_) => continue,
                 None => {
-                    let foreign = match self.socket.foreign() {
+                    let foreign = match (self.link.foreign, self.link.last_foreign) {
                         (0, _) => String::new(),
                         (n, last) => format!(
                             "; {n} messages from other senders were ignored (last from {}): is `controller` = \"{}\" right?",
@@ -421,18 +663,54 @@ impl EgmPlant {
                             self.cfg.controller
                         ),
                     };
+                    let rejected = match &self.link.last_rejection {
+                        Some(e) if self.link.rejected > 0 => {
+                            format!("; {} datagrams were not EGM messages (last: {e})", self.link.rejected)
+                        }
+                        _ => String::new(),
+                    };
                     return Err(PlantError::Failed(format!(
-                        "EGM: no session started within {} s on {} from {} (is the RAPID EGM instruction running?){foreign}",
+                        "EGM: no session started within {} s on {} from {} (is the RAPID EGM instruction running?){foreign}{rejected}",
                         self.cfg.start_timeout_s, self.cfg.bind, self.cfg.controller
                     )));
                 }
             }
         }
     }
+
+    /// The session's RobotWare version from its first message, the same as earlier sessions'.
+    fn session_version(&mut self, first: &RobotView) -> Result<RobotWare, String> {
+        let v = version::decide(self.cfg.robotware, first)?;
+        match self.version {
+            Some(before) if before != v => Err(format!(
+                "this session looks like {v}, earlier sessions were {before}: the controller changed? \
+                 set `robotware` to \"{}\" or \"{}\" in the EGM config",
+                before.major(),
+                v.major()
+            )),
+            _ => {
+                self.version = Some(v);
+                Ok(v)
+            }
+        }
+    }
 }
 
-fn io_failed(e: std::io::Error) -> PlantError {
-    PlantError::Failed(format!("EGM socket: {e}"))
+enum FeedbackError {
+    Abort(String),
+    /// The message is in the other RobotWare version's layout.
+    OtherVersion,
+}
+
+/// The wire positions sent in reply to sample `i` (rows of `m`; NaN = none sent).
+fn wire_row(sent: &[f64], m: usize, i: usize) -> Option<&[f64]> {
+    let r = &sent[i * m..(i + 1) * m];
+    (!r[0].is_nan()).then_some(r)
+}
+
+/// Largest |a − b| over the pairs.
+fn max_deviation(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(p, c)| (p - c).abs()).fold(0.0, f64::max)
 }
 
 impl Plant for EgmPlant {
@@ -444,6 +722,7 @@ impl Plant for EgmPlant {
             .map(|(n, k)| ChannelSpec::new(n.clone(), if *k == AxisKind::Rotary { "rad" } else { "m" }))
             .collect();
         measured.extend(self.cfg.pose.iter().map(|n| ChannelSpec::new(n.clone(), "m")));
+        measured.extend(self.cfg.force.iter().cloned());
         measured.extend(self.sensor_specs());
         measured.push(ChannelSpec::new("egm_time", "s"));
         PlantInfo {
@@ -481,69 +760,126 @@ impl Plant for EgmPlant {
         if let Some(check) = self.check.as_mut() {
             check(cmd)?;
         }
+        let command_json =
+            serde_json::to_vec(cmd).map_err(|e| PlantError::Failed(format!("EGM: the trial command: {e}")))?;
+        self.link.transport.begin_trial(&command_json).map_err(io_failed)?;
+        let outcome = self.session(cmd, n, &columns, &rest, &limits, &scale, ts);
+        // The recording is persisted whatever the trial's outcome; its failure is reported after
+        // the session, never mid-motion.
+        let recorded = self.link.transport.end_trial();
+        let data = outcome?;
+        recorded.map_err(|e| PlantError::Failed(format!("EGM: {e}")))?;
+        if let Ok(t) = data.measured.get("egm_time") {
+            self.sessions.push((cmd.iteration, t[0]));
+        }
+        Ok(data)
+    }
+}
 
-        self.socket.drain().map_err(io_failed)?;
+impl EgmPlant {
+    /// One trial's EGM session: streams `columns` (the played channels, SI) and logs the
+    /// feedback. Everything the cycle needs is allocated before the first message.
+    #[allow(clippy::too_many_arguments)]
+    fn session(
+        &mut self,
+        cmd: &TrialCommand,
+        n: usize,
+        columns: &[&[f64]],
+        rest: &[f64],
+        limits: &Limits,
+        scale: &[f64],
+        ts: f64,
+    ) -> Result<TrialData, PlantError> {
+        let nj = self.cfg.joints.len();
+        let nf = self.cfg.force.len();
+        let m = columns.len();
+        let width = nj + 3 + nf + 1;
+        let sensor_width = self.cfg.sensor.as_ref().map_or(0, |s| s.channels.len());
         let mut log = Log {
             n,
-            rows: vec![None; n],
+            cols: vec![vec![f64::NAN; n]; width],
+            known: Vec::with_capacity(n),
             last: None,
             lost: 0,
             late: 0,
             unanswered: 0,
             resynced: 0,
+            conflicts: 0,
             periods: Vec::with_capacity(n),
             replies: Vec::with_capacity(n),
             previous_arrival: None,
-            sensor: Vec::new(),
-            sensor_rejected: 0,
+            sensor: SensorLog {
+                width: sensor_width,
+                times: Vec::with_capacity(2 * n + 64),
+                values: Vec::with_capacity((2 * n + 64) * sensor_width),
+                rejected: 0,
+            },
         };
-        self.drain_sensor(&mut log);
-        log.sensor.clear();
-        let rejected_before = self.socket.rejected();
-        let foreign_before = self.socket.foreign().0;
+        let mut sensor_scratch = vec![0.0; sensor_width];
+        self.link.drain().map_err(io_failed)?;
+        self.drain_sensor(&mut log.sensor, &mut sensor_scratch)?;
+        log.sensor.times.clear();
+        log.sensor.values.clear();
+        log.sensor.rejected = 0;
+        let rejected_before = self.link.rejected;
+        let foreign_before = self.link.foreign;
 
         let first = self.await_start()?;
+        let version = self
+            .session_version(&first.view)
+            .map_err(|reason| PlantError::Refused {
+                sample: first.view.seq() as usize,
+                reason: format!("EGM session refused: {reason}"),
+            })?;
         let peer = first.from;
-        let orient = first
-            .robot
-            .feed_back
-            .as_ref()
-            .and_then(|f| f.cartesian.as_ref())
-            .and_then(|c| c.orient);
-        let at = |i: usize| -> Vec<f64> { columns.iter().map(|c| c[i]).collect() };
-        let mut last_sent = Reference::hold(at(0));
+        let orient = first.view.orient.map(|q| EgmQuaternion {
+            u0: q[0],
+            u1: q[1],
+            u2: q[2],
+            u3: q[3],
+        });
+        let mut reply = ReplyBuf::new(cmd.injection, m, orient);
+        let mut last_sent = Reference::hold(columns.iter().map(|c| c[0]).collect());
+        let mut next_ref = Reference::hold(vec![0.0; m]);
         let mut message = Some(first);
-        let mut sent_wire: Vec<Option<Vec<f64>>> = vec![None; n];
+        // The wire positions sent per sample (NaN = none sent), for the lag check.
+        let mut sent_wire = vec![f64::NAN; n * m];
+        let mut any_sent = false;
+        let mut row = vec![0.0; width];
         let mut behind_before = false;
         let link_timeout = Duration::from_secs_f64(self.cfg.link_timeout_s);
         let outcome: Result<(), PlantError> = loop {
-            let m = match message.take() {
-                Some(m) => m,
-                None => match self.socket.recv_until(Instant::now() + link_timeout).map_err(io_failed) {
-                    Ok(Some(m)) => m,
-                    Ok(None) if log.last.is_some_and(|l| n - 1 - l <= self.cfg.max_consecutive_lost) => {
-                        // The session's last messages were lost: the trial is over all the
-                        // same, its tail interpolated.
-                        log.lost += n - 1 - log.last.unwrap_or(0);
-                        break Ok(());
+            let msg = match message.take() {
+                Some(msg) => msg,
+                None => {
+                    let deadline = self.link.transport.now() + link_timeout;
+                    match self.link.recv(How::Wait, deadline).map_err(io_failed) {
+                        Ok(Some(msg)) => msg,
+                        Ok(None) if log.last.is_some_and(|l| n - 1 - l <= self.cfg.max_consecutive_lost) => {
+                            // The session's last messages were lost: the trial is over all the
+                            // same, its tail interpolated.
+                            log.lost += n - 1 - log.last.unwrap_or(0);
+                            break Ok(());
+                        }
+                        Ok(None) => {
+                            break Err(PlantError::Aborted {
+                                sample: log.last.map_or(0, |l| l + 1),
+                                reason: format!(
+                                    "EGM link lost: no message for {} ms after sample {:?}",
+                                    self.cfg.link_timeout_s * 1e3,
+                                    log.last
+                                ),
+                            });
+                        }
+                        Err(e) => break Err(e),
                     }
-                    Ok(None) => {
-                        break Err(PlantError::Aborted {
-                            sample: log.last.map_or(0, |l| l + 1),
-                            reason: format!(
-                                "EGM link lost: no message for {} ms after sample {:?}",
-                                self.cfg.link_timeout_s * 1e3,
-                                log.last
-                            ),
-                        });
-                    }
-                    Err(e) => break Err(e),
-                },
+                }
             };
-            if m.from != peer {
+            if msg.from != peer {
                 continue;
             }
-            let i = m.seqno() as usize;
+            let v = &msg.view;
+            let i = v.seq() as usize;
             if let Some(l) = log.last
                 && i + RESTART_WINDOW < l
             {
@@ -571,6 +907,12 @@ impl Plant for EgmPlant {
                     reason: format!("EGM seqno jumped to {i}, past the trial's {n} samples"),
                 });
             }
+            if log.last.is_some() && version::conflicts(version, v) {
+                // The version is fixed at the session's start: a message of the other message
+                // set is skipped (its sample counts as lost), never a reason to switch.
+                log.conflicts += 1;
+                continue;
+            }
             let gap = i - log.last.map_or(0, |l| l + 1);
             log.lost += gap;
             if gap > self.cfg.max_consecutive_lost || log.lost > self.cfg.max_lost {
@@ -582,60 +924,76 @@ impl Plant for EgmPlant {
                     ),
                 });
             }
-            if let Err(reason) = Self::check_state(&m.robot) {
+            if let Err(reason) = Self::check_state(v) {
                 break Err(PlantError::Aborted { sample: i, reason });
             }
-            let (joints, pose) = match self.feedback(&m.robot) {
-                Ok(v) => v,
-                Err(reason) => break Err(PlantError::Aborted { sample: i, reason }),
-            };
+            match self.feedback(v, version, &mut row) {
+                Ok(()) => {}
+                Err(FeedbackError::Abort(reason)) => break Err(PlantError::Aborted { sample: i, reason }),
+                Err(FeedbackError::OtherVersion) => {
+                    log.lost -= gap;
+                    log.conflicts += 1;
+                    continue;
+                }
+            }
             let position: &[f64] = match cmd.injection {
-                InjectionPoint::MotorReference => &joints,
-                InjectionPoint::ToolReference => &pose,
+                InjectionPoint::MotorReference => &row[..nj],
+                InjectionPoint::ToolReference => &row[nj..nj + 3],
             };
-            let (target, allowed) = if log.last.is_none() {
-                (rest.clone(), limits.start_tolerance)
+            let deviation = if log.last.is_none() {
+                max_deviation(position, rest)
             } else {
-                (at(i), limits.max_tracking_error)
+                position
+                    .iter()
+                    .zip(columns)
+                    .map(|(p, c)| (p - c[i]).abs())
+                    .fold(0.0, f64::max)
             };
-            let deviation = position
-                .iter()
-                .zip(&target)
-                .map(|(p, c)| (p - c).abs())
-                .fold(0.0, f64::max);
+            let allowed = if log.last.is_none() {
+                limits.start_tolerance
+            } else {
+                limits.max_tracking_error
+            };
             if deviation > allowed {
-                let (what, jump) = if log.last.is_none() {
-                    ("the trial's rest position", ": refusing to jump")
-                } else {
-                    ("the command", "")
-                };
-                let reason =
-                    format!("feedback {position:?} is {deviation:.6} from {what} {target:?} (limit {allowed}){jump}");
-                break Err(if log.last.is_none() {
-                    PlantError::Refused { sample: i, reason }
-                } else {
-                    PlantError::Aborted { sample: i, reason }
+                if log.last.is_none() {
+                    break Err(PlantError::Refused {
+                        sample: i,
+                        reason: start_refusal(position, rest, scale, deviation, allowed),
+                    });
+                }
+                let target: Vec<f64> = columns.iter().map(|c| c[i]).collect();
+                break Err(PlantError::Aborted {
+                    sample: i,
+                    reason: format!(
+                        "feedback {position:?} is {deviation:.6} from the command {target:?} (limit {allowed})"
+                    ),
                 });
             }
-            let time = clock_s(&m.robot).unwrap_or(f64::NAN);
-            log.rows[i] = Some((joints, pose, time));
+            row[width - 1] = v.clock_s().unwrap_or(f64::NAN);
+            for (c, x) in log.cols.iter_mut().zip(&row) {
+                c[i] = *x;
+            }
+            log.known.push(i);
             if let Some((j, t)) = log.previous_arrival
                 && j + 1 == i
             {
-                log.periods.push((m.at - t).as_secs_f64());
+                log.periods.push((msg.at - t).as_secs_f64());
             }
-            log.previous_arrival = Some((i, m.at));
+            log.previous_arrival = Some((i, msg.at));
             log.last = Some(i);
 
             // The controller reports the reference it is using. Two cycles in a row on the one
             // sent two cycles ago means a late reply queued up: one reply is skipped so the
             // queue drains and the controller is back in step (a single such cycle is a lost
             // reply, which needs nothing).
-            let planned = planned_wire(&m.robot, cmd.injection);
+            let planned: Option<&[f64]> = match cmd.injection {
+                InjectionPoint::MotorReference => v.planned_joints.as_ref().map(|a| a.as_slice()),
+                InjectionPoint::ToolReference => v.planned_pos.as_ref().map(|p| &p[..]),
+            };
             let behind = i >= 2
                 && planned.is_some()
-                && planned.as_ref() == sent_wire[i - 2].as_ref()
-                && planned.as_ref() != sent_wire[i - 1].as_ref();
+                && planned == wire_row(&sent_wire, m, i - 2)
+                && planned != wire_row(&sent_wire, m, i - 1);
             if behind && behind_before {
                 behind_before = false;
                 log.resynced += 1;
@@ -645,7 +1003,7 @@ impl Plant for EgmPlant {
             if i + 1 < n {
                 // Fallen behind (this thread was descheduled): a newer message is waiting.
                 // Answer only that one; two replies in one cycle would queue up as lag.
-                match self.socket.try_recv() {
+                match self.link.recv(How::Queued, Duration::ZERO) {
                     Ok(Some(newer)) => {
                         log.unanswered += 1;
                         message = Some(newer);
@@ -655,14 +1013,20 @@ impl Plant for EgmPlant {
                     Err(e) => break Err(io_failed(e)),
                 }
             }
-            last_sent = Reference::for_reply(&columns, i, ts);
-            sent_wire[i] = Some(last_sent.position.iter().zip(&scale).map(|(x, s)| x * s).collect());
-            let reply = self.sensor_message(cmd.injection, &last_sent, &scale, &orient);
-            if let Err(e) = self.socket.reply(peer, &reply) {
-                break Err(io_failed(e));
+            next_ref.set_for_reply(columns, i, ts);
+            for (k, (x, s)) in next_ref.position.iter().zip(scale).enumerate() {
+                sent_wire[i * m + k] = x * s;
             }
-            log.replies.push(m.at.elapsed().as_secs_f64());
-            self.drain_sensor(&mut log);
+            std::mem::swap(&mut last_sent, &mut next_ref);
+            any_sent = true;
+            let sent_at = match self.reply(peer, &mut reply, &last_sent, scale) {
+                Ok(t) => t,
+                Err(e) => break Err(io_failed(e)),
+            };
+            log.replies.push((sent_at - msg.at).as_secs_f64());
+            if let Err(e) = self.drain_sensor(&mut log.sensor, &mut sensor_scratch) {
+                break Err(e);
+            }
             if i + 1 == n {
                 break Ok(());
             }
@@ -671,59 +1035,67 @@ impl Plant for EgmPlant {
             // Stop streaming: one last reply that holds the last commanded position, then
             // silence (the controller ends EGM on its own timeout). Never a jump: a trial
             // refused at its first message was never answered and gets no reply at all.
-            if sent_wire.iter().any(Option::is_some) {
+            if any_sent {
                 let hold = Reference::hold(last_sent.position.clone());
-                let hold = self.sensor_message(cmd.injection, &hold, &scale, &orient);
-                let _ = self.socket.reply(peer, &hold);
+                let _ = self.reply(peer, &mut reply, &hold, scale);
             }
             return Err(e);
         }
-        // The sensor stream lags the feedback by up to a cycle or two: collect its tail.
-        let tail = Instant::now() + Duration::from_secs_f64(3.0 * ts);
-        while Instant::now() < tail {
-            std::thread::sleep(Duration::from_micros(500));
-            self.drain_sensor(&mut log);
+        // The sensor stream lags the feedback by up to a cycle or two: collect its tail over
+        // three cycles (a fixed number of waits, so a replay makes the same reads).
+        for _ in 0..6 {
+            self.link.transport.sleep(Duration::from_secs_f64(ts / 2.0));
+            self.drain_sensor(&mut log.sensor, &mut sensor_scratch)?;
         }
-        let rejected = self.socket.rejected() - rejected_before;
-        let foreign = self.socket.foreign().0 - foreign_before;
-        let data = self.assemble(log, rejected, foreign, ts)?;
-        if let Ok(t) = data.measured.get("egm_time") {
-            self.sessions.push((cmd.iteration, t[0]));
-        }
-        Ok(data)
+        let rejected = self.link.rejected - rejected_before;
+        let foreign = self.link.foreign - foreign_before;
+        self.assemble(log, rejected, foreign, version, ts)
+    }
+}
+
+/// Why the robot is not where the trial starts. Feedback that matches the rest position when
+/// read in SI units instead of degrees and millimetres is RobotWare older than 6.07.01.
+fn start_refusal(position: &[f64], rest: &[f64], scale: &[f64], deviation: f64, allowed: f64) -> String {
+    let unscaled: Vec<f64> = position.iter().zip(scale).map(|(p, s)| p * s).collect();
+    let old_units = scale.iter().any(|s| *s != 1.0) && max_deviation(&unscaled, rest) <= allowed;
+    if old_units {
+        format!(
+            "the feedback {unscaled:?} matches the trial's rest position {rest:?} only when read in radians and metres, \
+             not degrees and millimetres: RobotWare older than 6.07.01 uses other EGM units and is not supported \
+             (update the controller to RobotWare 6.07.01 or later)"
+        )
+    } else {
+        format!(
+            "feedback {position:?} is {deviation:.6} from the trial's rest position {rest:?} (limit {allowed}): refusing to jump"
+        )
     }
 }
 
 impl EgmPlant {
     /// Turns the log into measurements: lost samples interpolated (they are few and in short
     /// runs, by the limits), the sensor aligned to the feedback time stamps.
-    fn assemble(&self, log: Log, rejected: usize, foreign: usize, ts: f64) -> Result<TrialData, PlantError> {
+    fn assemble(
+        &self,
+        log: Log,
+        rejected: usize,
+        foreign: usize,
+        version: RobotWare,
+        ts: f64,
+    ) -> Result<TrialData, PlantError> {
         let n = log.n;
-        let nj = self.cfg.joints.len();
-        let width = nj + 3 + 1;
-        let mut cols: Vec<Vec<f64>> = vec![vec![f64::NAN; n]; width];
-        for (i, row) in log.rows.iter().enumerate() {
-            if let Some((j, p, t)) = row {
-                for (c, v) in j.iter().chain(p).chain(std::iter::once(t)).enumerate() {
-                    cols[c][i] = *v;
-                }
-            }
-        }
-        let known: Vec<usize> = (0..n).filter(|&i| log.rows[i].is_some()).collect();
+        let Log { mut cols, known, .. } = log;
         for col in cols.iter_mut() {
             fill_gaps(col, &known);
         }
-        let times = cols[width - 1].clone();
-        let mut channels: Vec<Channel> = Vec::with_capacity(width + self.sensor_specs().len());
+        let times = cols.pop().unwrap_or_default();
         let specs = self.describe().measured;
-        for (c, spec) in specs.iter().take(nj + 3).enumerate() {
-            channels.push(Channel::new(spec.name.clone(), spec.unit.clone(), cols[c].clone()));
+        let mut channels: Vec<Channel> = Vec::with_capacity(specs.len());
+        for (spec, col) in specs.iter().zip(cols) {
+            channels.push(Channel::new(spec.name.clone(), spec.unit.clone(), col));
         }
         let mut sensor_missing = 0;
         if let Some(s) = &self.cfg.sensor {
-            let mut samples = log.sensor;
-            samples.sort_by(|a, b| a.0.total_cmp(&b.0));
-            samples.dedup_by(|a, b| a.0 == b.0);
+            let samples = sorted_samples(&log.sensor);
             // At the samples whose feedback arrived, the sensor at their time stamp; across lost
             // feedback, interpolated like the feedback itself (its time is not known).
             sensor_missing = known
@@ -743,10 +1115,12 @@ impl EgmPlant {
         let stats = CycleStats::new(&log.periods, &log.replies, ts);
         let mut diagnostics = BTreeMap::new();
         for (k, v) in [
+            ("egm_robotware", f64::from(version.major())),
             ("egm_lost", log.lost as f64),
             ("egm_late_or_duplicate", log.late as f64),
             ("egm_unanswered", log.unanswered as f64),
             ("egm_resynced", log.resynced as f64),
+            ("egm_version_conflicts", log.conflicts as f64),
             ("egm_rejected_datagrams", rejected as f64),
             ("egm_foreign_datagrams", foreign as f64),
             (
@@ -758,8 +1132,9 @@ impl EgmPlant {
             ("egm_jitter_p99_ms", stats.jitter_p99_ms),
             ("egm_reply_p50_ms", stats.reply_p50_ms),
             ("egm_reply_p99_ms", stats.reply_p99_ms),
+            ("egm_reply_p999_ms", stats.reply_p999_ms),
             ("sensor_missing_samples", sensor_missing as f64),
-            ("sensor_rejected", log.sensor_rejected as f64),
+            ("sensor_rejected", log.sensor.rejected as f64),
         ] {
             diagnostics.insert(k.to_owned(), v);
         }
@@ -767,6 +1142,19 @@ impl EgmPlant {
         data.diagnostics = diagnostics;
         Ok(data)
     }
+}
+
+/// The sensor samples sorted by time, one per time stamp (duplicates dropped).
+fn sorted_samples(log: &SensorLog) -> Vec<(f64, Vec<f64>)> {
+    let mut samples: Vec<(f64, Vec<f64>)> = log
+        .times
+        .iter()
+        .enumerate()
+        .map(|(j, t)| (*t, (0..log.width).map(|k| log.value(j, k)).collect()))
+        .collect();
+    samples.sort_by(|a, b| a.0.total_cmp(&b.0));
+    samples.dedup_by(|a, b| a.0 == b.0);
+    samples
 }
 
 /// The sensor samples bracketing time `t` (indices into `samples`, sorted by time), when they

@@ -4,12 +4,14 @@
 use crate::codec;
 use crate::controller::{ControllerModel, Feedback, Reference};
 use crate::proto::egm::{
-    EgmCartesian, EgmClock, EgmFeedBack, EgmHeader, EgmJoints, EgmMciState, EgmMotorState, EgmPlanned, EgmPose,
-    EgmQuaternion, EgmRapidCtrlExecState, EgmRobot, EgmSensor, egm_header::MessageType, egm_mci_state::MciStateType,
-    egm_motor_state::MotorStateType, egm_rapid_ctrl_exec_state::RapidCtrlExecStateType,
+    EgmCartesian, EgmClock, EgmFeedBack, EgmHeader, EgmJoints, EgmMciState, EgmMeasuredForce, EgmMeasuredForceRw6,
+    EgmMotorState, EgmPlanned, EgmPose, EgmQuaternion, EgmRapidCtrlExecState, EgmRobot, EgmSensor, EgmTimestamp,
+    egm_header::MessageType, egm_mci_state::MciStateType, egm_motor_state::MotorStateType,
+    egm_rapid_ctrl_exec_state::RapidCtrlExecStateType,
 };
 use crate::proto::sensor::SensorSample;
 use crate::units::MM_PER_M;
+use crate::version::RobotWare;
 use ilc_core::{InjectionPoint, PlantError, StreamingPlant, TrialData};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
@@ -50,6 +52,8 @@ pub struct Faults {
     pub malformed: f64,
     /// A mid-session disconnect.
     pub disconnect: Option<Disconnect>,
+    /// Probability that a message is sent in the other RobotWare version's message set.
+    pub other_version: f64,
 }
 
 impl Faults {
@@ -59,6 +63,7 @@ impl Faults {
             ("duplicate", self.duplicate),
             ("reorder", self.reorder),
             ("malformed", self.malformed),
+            ("other_version", self.other_version),
         ] {
             if !(0.0..=1.0).contains(&p) {
                 return Err(format!("faults.{name} must be a probability in [0, 1], is {p}"));
@@ -101,6 +106,25 @@ pub struct ServerConfig {
     pub faults: Faults,
     /// Seed of the faults.
     pub seed: u64,
+    /// The message set sent: RobotWare 6 (force at field 1, utilisation rate) or 7 (PTP time
+    /// stamp, move index, `{fcActive, force}`).
+    #[serde(default = "default_robotware")]
+    pub robotware: RobotWare,
+    /// Send a measured force (zeros: the simulated robots have no force sensor); without it a
+    /// RobotWare 6 message has no field that tells its version.
+    #[serde(default = "default_true")]
+    pub measured_force: bool,
+    /// Send joints in radians and positions in metres, as RobotWare older than 6.07.01 did.
+    #[serde(default)]
+    pub legacy_units: bool,
+}
+
+fn default_robotware() -> RobotWare {
+    RobotWare::Rw7
+}
+
+fn default_true() -> bool {
+    true
 }
 
 impl ServerConfig {
@@ -121,6 +145,9 @@ impl ServerConfig {
             max_sessions: None,
             faults: Faults::default(),
             seed: 0,
+            robotware: RobotWare::Rw7,
+            measured_force: true,
+            legacy_units: false,
         }
     }
 
@@ -455,6 +482,18 @@ impl<P: StreamingPlant + Send + 'static> SimController<P> {
         let (loss, dup, reorder, garbage, delay) = (f.loss, f.duplicate, f.reorder, f.malformed, f.delay_ms);
         let since = self.epoch.elapsed();
         let time = clock(since).0;
+        let mut wire = Wire {
+            robotware: self.cfg.robotware,
+            measured_force: self.cfg.measured_force,
+            legacy_units: self.cfg.legacy_units,
+        };
+        if self.cfg.faults.other_version > 0.0 && self.rng.random::<f64>() < self.cfg.faults.other_version {
+            wire.robotware = match wire.robotware {
+                RobotWare::Rw6 => RobotWare::Rw7,
+                RobotWare::Rw7 => RobotWare::Rw6,
+            };
+            wire.measured_force = true;
+        }
         let msg = robot_message(
             i as u32,
             since,
@@ -463,6 +502,7 @@ impl<P: StreamingPlant + Send + 'static> SimController<P> {
             fault,
             self.cfg.injection,
             self.applied.as_deref(),
+            wire,
         );
         let bytes = codec::encode(&msg);
         self.seqno_out = self.seqno_out.wrapping_add(1);
@@ -510,6 +550,15 @@ fn clock(t: Duration) -> (f64, EgmClock) {
     (c.sec as f64 + c.usec as f64 * 1e-6, c)
 }
 
+/// How a message is laid out on the wire.
+#[derive(Clone, Copy)]
+struct Wire {
+    robotware: RobotWare,
+    measured_force: bool,
+    legacy_units: bool,
+}
+
+#[allow(clippy::too_many_arguments)]
 fn robot_message<P: StreamingPlant>(
     seqno: u32,
     since_epoch: Duration,
@@ -518,6 +567,7 @@ fn robot_message<P: StreamingPlant>(
     fault: bool,
     injection: InjectionPoint,
     applied: Option<&[f64]>,
+    wire: Wire,
 ) -> EgmRobot {
     let planned = applied.map(|p| match injection {
         InjectionPoint::MotorReference => EgmPlanned {
@@ -540,9 +590,19 @@ fn robot_message<P: StreamingPlant>(
         .joints
         .iter()
         .zip(&model.map().joints)
-        .map(|(v, (_, k))| v * k.wire_per_si())
+        .map(|(v, (_, k))| if wire.legacy_units { *v } else { v * k.wire_per_si() })
         .collect();
+    let mm = if wire.legacy_units { 1.0 } else { MM_PER_M };
     let (_, time) = clock(since_epoch);
+    let rw7 = wire.robotware == RobotWare::Rw7;
+    let force = [0.0; 6].to_vec();
+    let measured_force = wire.measured_force.then(|| match wire.robotware {
+        RobotWare::Rw6 => codec::encode(&EgmMeasuredForceRw6 { force }),
+        RobotWare::Rw7 => codec::encode(&EgmMeasuredForce {
+            fc_active: Some(false),
+            force,
+        }),
+    });
     EgmRobot {
         header: Some(EgmHeader {
             seqno: Some(seqno),
@@ -553,9 +613,9 @@ fn robot_message<P: StreamingPlant>(
             joints: Some(EgmJoints { joints }),
             cartesian: Some(EgmPose {
                 pos: Some(EgmCartesian {
-                    x: fb.pose[0] * MM_PER_M,
-                    y: fb.pose[1] * MM_PER_M,
-                    z: fb.pose[2] * MM_PER_M,
+                    x: fb.pose[0] * mm,
+                    y: fb.pose[1] * mm,
+                    z: fb.pose[2] * mm,
                 }),
                 orient: Some(EgmQuaternion {
                     u0: 1.0,
@@ -567,7 +627,10 @@ fn robot_message<P: StreamingPlant>(
             }),
             external_joints: None,
             time: Some(time),
-            time_stamp: None,
+            time_stamp: rw7.then(|| EgmTimestamp {
+                sec: time.sec,
+                nsec: time.usec * 1000,
+            }),
         }),
         planned,
         motor_state: Some(EgmMotorState {
@@ -589,9 +652,9 @@ fn robot_message<P: StreamingPlant>(
         rapid_exec_state: Some(EgmRapidCtrlExecState {
             state: RapidCtrlExecStateType::RapidRunning as i32,
         }),
-        measured_force: None,
-        utilization_rate: None,
-        move_index: None,
+        measured_force,
+        utilization_rate: Some(12.5),
+        move_index: rw7.then_some(seqno),
     }
 }
 

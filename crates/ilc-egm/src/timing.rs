@@ -24,6 +24,8 @@ pub struct CycleStats {
     pub reply_p50_ms: f64,
     /// 99th percentile of the same.
     pub reply_p99_ms: f64,
+    /// 99.9th percentile of the same.
+    pub reply_p999_ms: f64,
 }
 
 impl CycleStats {
@@ -38,6 +40,7 @@ impl CycleStats {
             jitter_p99_ms: ms(quantile(&jitter, 0.99)),
             reply_p50_ms: ms(quantile(replies_s, 0.5)),
             reply_p99_ms: ms(quantile(replies_s, 0.99)),
+            reply_p999_ms: ms(quantile(replies_s, 0.999)),
         }
     }
 }

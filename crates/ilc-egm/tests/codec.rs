@@ -1,9 +1,13 @@
-//! Datagram encode/decode: round trips of every message, an RW7 datagram with `fcActive`, and
-//! garbage, truncated and oversized datagrams rejected without panic (bounded fuzzing).
+//! Datagram encode/decode: round trips of every message; RobotWare 6 and 7 datagrams built from
+//! each wire format, told apart and read in their own layout; the cycle's allocation-free
+//! decoder agreeing with prost; garbage, truncated and oversized datagrams rejected without
+//! panic (bounded fuzzing).
 
 use ilc_egm::codec::{self, DecodeError, MAX_DATAGRAM};
 use ilc_egm::proto::egm::*;
 use ilc_egm::proto::sensor::SensorSample;
+use ilc_egm::version::{self, RobotWare, VersionSetting};
+use ilc_egm::wire::RobotView;
 use proptest::prelude::*;
 use prost::Message;
 
@@ -67,10 +71,10 @@ fn full_robot() -> EgmRobot {
         rapid_exec_state: Some(EgmRapidCtrlExecState {
             state: egm_rapid_ctrl_exec_state::RapidCtrlExecStateType::RapidRunning as i32,
         }),
-        measured_force: Some(EgmMeasuredForce {
+        measured_force: Some(codec::encode(&EgmMeasuredForce {
             fc_active: Some(true),
             force: vec![1.0, 2.0, 3.0, 0.1, 0.2, 0.3],
-        }),
+        })),
         utilization_rate: Some(37.5),
         move_index: Some(3),
     }
@@ -193,26 +197,135 @@ fn rw7_datagram(force_field: u32) -> Vec<u8> {
 }
 
 #[test]
-fn an_rw7_datagram_with_fc_active_decodes() {
-    let m = codec::decode_robot(&rw7_datagram(2)).unwrap();
+fn an_rw7_datagram_with_fc_active_decodes_as_robotware_7() {
+    let bytes = rw7_datagram(2);
+    let m = codec::decode_robot(&bytes).unwrap();
     assert_eq!(m.header.unwrap().seqno, Some(5));
     assert_eq!(m.feed_back.unwrap().joints.unwrap().joints, vec![10.0, 20.0, 30.0]);
-    let f = m.measured_force.unwrap();
-    assert_eq!(f.fc_active, Some(true));
-    assert_eq!(f.force, vec![1.5, -2.5, 0.25]);
     assert_eq!(
         m.motor_state.unwrap().state(),
         egm_motor_state::MotorStateType::MotorsOn
     );
+    let v = RobotView::decode(&bytes).unwrap();
+    assert_eq!(v.seq(), 5);
+    assert_eq!(v.joints.unwrap().as_slice(), &[10.0, 20.0, 30.0]);
+    assert!(v.rw7_extras, "field 13 (RAPIDfromRobot) is seen");
+    assert_eq!(version::decide(VersionSetting::Auto, &v), Ok(RobotWare::Rw7));
+    let f = version::force(RobotWare::Rw7, &v.force).unwrap().unwrap();
+    assert_eq!(f.as_slice(), &[1.5, -2.5, 0.25]);
+    assert_eq!(v.force.unwrap().fc_active, Some(true));
+    // Read as RobotWare 6 it is refused, never misread.
+    assert!(version::force(RobotWare::Rw6, &v.force).is_err());
+    let e = version::decide(VersionSetting::Rw6, &v).unwrap_err();
+    assert!(e.contains("only RobotWare 7 sends") && e.contains("\"7\""), "{e}");
 }
 
 #[test]
-fn the_pre_rw7_force_layout_is_rejected_not_misread() {
-    // Old schemas put force at field 1, where RW7 has the bool fcActive: a wire-type clash.
-    match codec::decode_robot(&rw7_datagram(1)) {
-        Err(DecodeError::Malformed { message, .. }) => assert_eq!(message, "EgmRobot"),
-        other => panic!("expected a malformed-datagram error, got {other:?}"),
+fn a_robotware_6_datagram_with_force_at_field_1_decodes_as_robotware_6() {
+    // RobotWare 6 (sensor interface V1.1) puts force at field 1, where RobotWare 7 has the bool
+    // fcActive: the same bytes must not be read as RobotWare 7.
+    let mut bytes = rw7_datagram(1);
+    // Drop the RAPIDfromRobot field (13), which RobotWare 6 does not have.
+    bytes.truncate(bytes.len() - 7);
+    let v = RobotView::decode(&bytes).unwrap();
+    assert!(!v.rw7_extras);
+    assert_eq!(version::decide(VersionSetting::Auto, &v), Ok(RobotWare::Rw6));
+    assert_eq!(version::decide(VersionSetting::Rw6, &v), Ok(RobotWare::Rw6));
+    let e = version::decide(VersionSetting::Rw7, &v).unwrap_err();
+    assert!(e.contains("RobotWare 6 layout") && e.contains("\"6\""), "{e}");
+    let f = version::force(RobotWare::Rw6, &v.force).unwrap().unwrap();
+    assert_eq!(f.as_slice(), &[1.5, -2.5, 0.25]);
+    assert!(version::force(RobotWare::Rw7, &v.force).is_err());
+    // The same force, packed (proto3-style encoders), reads the same.
+    let mut packed = Vec::new();
+    key(&mut packed, 1, 2);
+    varint(&mut packed, 24);
+    for x in [1.5f64, -2.5, 0.25] {
+        packed.extend_from_slice(&x.to_le_bytes());
     }
+    let mut with_packed = bytes[..bytes.len() - (2 + 27)].to_vec();
+    nested(&mut with_packed, 9, &packed);
+    let p = RobotView::decode(&with_packed).unwrap();
+    assert_eq!(
+        version::force(RobotWare::Rw6, &p.force).unwrap().unwrap().as_slice(),
+        f.as_slice()
+    );
+}
+
+#[test]
+fn a_message_with_no_version_field_is_ambiguous_and_contradicting_ones_are_refused() {
+    let mut robot = full_robot();
+    robot.measured_force = None;
+    robot.move_index = None;
+    if let Some(fb) = robot.feed_back.as_mut() {
+        fb.time_stamp = None;
+    }
+    let v = RobotView::decode(&codec::encode(&robot)).unwrap();
+    let e = version::decide(VersionSetting::Auto, &v).unwrap_err();
+    assert!(
+        e.contains("no field that tells RobotWare 6 from 7") && e.contains("robotware"),
+        "{e}"
+    );
+    assert_eq!(version::decide(VersionSetting::Rw6, &v), Ok(RobotWare::Rw6));
+    assert_eq!(version::decide(VersionSetting::Rw7, &v), Ok(RobotWare::Rw7));
+    robot.measured_force = Some(codec::encode(&EgmMeasuredForceRw6 { force: vec![1.0; 6] }));
+    robot.move_index = Some(1);
+    let v = RobotView::decode(&codec::encode(&robot)).unwrap();
+    let e = version::decide(VersionSetting::Auto, &v).unwrap_err();
+    assert!(e.contains("of RobotWare 6") && e.contains("of RobotWare 7"), "{e}");
+}
+
+fn assert_view_equals_prost(v: &RobotView, m: &EgmRobot) {
+    let h = m.header.unwrap_or_default();
+    assert_eq!(v.seqno, h.seqno);
+    assert_eq!(v.tm, h.tm);
+    let fb = m.feed_back.clone().unwrap_or_default();
+    assert_eq!(v.has_feedback, m.feed_back.is_some());
+    assert_eq!(v.joints.map(|a| a.as_slice().to_vec()), fb.joints.map(|j| j.joints));
+    assert_eq!(v.pos, fb.cartesian.and_then(|c| c.pos).map(|p| [p.x, p.y, p.z]));
+    assert_eq!(
+        v.orient,
+        fb.cartesian.and_then(|c| c.orient).map(|q| [q.u0, q.u1, q.u2, q.u3])
+    );
+    assert_eq!(v.clock, fb.time.map(|c| (c.sec, c.usec)));
+    assert_eq!(v.timestamp, fb.time_stamp.map(|c| (c.sec, c.nsec)));
+    let planned = m.planned.clone().unwrap_or_default();
+    assert_eq!(
+        v.planned_joints.map(|a| a.as_slice().to_vec()),
+        planned.joints.map(|j| j.joints)
+    );
+    assert_eq!(
+        v.planned_pos,
+        planned.cartesian.and_then(|c| c.pos).map(|p| [p.x, p.y, p.z])
+    );
+    assert_eq!(v.motor_state, m.motor_state.map(|s| s.state));
+    assert_eq!(v.mci_state, m.mci_state.map(|s| s.state));
+    assert_eq!(v.rapid_state, m.rapid_exec_state.map(|s| s.state));
+    assert_eq!(v.utilization.map(f64::to_bits), m.utilization_rate.map(f64::to_bits));
+    assert_eq!(v.move_index, m.move_index);
+    assert_eq!(v.force.is_some(), m.measured_force.is_some());
+}
+
+#[test]
+fn the_cycle_decoder_reads_what_prost_reads() {
+    let full = full_robot();
+    let bytes = codec::encode(&full);
+    assert_view_equals_prost(&RobotView::decode(&bytes).unwrap(), &full);
+    let v = RobotView::decode(&bytes).unwrap();
+    assert_eq!(
+        version::force(RobotWare::Rw7, &v.force).unwrap().unwrap().as_slice(),
+        &[1.0, 2.0, 3.0, 0.1, 0.2, 0.3]
+    );
+    // Sub-messages sent twice merge (repeated fields append), as protobuf says.
+    let mut twice = bytes.clone();
+    twice.extend_from_slice(&codec::encode(&EgmRobot {
+        feed_back: full.feed_back.clone(),
+        ..Default::default()
+    }));
+    assert_view_equals_prost(
+        &RobotView::decode(&twice).unwrap(),
+        &codec::decode_robot(&twice).unwrap(),
+    );
 }
 
 #[test]
@@ -268,8 +381,9 @@ proptest! {
     #[test]
     fn random_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..6000)) {
         let r = codec::decode_robot(&bytes);
+        let v = RobotView::decode(&bytes);
         if bytes.is_empty() || bytes.len() > MAX_DATAGRAM {
-            prop_assert!(r.is_err());
+            prop_assert!(r.is_err() && v.is_err());
         }
         let _ = codec::decode_sensor(&bytes);
         let _ = codec::decode_sample(&bytes);
@@ -284,6 +398,10 @@ proptest! {
         }
         if let Ok(m) = codec::decode_robot(&bytes) {
             prop_assert!(m.header.and_then(|h| h.seqno).is_some());
+            // Where both accept a damaged datagram, they read the same values.
+            if let Ok(v) = RobotView::decode(&bytes) {
+                assert_view_equals_prost(&v, &m);
+            }
         }
     }
 }

@@ -130,6 +130,9 @@ fn config() -> EgmConfig {
         max_gap_s: 2.5 * TS,
     });
     c.start_timeout_s = 3.0;
+    // The scripted controller's messages carry no field that tells the version (the simulated
+    // controller's do: the tests of detection use it).
+    c.robotware = ilc_egm::VersionSetting::Rw7;
     c
 }
 
@@ -431,7 +434,7 @@ fn assert_held(replies: &[EgmSensor]) {
 #[test]
 fn motors_off_mid_trial_aborts_and_holds() {
     let (out, replies) = scripted(|i| Some(message(i, START, i < 20)), 40);
-    assert_aborted(out, 20, "Motors");
+    assert_aborted(out, 20, "motors are off");
     assert_held(&replies);
     assert_eq!(replies.len(), 21, "20 answers and one hold, then silence");
 }
