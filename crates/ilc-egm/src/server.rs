@@ -298,6 +298,12 @@ impl<P: StreamingPlant + Send + 'static> SimController<P> {
         self
     }
 
+    /// Sends `robotware`'s message set.
+    pub fn with_robotware(mut self, robotware: RobotWare) -> Self {
+        self.cfg.robotware = robotware;
+        self
+    }
+
     /// Runs the controller on its own thread.
     pub fn spawn(self) -> Result<ServerHandle, PlantError> {
         let addr = self
