@@ -21,6 +21,7 @@
 //! receive times, and compares every reply the adapter makes with the recorded one: the same
 //! adapter makes the same decisions (replies, aborts, link statistics), bit for bit.
 
+use ilc_core::TrialCommand;
 use std::fs::File;
 use std::io::{self, BufWriter, ErrorKind, Write};
 use std::net::{IpAddr, Ipv4Addr, Ipv6Addr, SocketAddr, UdpSocket};
@@ -70,7 +71,7 @@ pub(crate) trait Transport: Send {
     /// The next queued sensor datagram.
     fn sensor(&mut self, buf: &mut [u8]) -> io::Result<Option<usize>>;
     /// A trial starts (recorded as its command, JSON).
-    fn begin_trial(&mut self, command_json: &[u8]) -> io::Result<()>;
+    fn begin_trial(&mut self, command: &TrialCommand) -> io::Result<()>;
     /// The trial is over: persist what was recorded.
     fn end_trial(&mut self) -> io::Result<()>;
     /// Waits (nothing to wait for in a replay).
@@ -165,7 +166,7 @@ impl Transport for Udp {
         }
     }
 
-    fn begin_trial(&mut self, _: &[u8]) -> io::Result<()> {
+    fn begin_trial(&mut self, _: &TrialCommand) -> io::Result<()> {
         Ok(())
     }
 
@@ -287,9 +288,10 @@ impl Transport for Recorder {
         Ok(got)
     }
 
-    fn begin_trial(&mut self, command_json: &[u8]) -> io::Result<()> {
+    fn begin_trial(&mut self, command: &TrialCommand) -> io::Result<()> {
+        let command_json = serde_json::to_vec(command).map_err(io::Error::other)?;
         let t = self.inner.now();
-        self.record(b'T', t, command_json.len(), |w| w.write_all(command_json));
+        self.record(b'T', t, command_json.len(), |w| w.write_all(&command_json));
         Ok(())
     }
 
@@ -537,7 +539,7 @@ impl Transport for Replay {
         }
     }
 
-    fn begin_trial(&mut self, _: &[u8]) -> io::Result<()> {
+    fn begin_trial(&mut self, _: &TrialCommand) -> io::Result<()> {
         Ok(())
     }
 

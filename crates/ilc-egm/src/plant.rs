@@ -583,7 +583,7 @@ impl EgmPlant {
         let joints = v
             .joints
             .as_ref()
-            .ok_or(FeedbackError::Abort("no joint feedback".into()))?;
+            .ok_or_else(|| FeedbackError::Abort("no joint feedback".into()))?;
         let joints = joints.as_slice();
         if joints.len() < nj {
             return Err(FeedbackError::Abort(format!(
@@ -594,7 +594,9 @@ impl EgmPlant {
         for (k, ((_, kind), w)) in self.cfg.joints.iter().zip(joints).enumerate() {
             row[k] = w / kind.wire_per_si();
         }
-        let pos = v.pos.ok_or(FeedbackError::Abort("no Cartesian feedback".into()))?;
+        let pos = v
+            .pos
+            .ok_or_else(|| FeedbackError::Abort("no Cartesian feedback".into()))?;
         for k in 0..3 {
             row[nj + k] = pos[k] / MM_PER_M;
         }
@@ -760,9 +762,7 @@ impl Plant for EgmPlant {
         if let Some(check) = self.check.as_mut() {
             check(cmd)?;
         }
-        let command_json =
-            serde_json::to_vec(cmd).map_err(|e| PlantError::Failed(format!("EGM: the trial command: {e}")))?;
-        self.link.transport.begin_trial(&command_json).map_err(io_failed)?;
+        self.link.transport.begin_trial(cmd).map_err(io_failed)?;
         let outcome = self.session(cmd, n, &columns, &rest, &limits, &scale, ts);
         // The recording is persisted whatever the trial's outcome; its failure is reported after
         // the session, never mid-motion.
@@ -1095,17 +1095,17 @@ impl EgmPlant {
         }
         let mut sensor_missing = 0;
         if let Some(s) = &self.cfg.sensor {
-            let samples = sorted_samples(&log.sensor);
+            let order = sorted_samples(&log.sensor);
             // At the samples whose feedback arrived, the sensor at their time stamp; across lost
             // feedback, interpolated like the feedback itself (its time is not known).
             sensor_missing = known
                 .iter()
-                .filter(|&&i| locate(&samples, times[i], s.max_gap_s).is_none())
+                .filter(|&&i| locate(&log.sensor, &order, times[i], s.max_gap_s).is_none())
                 .count();
             for (k, spec) in s.channels.iter().enumerate() {
                 let mut values = vec![f64::NAN; n];
                 for &i in &known {
-                    values[i] = align(&samples, times[i], k, s.max_gap_s);
+                    values[i] = align(&log.sensor, &order, times[i], k, s.max_gap_s);
                 }
                 fill_gaps(&mut values, &known);
                 channels.push(Channel::new(spec.name.clone(), spec.unit.clone(), values));
@@ -1144,43 +1144,40 @@ impl EgmPlant {
     }
 }
 
-/// The sensor samples sorted by time, one per time stamp (duplicates dropped).
-fn sorted_samples(log: &SensorLog) -> Vec<(f64, Vec<f64>)> {
-    let mut samples: Vec<(f64, Vec<f64>)> = log
-        .times
-        .iter()
-        .enumerate()
-        .map(|(j, t)| (*t, (0..log.width).map(|k| log.value(j, k)).collect()))
-        .collect();
-    samples.sort_by(|a, b| a.0.total_cmp(&b.0));
-    samples.dedup_by(|a, b| a.0 == b.0);
-    samples
+/// The sensor samples' indices sorted by time, one per time stamp (later duplicates dropped).
+fn sorted_samples(log: &SensorLog) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..log.times.len()).collect();
+    // Ties broken by arrival, in place: the stable order without a stable sort's scratch memory.
+    order.sort_unstable_by(|&a, &b| log.times[a].total_cmp(&log.times[b]).then(a.cmp(&b)));
+    order.dedup_by(|a, b| log.times[*a] == log.times[*b]);
+    order
 }
 
-/// The sensor samples bracketing time `t` (indices into `samples`, sorted by time), when they
+/// The sensor samples bracketing time `t` (positions in `order`, sorted by time), when they
 /// are at most `max_gap` apart.
-fn locate(samples: &[(f64, Vec<f64>)], t: f64, max_gap: f64) -> Option<(usize, usize)> {
+fn locate(log: &SensorLog, order: &[usize], t: f64, max_gap: f64) -> Option<(usize, usize)> {
     if !t.is_finite() {
         return None;
     }
-    let after = samples.partition_point(|s| s.0 < t);
-    if after < samples.len() && samples[after].0 == t {
+    let time = |j: usize| log.times[order[j]];
+    let after = order.partition_point(|&s| log.times[s] < t);
+    if after < order.len() && time(after) == t {
         return Some((after, after));
     }
-    if after == 0 || after == samples.len() {
+    if after == 0 || after == order.len() {
         return None;
     }
-    (samples[after].0 - samples[after - 1].0 <= max_gap).then_some((after - 1, after))
+    (time(after) - time(after - 1) <= max_gap).then_some((after - 1, after))
 }
 
 /// Value `k` of the sensor at time `t`: linear between the bracketing samples, NaN when none.
-fn align(samples: &[(f64, Vec<f64>)], t: f64, k: usize, max_gap: f64) -> f64 {
-    match locate(samples, t, max_gap) {
-        Some((a, b)) if a == b => samples[a].1[k],
+fn align(log: &SensorLog, order: &[usize], t: f64, k: usize, max_gap: f64) -> f64 {
+    let (time, value) = (|j: usize| log.times[order[j]], |j: usize| log.value(order[j], k));
+    match locate(log, order, t, max_gap) {
+        Some((a, b)) if a == b => value(a),
         Some((a, b)) => {
-            let (ta, tb) = (samples[a].0, samples[b].0);
-            let f = (t - ta) / (tb - ta);
-            samples[a].1[k] + f * (samples[b].1[k] - samples[a].1[k])
+            let f = (t - time(a)) / (time(b) - time(a));
+            value(a) + f * (value(b) - value(a))
         }
         None => f64::NAN,
     }
@@ -1192,11 +1189,18 @@ mod tests {
 
     #[test]
     fn sensor_alignment_interpolates_within_the_gap_only() {
-        let s = vec![(0.0, vec![0.0]), (0.004, vec![4.0]), (0.1, vec![5.0])];
-        assert_eq!(align(&s, 0.004, 0, 0.01), 4.0);
-        assert!((align(&s, 0.001, 0, 0.01) - 1.0).abs() < 1e-12);
-        assert!(align(&s, 0.05, 0, 0.01).is_nan());
-        assert!(align(&s, -0.001, 0, 0.01).is_nan());
-        assert!(align(&s, f64::NAN, 0, 0.01).is_nan());
+        let log = SensorLog {
+            width: 1,
+            times: vec![0.1, 0.0, 0.004, 0.004],
+            values: vec![5.0, 0.0, 4.0, 9.0],
+            rejected: 0,
+        };
+        let s = sorted_samples(&log);
+        assert_eq!(s, vec![1, 2, 0], "sorted by time, the later duplicate dropped");
+        assert_eq!(align(&log, &s, 0.004, 0, 0.01), 4.0);
+        assert!((align(&log, &s, 0.001, 0, 0.01) - 1.0).abs() < 1e-12);
+        assert!(align(&log, &s, 0.05, 0, 0.01).is_nan());
+        assert!(align(&log, &s, -0.001, 0, 0.01).is_nan());
+        assert!(align(&log, &s, f64::NAN, 0, 0.01).is_nan());
     }
 }

@@ -6,7 +6,9 @@ pub fn quantile(values: &[f64], q: f64) -> f64 {
         return f64::NAN;
     }
     let mut v: Vec<f64> = values.to_vec();
-    v.sort_by(f64::total_cmp);
+    // In place (a stable sort takes scratch memory beyond a few hundred values): with a total
+    // order, equal values are the same bits, so the result is the stable sort's.
+    v.sort_unstable_by(f64::total_cmp);
     let rank = ((q.clamp(0.0, 1.0) * v.len() as f64).ceil() as usize).clamp(1, v.len());
     v[rank - 1]
 }
