@@ -461,10 +461,7 @@ impl EgmPlant {
         plant.motor_reference = header.motor_reference;
         plant.seqno = header.seqno;
         let mut trials = Vec::new();
-        loop {
-            let Some(json) = plant.link.transport.as_replay().and_then(Replay::next_trial) else {
-                break;
-            };
+        while let Some(json) = plant.link.transport.as_replay().and_then(Replay::next_trial) {
             let cmd: TrialCommand = serde_json::from_slice(&json)
                 .map_err(|e| PlantError::Failed(format!("{}: a recorded trial command: {e}", path.display())))?;
             let out = plant.run_trial(&cmd);

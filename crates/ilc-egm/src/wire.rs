@@ -219,9 +219,8 @@ fn joints(into: &mut Option<Axes>, msg: &[u8]) -> Result<(), &'static str> {
 fn cartesian(into: &mut Option<[f64; 3]>, msg: &[u8]) -> Result<(), &'static str> {
     let p = into.get_or_insert([0.0; 3]);
     for f in fields(msg) {
-        match f? {
-            (n @ 1..=3, v) => p[n as usize - 1] = double(v)?,
-            _ => {}
+        if let (n @ 1..=3, v) = f? {
+            p[n as usize - 1] = double(v)?;
         }
     }
     Ok(())
@@ -230,9 +229,8 @@ fn cartesian(into: &mut Option<[f64; 3]>, msg: &[u8]) -> Result<(), &'static str
 fn quaternion(into: &mut Option<[f64; 4]>, msg: &[u8]) -> Result<(), &'static str> {
     let q = into.get_or_insert([0.0; 4]);
     for f in fields(msg) {
-        match f? {
-            (n @ 1..=4, v) => q[n as usize - 1] = double(v)?,
-            _ => {}
+        if let (n @ 1..=4, v) = f? {
+            q[n as usize - 1] = double(v)?;
         }
     }
     Ok(())
