@@ -32,6 +32,11 @@ fn resuming(resume: bool) -> RunOptions {
 }
 
 fn controller(setup: &Setup, plant: &EgmPlant, faults: Faults) -> ServerHandle {
+    controller_of(setup, plant, faults, RobotWare::Rw7)
+}
+
+/// [`controller`] speaking `robotware`'s message set.
+fn controller_of(setup: &Setup, plant: &EgmPlant, faults: Faults, robotware: RobotWare) -> ServerHandle {
     // Everything the adapter's side does between two trials (estimate, update, checkpoint, the
     // run's page) must fit in the controller's pause, or the next session's first messages are
     // lost. A debug build draws several times slower than release (`ilc report` on case 2:
@@ -39,6 +44,7 @@ fn controller(setup: &Setup, plant: &EgmPlant, faults: Faults) -> ServerHandle {
     egm::simulated_controller(setup, 1, plant, InjectionPoint::ToolReference, faults)
         .unwrap()
         .with_between_sessions(0.5)
+        .with_robotware(robotware)
         .spawn()
         .unwrap()
 }
@@ -76,7 +82,18 @@ fn mean_xy(m: &PerChannel) -> f64 {
 }
 
 #[test]
-fn ilc_over_egm_reaches_the_in_process_error_reduction() {
+fn ilc_over_egm_robotware_7_reaches_the_in_process_error_reduction() {
+    learns_over_egm(RobotWare::Rw7);
+}
+
+#[test]
+fn ilc_over_egm_robotware_6_reaches_the_in_process_error_reduction() {
+    learns_over_egm(RobotWare::Rw6);
+}
+
+/// Case 2 over EGM with a controller speaking `robotware`'s message set (detected by the
+/// adapter) against the same controller model in-process.
+fn learns_over_egm(robotware: RobotWare) {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let setup = Setup::default();
     let dir = tempfile::tempdir().unwrap();
@@ -97,8 +114,9 @@ fn ilc_over_egm_reaches_the_in_process_error_reduction() {
     .unwrap();
 
     let mut plant = egm::adapter(&setup, "127.0.0.1:0", Some("127.0.0.1:0")).unwrap();
-    let srv = controller(&setup, &plant, Faults::default());
+    let srv = controller_of(&setup, &plant, Faults::default(), robotware);
     let mut over = over_egm(&setup, &mut plant, &dir.path().join("egm"), false).unwrap();
+    assert_eq!(plant.robotware(), Some(robotware), "detected from the messages");
     let truth = srv.stop().unwrap();
     let filled = egm::fill_tool_error(
         &mut over.result.records,
@@ -110,7 +128,7 @@ fn ilc_over_egm_reaches_the_in_process_error_reduction() {
     assert_eq!(filled, ITERATIONS + 1, "every trial matched to its controller session");
     let local_true = true_error_per_iteration(&reference);
     let net_true = true_error_per_iteration(&over);
-    println!("true tool error %: in-process {local_true:.2?}, over EGM {net_true:.2?}");
+    println!("true tool error %: in-process {local_true:.2?}, over EGM ({robotware}) {net_true:.2?}");
     for r in &over.result.records {
         println!("k {}: {:?}", r.k, r.plant);
     }
@@ -118,6 +136,7 @@ fn ilc_over_egm_reaches_the_in_process_error_reduction() {
     assert!(b < 15.0, "ILC over EGM cuts the true tool error: {net_true:.2?}");
     assert!((a - b).abs() < 5.0, "in-process {a:.2} % vs over EGM {b:.2} %");
     for r in &over.result.records {
+        assert_eq!(r.plant["egm_robotware"], f64::from(robotware.major()));
         assert_eq!(r.plant["egm_lost"], 0.0);
         assert!((r.plant["egm_period_p50_ms"] - 4.0).abs() < 0.1, "{:?}", r.plant);
     }
