@@ -21,6 +21,8 @@ pub(crate) fn dispatch(registry: &Registry, command: Command) -> Result<ExitCode
             allow_failing_design,
             quiet,
             json,
+            egm,
+            record,
         } => {
             let mode = if json {
                 progress::Mode::Json
@@ -34,7 +36,8 @@ pub(crate) fn dispatch(registry: &Registry, command: Command) -> Result<ExitCode
                 allow_failing_design,
                 ..RunOptions::default()
             };
-            run(registry, &experiment, out, seed, options, replace, mode)
+            let hardware = egm.map(|setup| Hardware { setup, record });
+            run(registry, &experiment, out, seed, options, replace, mode, hardware)
         }
         Command::Check { experiment, seed } => check(registry, &experiment, seed),
         Command::CompareEstimators {
@@ -47,6 +50,7 @@ pub(crate) fn dispatch(registry: &Registry, command: Command) -> Result<ExitCode
         Command::Ident { experiment, seed, out } => ident(registry, &experiment, seed, &out),
         Command::Report { dir, export } => report(&dir, &export),
         Command::Serve(args) => crate::serve::serve(registry, args),
+        Command::Egm(args) => crate::egm::egm(registry, args),
         Command::Step {
             experiment,
             state,
@@ -109,6 +113,13 @@ impl Observer for Takeover<'_> {
     }
 }
 
+/// `ilc run --egm FILE [--record FILE]`: the trials run on the controller.
+struct Hardware {
+    setup: PathBuf,
+    record: Option<PathBuf>,
+}
+
+#[allow(clippy::too_many_arguments)]
 fn run(
     registry: &Registry,
     file: &Path,
@@ -117,15 +128,19 @@ fn run(
     mut options: RunOptions,
     replace: bool,
     mode: progress::Mode,
+    hardware: Option<Hardware>,
 ) -> Result<ExitCode, Failure> {
     let loaded = load_with_seed(registry, file, seed)?;
     let out = out.unwrap_or(loaded.output.clone());
     // The page shows how to start this run afresh: the same whether it was resumed or not.
     options.command = Some(format!(
-        "ilc run {} --out {}{}{}",
+        "ilc run {} --out {}{}{}{}",
         file.display(),
         out.display(),
         seed.map_or(String::new(), |s| format!(" --seed {s}")),
+        hardware
+            .as_ref()
+            .map_or(String::new(), |h| format!(" --egm {}", h.setup.display())),
         if options.allow_failing_design {
             " --allow-failing-design"
         } else {
@@ -177,14 +192,37 @@ fn run(
         }
         e => loaded.explain(&e),
     };
-    let run = ilc_experiment::run(
-        &loaded.spec,
-        loaded.robot.as_ref(),
-        &loaded.path,
-        &out,
-        options,
-        &mut takeover,
-    )
+    let run = match hardware {
+        None => ilc_experiment::run(
+            &loaded.spec,
+            loaded.robot.as_ref(),
+            &loaded.path,
+            &out,
+            options,
+            &mut takeover,
+        ),
+        Some(h) => {
+            // The controller runs every session from the path's start for the path's length.
+            options.identify_on_path = true;
+            let setup = ilc_egm::EgmSetup::load(&h.setup)?;
+            let mut plant = loaded.robot.egm_adapter(&loaded.path, &setup)?;
+            if let Some(r) = &h.record {
+                plant = plant.record_to(r)?;
+            }
+            ilc_experiment::run_on(
+                &loaded.spec,
+                loaded.robot.as_ref(),
+                &loaded.path,
+                ilc_experiment::Plants {
+                    trials: &mut plant,
+                    identification: None,
+                },
+                &out,
+                options,
+                &mut takeover,
+            )
+        }
+    }
     .map_err(explain)?;
     png::render_all(&plots::write_plots(&run, &out)?)?;
     if mode != progress::Mode::Json {
@@ -290,7 +328,7 @@ fn ident(registry: &Registry, file: &Path, seed: Option<u64>, out: &Path) -> Res
     let explain = |e: ExperimentError| loaded.explain(&e);
     let mut est = ilc_experiment::build_estimator(robot, spec.controlled, spec.seed, &loaded.path).map_err(explain)?;
     let mut plant = robot.plant(spec.seed)?;
-    let id = ilc_experiment::identify(plant.as_mut(), robot, spec, est.as_mut()).map_err(explain)?;
+    let id = ilc_experiment::identify(plant.as_mut(), robot, spec, est.as_mut(), None).map_err(explain)?;
     for (i, ch) in id.channels.iter().enumerate() {
         let m = &id.models[i];
         say!(

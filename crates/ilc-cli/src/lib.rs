@@ -29,6 +29,7 @@ macro_rules! say_raw {
 }
 
 mod commands;
+mod egm;
 mod png;
 mod progress;
 mod serve;
@@ -76,6 +77,14 @@ pub enum Command {
         /// Progress as JSON lines on stdout.
         #[arg(long)]
         json: bool,
+        /// Run the trials (identification included) on the robot's ABB controller over EGM,
+        /// with the link of this `egm.toml` (`ilc egm` writes the controller's side).
+        #[arg(long)]
+        egm: Option<PathBuf>,
+        /// With --egm: record every datagram of the run's sessions into this new file
+        /// (`ilc egm replay` plays it back).
+        #[arg(long, requires = "egm")]
+        record: Option<PathBuf>,
     },
     /// Check an experiment without running its iterations: the file, the path (the robot's
     /// checks: reach, strokes, collisions, sensor range), the identification, eq. 8 and the
@@ -164,6 +173,17 @@ pub enum Command {
         after_help = "Example:\n  ilc serve --egm --to 127.0.0.1:6510 --sensor-stream 127.0.0.1:6511 --loss 0.02\n\nIt binds 127.0.0.1 unless --bind names another address and --allow-remote is given."
     )]
     Serve(serve::Serve),
+    /// The controller side of a lab's EGM link: the RAPID module and UDP device from
+    /// `egm.toml`, listening to the controller, replaying a recorded session.
+    #[command(
+        subcommand,
+        after_help = "Examples:
+  ilc egm rapid case2.toml --setup egm.toml > ILC_EGM.mod
+  ilc egm sio --setup egm.toml > SIO_ILC.cfg
+  ilc egm listen --setup egm.toml
+  ilc egm replay session.egmrec"
+    )]
+    Egm(egm::Egm),
     /// List the registered robots.
     Robots,
 }

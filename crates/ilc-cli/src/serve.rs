@@ -3,7 +3,7 @@
 
 use crate::{Failure, Registry, commands::plugin};
 use ilc_core::InjectionPoint;
-use ilc_egm::{Disconnect, Faults, LoopLaw, RobotWare, ServerConfig, SimController};
+use ilc_egm::{Disconnect, EgmSetup, Faults, LoopLaw, RobotWare, ServerConfig, SimController, VersionSetting};
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -61,9 +61,14 @@ pub struct Serve {
     /// Drop the link: SESSION:CYCLE:SECONDS.
     #[arg(long, value_parser = parse_disconnect)]
     pub disconnect: Option<Disconnect>,
-    /// The controller's message set: 6 (RobotWare 6.07.01+, IRC5) or 7 (OmniCore).
-    #[arg(long, default_value = "7", value_parser = parse_robotware)]
-    pub robotware: RobotWare,
+    /// The controller's message set: 6 (RobotWare 6.07.01+, IRC5) or 7 (OmniCore); default:
+    /// the setup file's, else 7.
+    #[arg(long, value_parser = parse_robotware)]
+    pub robotware: Option<RobotWare>,
+    /// A lab's `egm.toml`: the controller runs its loop (K, low-pass), message set and pause
+    /// between sessions, as the RAPID module written from it does.
+    #[arg(long)]
+    pub setup: Option<PathBuf>,
     /// Send no measured force (a RobotWare 6 message then has no field that tells its version).
     #[arg(long)]
     pub no_force: bool,
@@ -102,8 +107,10 @@ pub(crate) fn serve(registry: &Registry, s: Serve) -> Result<ExitCode, Failure> 
     } else {
         InjectionPoint::ToolReference
     };
+    let setup = s.setup.as_deref().map(EgmSetup::load).transpose()?;
+    let law = setup.as_ref().map_or(LoopLaw::default(), |e| e.loop_law);
     let sim = robot
-        .egm_simulation(s.seed, injection, LoopLaw::default())
+        .egm_simulation(s.seed, injection, law)
         .map_err(|e| format!("serve: {e}"))?;
     let (model, cycles) = (sim.model, sim.cycles);
     let cycle_ms = 1e3 * model.sample_time_s();
@@ -122,15 +129,34 @@ pub(crate) fn serve(registry: &Registry, s: Serve) -> Result<ExitCode, Failure> 
         other_version: 0.0,
     };
     cfg.seed = s.seed;
-    cfg.robotware = s.robotware;
+    let from_file = setup.as_ref().and_then(|e| match e.robotware {
+        VersionSetting::Rw6 => Some(RobotWare::Rw6),
+        VersionSetting::Rw7 => Some(RobotWare::Rw7),
+        VersionSetting::Auto => None,
+    });
+    cfg.robotware = s.robotware.or(from_file).unwrap_or(RobotWare::Rw7);
+    if let Some(e) = &setup {
+        if (e.sample_time_s - model.sample_time_s()).abs() > 1e-9 {
+            return Err(format!(
+                "{}: sample_time_s {} s, but {} samples every {} s",
+                s.setup.as_ref().map_or(String::new(), |p| p.display().to_string()),
+                e.sample_time_s,
+                robot.name(),
+                model.sample_time_s()
+            )
+            .into());
+        }
+        cfg.between_sessions_s = e.rapid.pause_s;
+    }
     cfg.measured_force = !s.no_force;
     cfg.legacy_units = s.legacy_units;
+    let robotware = cfg.robotware;
     let controller = SimController::new(model, cfg)?;
     let stream = s.sensor_stream.map_or("none".to_owned(), |a| a.to_string());
     say!(
         "simulated EGM controller of {} ({}, {}) sending to {}, sensor stream {stream}, {cycles} cycles of {cycle_ms} ms per session",
         robot.name(),
-        s.robotware,
+        robotware,
         if s.joint { "EGMRunJoint" } else { "EGMRunPose" },
         s.to,
     );

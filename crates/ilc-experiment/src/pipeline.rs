@@ -286,16 +286,23 @@ pub fn design_grid(plan: &DesignPlan, fs_hz: f64) -> Vec<f64> {
 /// one pair for the design model (order chosen by the fit on the independent pair), one
 /// independent pair (other PRBS seed, other noise) for the validation model of the same
 /// structure and the Welch response.
+///
+/// `rest`: the reference held during the trials (its length is theirs); `None`: the robot's
+/// home point for the plan's length.
 pub fn identify(
     plant: &mut dyn Plant,
     robot: &dyn Robot,
     spec: &ExperimentSpec,
     estimator: &mut dyn Estimator,
+    rest: Option<&Signals>,
 ) -> Result<Identified, ExperimentError> {
     let plan = ident_plan(robot, spec);
-    let n = plan.samples;
+    let reference = match rest {
+        Some(r) => r.clone(),
+        None => robot.rest_reference(plan.samples)?,
+    };
+    let n = reference.len();
     let fs = 1.0 / robot.sample_time_s();
-    let reference = robot.rest_reference(n)?;
     let injection = spec.controlled.injection();
     let layout = match spec.controlled {
         Controlled::MotorAngles => robot.motor_reference(&reference)?,
@@ -541,13 +548,23 @@ pub fn design_law(
     }
 }
 
+/// `path`'s first sample held for its whole length.
+fn hold_first(path: &Signals) -> Result<Signals, SignalError> {
+    let channels = path
+        .channels()
+        .iter()
+        .map(|c| ilc_core::Channel::new(c.name.clone(), c.unit.clone(), vec![c.values[0]; c.values.len()]))
+        .collect();
+    Signals::new(path.sample_time_s(), channels)
+}
+
 /// Identifies and designs without running the learning loop (the path is checked first).
 /// Returns the design (whether or not it passes eq. 8) and the path check's summary.
 pub fn check(spec: &ExperimentSpec, robot: &dyn Robot, path: &Signals) -> Result<(Design, String), ExperimentError> {
     let summary = robot.check_path(path, spec.controlled == Controlled::ToolMeasurement)?;
     let mut estimator = build_estimator(robot, spec.controlled, spec.seed, path)?;
     let mut plant = robot.plant(spec.seed)?;
-    let (design, _) = design(spec, robot, plant.as_mut(), estimator.as_mut(), path.len())?;
+    let (design, _) = design(spec, robot, plant.as_mut(), estimator.as_mut(), path.len(), None)?;
     Ok((design, summary))
 }
 
@@ -558,6 +575,7 @@ fn design(
     plant: &mut dyn Plant,
     estimator: &mut dyn Estimator,
     samples: usize,
+    rest: Option<&Signals>,
 ) -> Result<(Design, Box<dyn LearningFilter>), ExperimentError> {
     let fs = 1.0 / robot.sample_time_s();
     let (identified, designed) = match &spec.model {
@@ -568,7 +586,7 @@ fn design(
             (nominal(channels, models, &spec.design, fs), d)
         }
         None => {
-            let identified = identify(plant, robot, spec, estimator)?;
+            let identified = identify(plant, robot, spec, estimator, rest)?;
             let d = design_law(spec.law, &identified, samples, &spec.design, fs)?;
             (identified, d)
         }
@@ -695,9 +713,10 @@ pub fn run_on(
     robot.check_path(path, spec.controlled == Controlled::ToolMeasurement)?;
     let problem = problem(robot, spec.controlled, path)?;
     let mut estimator = build_estimator(robot, spec.controlled, spec.seed, path)?;
+    let rest = options.identify_on_path.then(|| hold_first(path)).transpose()?;
     let (mut design, mut law) = match plants.identification {
-        Some(p) => design(spec, robot, p, estimator.as_mut(), path.len())?,
-        None => design(spec, robot, plant, estimator.as_mut(), path.len())?,
+        Some(p) => design(spec, robot, p, estimator.as_mut(), path.len(), rest.as_ref())?,
+        None => design(spec, robot, plant, estimator.as_mut(), path.len(), rest.as_ref())?,
     };
     let identity = identity(spec, robot, &design);
     design.provenance = crate::page::Provenance {

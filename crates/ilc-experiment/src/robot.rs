@@ -5,7 +5,7 @@ use crate::IdentPlan;
 use ilc_core::config::ConfigError;
 use ilc_core::file_plant::CommandCheck;
 use ilc_core::{InjectionPoint, Kinematics, Plant, PlantError, PlantInfo, SignalError, Signals, StreamingPlant};
-use ilc_egm::{ControllerModel, LoopLaw};
+use ilc_egm::{ControllerModel, EgmPlant, EgmSetup, LoopLaw};
 use ilc_estimate::{AxisMode, EkfParams};
 use std::path::Path;
 
@@ -112,6 +112,16 @@ pub trait Robot {
     fn published_table3(&self, controlled: crate::Controlled) -> Option<(String, ilc_core::PerChannel)> {
         let _ = controlled;
         None
+    }
+    /// The adapter that runs this robot's trials of `path` on its ABB controller over EGM, with
+    /// the link of `setup` (`ilc run --egm egm.toml`): its channels, limits, motor references
+    /// and workspace check (default: refused, naming the robot).
+    fn egm_adapter(&self, path: &Signals, setup: &EgmSetup) -> Result<EgmPlant, PlantError> {
+        let _ = (path, setup);
+        Err(PlantError::Failed(format!(
+            "{} offers no EGM adapter (no mapping of its channels to an ABB controller)",
+            self.name()
+        )))
     }
     /// The simulated robot (noise `seed`) inside the EGM position loop `law`, played at
     /// `injection`, for `ilc serve` (default: refused, naming the robot: a robot offers it once

@@ -280,4 +280,8 @@ pub struct RunOptions {
     /// The files the run read, as (path, text), for its page: the experiment file, a robot
     /// configuration.
     pub files: Vec<(String, String)>,
+    /// Identification trials rest at the path's first point and last as long as the path, like
+    /// the learning trials: for a controller that runs every session from one start for one
+    /// length (the shipped RAPID module). Otherwise they rest at the robot's home point.
+    pub identify_on_path: bool,
 }

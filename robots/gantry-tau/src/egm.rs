@@ -6,8 +6,8 @@ use crate::{GantryTauSim, MOTOR_CHANNELS};
 use ilc_core::{ChannelSpec, InjectionPoint, PlantError, Signals};
 use ilc_egm::units::AxisKind;
 use ilc_egm::{
-    AxisLimits, ControllerModel, EgmConfig, EgmPlant, Faults, FeedbackMap, Limits, LoopLaw, SensorConfig, ServerConfig,
-    SimController, TrialTruth,
+    AxisLimits, ControllerModel, EgmConfig, EgmPlant, EgmSetup, Faults, FeedbackMap, Limits, LoopLaw, SensorConfig,
+    ServerConfig, SimController, TrialTruth,
 };
 
 /// The external sensor channels: accelerometer (m/s²) and length gauges (m).
@@ -101,9 +101,21 @@ pub fn adapter_config(setup: &Setup, bind: &str, sensor_bind: Option<&str>) -> R
 /// The adapter for this robot: [`adapter_config`], the motor references of the path (case 1),
 /// and the robot's own workspace and collision check on every command.
 pub fn adapter(setup: &Setup, bind: &str, sensor_bind: Option<&str>) -> Result<EgmPlant, PlantError> {
+    adapter_from(setup, adapter_config(setup, bind, sensor_bind)?)
+}
+
+/// [`adapter`] with the link of a lab's `egm.toml`: its addresses, RobotWare version, cycle and
+/// link limits over this robot's channels and limits.
+pub fn adapter_for(setup: &Setup, egm: &EgmSetup) -> Result<EgmPlant, PlantError> {
+    let mut cfg = adapter_config(setup, &egm.bind, egm.sensor_bind.as_deref())?;
+    egm.apply(&mut cfg);
+    adapter_from(setup, cfg)
+}
+
+fn adapter_from(setup: &Setup, cfg: EgmConfig) -> Result<EgmPlant, PlantError> {
     let checker = GantryTauSim::new(setup.config.clone(), 0).map_err(|e| PlantError::Failed(e.to_string()))?;
     let rm = checker.motor_reference(&setup.path)?;
-    Ok(EgmPlant::new(adapter_config(setup, bind, sensor_bind)?)?
+    Ok(EgmPlant::new(cfg)?
         .with_motor_reference(rm)
         .with_check(Box::new(move |cmd| checker.check_command(cmd).map(|_| ()))))
 }

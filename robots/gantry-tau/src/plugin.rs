@@ -203,6 +203,14 @@ impl Robot for GantryTau {
         }
     }
 
+    fn egm_adapter(&self, path: &Signals, setup: &ilc_egm::EgmSetup) -> Result<ilc_egm::EgmPlant, PlantError> {
+        let trial = Setup {
+            config: self.config().clone(),
+            path: path.clone(),
+        };
+        egm::adapter_for(&trial, setup)
+    }
+
     fn egm_simulation(&self, seed: u64, injection: InjectionPoint, law: LoopLaw) -> Result<EgmSimulation, PlantError> {
         let setup = Setup {
             config: self.config().clone(),

@@ -1,0 +1,435 @@
+//! One file for both sides of the EGM link (`egm.toml`): what the adapter listens on and
+//! expects, the controller's EGM position loop that the design model and the simulated
+//! controller assume, and the RAPID program and UDP device that make the controller run one
+//! trial per EGM session ([`EgmSetup::rapid`], [`EgmSetup::sio_cfg`]).
+//!
+//! The RAPID module is written from the instruction descriptions of ABB's EGM application
+//! manual; it has not been loaded on a controller by this project (see the README's bring-up).
+
+use crate::controller::LoopLaw;
+use crate::plant::EgmConfig;
+use crate::version::VersionSetting;
+use ilc_core::config::{ConfigError, read_toml};
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+use std::net::{IpAddr, SocketAddr};
+use std::path::Path;
+
+/// How the controller streams a trial: the experiment's injection point decides.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RapidMode {
+    /// `EGMRunPose`: the tool position (cases 2 and 3).
+    Pose,
+    /// `EGMRunJoint`: the joints (case 1).
+    Joint,
+}
+
+/// The controller's program and device (`[rapid]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RapidSetup {
+    /// Name of the UDPUC transmission protocol (the controller's UDP device).
+    #[serde(default = "default_device")]
+    pub device: String,
+    /// The PC's address as the controller reaches it: the device's remote address.
+    pub pc_address: IpAddr,
+    /// Pause between sessions, s: the PC's learning update must fit in it.
+    pub pause_s: f64,
+    /// EGM ramp-in time, s (`\RampInTime`).
+    #[serde(default = "default_ramp_in")]
+    pub ramp_in_s: f64,
+    /// Largest speed correction EGM may command, mm/s or deg/s (`\MaxSpeedDeviation`).
+    pub max_speed_deviation: f64,
+    /// Largest position correction, mm or deg (`\MaxPosDeviation`).
+    pub max_pos_deviation: f64,
+    /// Tool data the trial runs with.
+    #[serde(default = "default_tool")]
+    pub tool: String,
+    /// Work object the path is given in.
+    #[serde(default = "default_wobj")]
+    pub wobj: String,
+    /// Tool orientation at the start (pose mode), quaternion `[q1, q2, q3, q4]` in the work
+    /// object: EGM holds it through the trial.
+    #[serde(default = "default_orientation")]
+    pub orientation: [f64; 4],
+}
+
+fn default_device() -> String {
+    "UCdevice".into()
+}
+fn default_ramp_in() -> f64 {
+    0.05
+}
+fn default_tool() -> String {
+    "tool0".into()
+}
+fn default_wobj() -> String {
+    "wobj0".into()
+}
+fn default_orientation() -> [f64; 4] {
+    [1.0, 0.0, 0.0, 0.0]
+}
+fn default_sample_time() -> f64 {
+    0.004
+}
+
+/// Link limits that override the robot's adapter defaults (`[link]`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkSetup {
+    /// How long a trial waits for the controller to start a session, s.
+    pub start_timeout_s: Option<f64>,
+    /// Silence after which the link counts as lost, s.
+    pub link_timeout_s: Option<f64>,
+    /// Lost messages a trial tolerates in all.
+    pub max_lost: Option<usize>,
+    /// Lost messages in a row a trial tolerates.
+    pub max_consecutive_lost: Option<usize>,
+}
+
+/// Both sides of one lab's EGM link (module docs).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EgmSetup {
+    /// The controller's message set: `"6"`, `"7"` or `"auto"`.
+    #[serde(default)]
+    pub robotware: VersionSetting,
+    /// Where the adapter listens for EGM (`IP:PORT` on the PC).
+    pub bind: String,
+    /// The controller's address (`IP`, or `IP:PORT`): only it may start a session.
+    pub controller: String,
+    /// Where the adapter receives the external sensor stream, if the robot has one.
+    #[serde(default)]
+    pub sensor_bind: Option<String>,
+    /// The EGM cycle, s: a multiple of 4 ms (`\SampleRate`).
+    #[serde(default = "default_sample_time")]
+    pub sample_time_s: f64,
+    /// The controller's position loop `speed = K (pos_ref − pos) + speed_ref`, low-passed:
+    /// K is `\PosCorrGain`, the cutoff `\LpFilter`. The simulated controller and the design
+    /// model of the EGM loop use these same values.
+    #[serde(rename = "loop")]
+    pub loop_law: LoopLaw,
+    /// The controller's program and UDP device.
+    pub rapid: RapidSetup,
+    /// Link limits (the robot's defaults where absent).
+    #[serde(default)]
+    pub link: LinkSetup,
+}
+
+fn rapid_identifier(s: &str) -> bool {
+    let mut c = s.chars();
+    c.next().is_some_and(|f| f.is_ascii_alphabetic())
+        && c.all(|x| x.is_ascii_alphanumeric() || x == '_')
+        && s.len() <= 32
+}
+
+impl EgmSetup {
+    /// Reads and checks an `egm.toml`; errors name the file and the field.
+    pub fn load(file: &Path) -> Result<Self, ConfigError> {
+        let s: Self = read_toml(file)?;
+        s.validate(file)?;
+        Ok(s)
+    }
+
+    /// Checks every value against what the controller and the adapter accept.
+    pub fn validate(&self, file: &Path) -> Result<(), ConfigError> {
+        let bad = |field: &str, reason: String| Err(ConfigError::new(file, field, reason));
+        if self.bind.parse::<SocketAddr>().is_err() {
+            return bad("bind", format!("`{}` is not IP:PORT", self.bind));
+        }
+        if crate::socket::Peer::parse(&self.controller).is_none() {
+            return bad("controller", format!("`{}` is neither IP nor IP:PORT", self.controller));
+        }
+        if let Some(b) = &self.sensor_bind
+            && b.parse::<SocketAddr>().is_err()
+        {
+            return bad("sensor_bind", format!("`{b}` is not IP:PORT"));
+        }
+        let ms = self.sample_time_s * 1e3;
+        if !(ms.is_finite() && ms >= 4.0 && (ms / 4.0 - (ms / 4.0).round()).abs() < 1e-9) {
+            return bad(
+                "sample_time_s",
+                format!(
+                    "{} s: EGM runs at multiples of 4 ms (0.004, 0.008, ...)",
+                    self.sample_time_s
+                ),
+            );
+        }
+        for (field, v) in [
+            ("loop.gain_per_s", self.loop_law.gain_per_s),
+            ("loop.lowpass_hz", self.loop_law.lowpass_hz),
+            ("rapid.pause_s", self.rapid.pause_s),
+            ("rapid.max_speed_deviation", self.rapid.max_speed_deviation),
+            ("rapid.max_pos_deviation", self.rapid.max_pos_deviation),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(field, format!("must be positive, is {v}"));
+            }
+        }
+        if !(self.rapid.ramp_in_s.is_finite() && self.rapid.ramp_in_s >= 0.0) {
+            return bad("rapid.ramp_in_s", format!("must be ≥ 0, is {}", self.rapid.ramp_in_s));
+        }
+        let nyquist = 0.5 / self.sample_time_s;
+        if self.loop_law.lowpass_hz >= nyquist {
+            return bad(
+                "loop.lowpass_hz",
+                format!(
+                    "{} Hz is at or above the cycle's Nyquist frequency {nyquist} Hz",
+                    self.loop_law.lowpass_hz
+                ),
+            );
+        }
+        for (field, name) in [
+            ("rapid.device", &self.rapid.device),
+            ("rapid.tool", &self.rapid.tool),
+            ("rapid.wobj", &self.rapid.wobj),
+        ] {
+            if !rapid_identifier(name) {
+                return bad(
+                    field,
+                    format!("`{name}` is not a RAPID name (a letter, then letters, digits or _; at most 32)"),
+                );
+            }
+        }
+        let q = self.rapid.orientation;
+        let norm = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if !(norm - 1.0).abs().lt(&1e-6) {
+            return bad(
+                "rapid.orientation",
+                format!("{q:?} is not a unit quaternion (norm {norm})"),
+            );
+        }
+        let link = [
+            ("link.start_timeout_s", self.link.start_timeout_s),
+            ("link.link_timeout_s", self.link.link_timeout_s),
+        ];
+        for (field, v) in link {
+            if let Some(v) = v
+                && !(v.is_finite() && v > 0.0)
+            {
+                return bad(field, format!("must be positive, is {v}"));
+            }
+        }
+        Ok(())
+    }
+
+    /// The adapter's settings `cfg` (a robot's defaults) with this file's link: where to
+    /// listen, who the controller is, its version, the cycle and the link limits.
+    pub fn apply(&self, cfg: &mut EgmConfig) {
+        cfg.bind = self.bind.clone();
+        cfg.controller = self.controller.clone();
+        cfg.robotware = self.robotware;
+        cfg.sample_time_s = self.sample_time_s;
+        if let (Some(s), Some(b)) = (cfg.sensor.as_mut(), &self.sensor_bind) {
+            s.bind = b.clone();
+        }
+        if self.sensor_bind.is_none() {
+            cfg.sensor = None;
+        }
+        let l = &self.link;
+        cfg.start_timeout_s = l.start_timeout_s.unwrap_or(cfg.start_timeout_s);
+        cfg.link_timeout_s = l.link_timeout_s.unwrap_or(cfg.link_timeout_s);
+        cfg.max_lost = l.max_lost.unwrap_or(cfg.max_lost);
+        cfg.max_consecutive_lost = l.max_consecutive_lost.unwrap_or(cfg.max_consecutive_lost);
+    }
+
+    /// The RAPID module `ILC_EGM` that runs one trial of `samples` cycles per EGM session from
+    /// rest at `start` (pose mode: the tool position in the work object, m; joint mode: joints
+    /// 1, 2, … of the robot, rad), forever, with this file's loop and pause.
+    pub fn rapid(&self, mode: RapidMode, start: &[f64], samples: usize, source: &str) -> Result<String, String> {
+        let r = &self.rapid;
+        let ok = match mode {
+            RapidMode::Pose => start.len() == 3,
+            RapidMode::Joint => (1..=6).contains(&start.len()),
+        };
+        if !ok || start.iter().any(|v| !v.is_finite()) {
+            return Err(format!(
+                "a start position of {} values {start:?}: pose mode needs x, y, z; joint mode 1 to 6 joints",
+                start.len()
+            ));
+        }
+        if samples < 2 {
+            return Err(format!("a trial of {samples} samples"));
+        }
+        let num = |v: f64| {
+            let s = format!("{v:.6}");
+            let s = s.trim_end_matches('0').trim_end_matches('.').to_owned();
+            if s == "-0" { "0".to_owned() } else { s }
+        };
+        let trial_s = samples as f64 * self.sample_time_s;
+        let mut m = String::new();
+        let w = &mut m;
+        let _ = writeln!(w, "MODULE ILC_EGM");
+        let _ = writeln!(
+            w,
+            "    ! One iterative-learning trial per EGM session, for the `ilc` EGM adapter."
+        );
+        let _ = writeln!(
+            w,
+            "    ! Written by `ilc egm rapid` from {source}: change that file and"
+        );
+        let _ = writeln!(
+            w,
+            "    ! write this module again rather than editing the values below, so that the"
+        );
+        let _ = writeln!(w, "    ! PC's design model and the controller keep the same loop.");
+        let _ = writeln!(w, "    !");
+        let _ = writeln!(
+            w,
+            "    ! Each pass of main: move to the trial's start (a fine point: the"
+        );
+        let _ = writeln!(
+            w,
+            "    ! adapter refuses a session that does not start at rest there), stream"
+        );
+        let _ = writeln!(
+            w,
+            "    ! the trial for its length, stop and hold, then pause while the PC learns."
+        );
+        let _ = writeln!(w);
+        let _ = writeln!(w, "    ! UDPUC transmission protocol that sends to the PC (SIO.cfg).");
+        let _ = writeln!(w, "    CONST string ILC_DEVICE := \"{}\";", r.device);
+        let _ = writeln!(w, "    ! EGM cycle, ms (\\SampleRate).");
+        let _ = writeln!(w, "    CONST num ILC_SAMPLE_MS := {};", num(self.sample_time_s * 1e3));
+        let _ = writeln!(
+            w,
+            "    ! Low-pass of the EGM position loop, Hz (\\LpFilter): overrides the configuration's."
+        );
+        let _ = writeln!(w, "    CONST num ILC_LPFILTER_HZ := {};", num(self.loop_law.lowpass_hz));
+        let _ = writeln!(
+            w,
+            "    ! K of speed = K (pos_ref - pos) + speed_ref (\\PosCorrGain), 1/s."
+        );
+        let _ = writeln!(w, "    CONST num ILC_POSCORRGAIN := {};", num(self.loop_law.gain_per_s));
+        let _ = writeln!(w, "    ! The trial: {samples} cycles.");
+        let _ = writeln!(w, "    CONST num ILC_TRIAL_S := {};", num(trial_s));
+        let _ = writeln!(
+            w,
+            "    ! Pause between sessions, s: the PC's learning update fits in it."
+        );
+        let _ = writeln!(w, "    CONST num ILC_PAUSE_S := {};", num(r.pause_s));
+        let _ = writeln!(w, "    CONST num ILC_RAMP_IN_S := {};", num(r.ramp_in_s));
+        let _ = writeln!(w, "    CONST num ILC_MAX_POS_DEV := {};", num(r.max_pos_deviation));
+        let _ = writeln!(w, "    CONST num ILC_MAX_SPEED_DEV := {};", num(r.max_speed_deviation));
+        let _ = writeln!(
+            w,
+            "    ! The session ends by EGMStop after the trial; the controller times out after 1 s of silence."
+        );
+        let _ = writeln!(w, "    CONST num ILC_COMM_TIMEOUT_S := 1;");
+        let _ = writeln!(
+            w,
+            "    ! Convergence is never waited for (\\NoWaitCond): any band will do."
+        );
+        let _ = writeln!(w, "    CONST egm_minmax ILC_BAND := [-1, 1];");
+        let _ = writeln!(w, "    CONST pose ILC_FRAME := [[0, 0, 0], [1, 0, 0, 0]];");
+        let q = r.orientation.map(num);
+        match mode {
+            RapidMode::Pose => {
+                let p = start.iter().map(|v| num(v * 1e3)).collect::<Vec<_>>();
+                let _ = writeln!(
+                    w,
+                    "    ! Where each trial starts: the path's first point, mm, in {}.",
+                    r.wobj
+                );
+                let _ = writeln!(
+                    w,
+                    "    CONST robtarget ILC_START := [[{}, {}, {}], [{}, {}, {}, {}], [0, 0, 0, 0], [9E9, 9E9, 9E9, 9E9, 9E9, 9E9]];",
+                    p[0], p[1], p[2], q[0], q[1], q[2], q[3]
+                );
+            }
+            RapidMode::Joint => {
+                let mut j: Vec<String> = start.iter().map(|v| num(v.to_degrees())).collect();
+                j.resize(6, "0".into());
+                let _ = writeln!(
+                    w,
+                    "    ! Where each trial starts: the joints at the path's first point, deg."
+                );
+                let _ = writeln!(
+                    w,
+                    "    CONST jointtarget ILC_START := [[{}], [9E9, 9E9, 9E9, 9E9, 9E9, 9E9]];",
+                    j.join(", ")
+                );
+            }
+        }
+        let _ = writeln!(w, "    VAR egmident ilc_id;");
+        let _ = writeln!(w);
+        let _ = writeln!(w, "    PROC main()");
+        let _ = writeln!(w, "        WHILE TRUE DO");
+        let _ = writeln!(w, "            ilc_trial;");
+        let _ = writeln!(w, "            WaitTime ILC_PAUSE_S;");
+        let _ = writeln!(w, "        ENDWHILE");
+        let _ = writeln!(w, "    ENDPROC");
+        let _ = writeln!(w);
+        let _ = writeln!(w, "    PROC ilc_trial()");
+        let (tool, wobj) = (&r.tool, &r.wobj);
+        match mode {
+            RapidMode::Pose => {
+                let _ = writeln!(w, "        MoveL ILC_START, v100, fine, {tool} \\WObj:={wobj};");
+            }
+            RapidMode::Joint => {
+                let _ = writeln!(w, "        MoveAbsJ ILC_START, v100, fine, {tool} \\WObj:={wobj};");
+            }
+        }
+        let _ = writeln!(w, "        EGMReset ilc_id;");
+        let _ = writeln!(w, "        EGMGetId ilc_id;");
+        match mode {
+            RapidMode::Pose => {
+                let _ = writeln!(
+                    w,
+                    "        EGMSetupUC ROB_1, ilc_id, \"default\", ILC_DEVICE \\Pose \\CommTimeout:=ILC_COMM_TIMEOUT_S;"
+                );
+                let _ = writeln!(
+                    w,
+                    "        EGMActPose ilc_id \\Tool:={tool} \\WObj:={wobj}, ILC_FRAME, EGM_FRAME_WOBJ, ILC_FRAME, EGM_FRAME_WOBJ"
+                );
+                let _ = writeln!(
+                    w,
+                    "            \\x:=ILC_BAND \\y:=ILC_BAND \\z:=ILC_BAND \\rx:=ILC_BAND \\ry:=ILC_BAND \\rz:=ILC_BAND"
+                );
+                let _ = writeln!(
+                    w,
+                    "            \\LpFilter:=ILC_LPFILTER_HZ \\SampleRate:=ILC_SAMPLE_MS \\MaxPosDeviation:=ILC_MAX_POS_DEV \\MaxSpeedDeviation:=ILC_MAX_SPEED_DEV;"
+                );
+                let _ = writeln!(
+                    w,
+                    "        EGMRunPose ilc_id, EGM_STOP_HOLD \\NoWaitCond \\x \\y \\z \\RampInTime:=ILC_RAMP_IN_S \\PosCorrGain:=ILC_POSCORRGAIN;"
+                );
+            }
+            RapidMode::Joint => {
+                let bands: Vec<String> = (1..=start.len()).map(|k| format!("\\J{k}:=ILC_BAND")).collect();
+                let switches: Vec<String> = (1..=start.len()).map(|k| format!("\\J{k}")).collect();
+                let _ = writeln!(
+                    w,
+                    "        EGMSetupUC ROB_1, ilc_id, \"default\", ILC_DEVICE \\Joint \\CommTimeout:=ILC_COMM_TIMEOUT_S;"
+                );
+                let _ = writeln!(w, "        EGMActJoint ilc_id \\Tool:={tool} \\WObj:={wobj}");
+                let _ = writeln!(w, "            {}", bands.join(" "));
+                let _ = writeln!(
+                    w,
+                    "            \\LpFilter:=ILC_LPFILTER_HZ \\SampleRate:=ILC_SAMPLE_MS \\MaxPosDeviation:=ILC_MAX_POS_DEV \\MaxSpeedDeviation:=ILC_MAX_SPEED_DEV;"
+                );
+                let _ = writeln!(
+                    w,
+                    "        EGMRunJoint ilc_id, EGM_STOP_HOLD \\NoWaitCond {} \\RampInTime:=ILC_RAMP_IN_S \\PosCorrGain:=ILC_POSCORRGAIN;",
+                    switches.join(" ")
+                );
+            }
+        }
+        let _ = writeln!(w, "        WaitTime ILC_TRIAL_S;");
+        let _ = writeln!(w, "        EGMStop ilc_id, EGM_STOP_HOLD;");
+        let _ = writeln!(w, "    ENDPROC");
+        let _ = writeln!(w, "ENDMODULE");
+        Ok(m)
+    }
+
+    /// The controller's UDP device (an `SIO.cfg` to load, or the three values to enter in
+    /// RobotStudio: Configuration → Communication → Transmission Protocol).
+    pub fn sio_cfg(&self) -> String {
+        let port = self.bind.parse::<SocketAddr>().map_or(6510, |a| a.port());
+        format!(
+            "SIO:CFG_1.0:6:1::\n#\nCOM_TRP:\n\n      -Name \"{}\" -Type \"UDPUC\" -RemoteAdress \"{}\"\\\n      -RemotePortNumber {port}\n",
+            self.rapid.device, self.rapid.pc_address
+        )
+    }
+}
