@@ -117,6 +117,9 @@ pub struct EgmSetup {
     pub link: LinkSetup,
 }
 
+/// The options of `EGMActPose` / `EGMActJoint` that carry the file's loop and cycle.
+const ACT_OPTIONS: &str = "            \\LpFilter:=ILC_LPFILTER_HZ \\SampleRate:=ILC_SAMPLE_MS \\MaxPosDeviation:=ILC_MAX_POS_DEV \\MaxSpeedDeviation:=ILC_MAX_SPEED_DEV;";
+
 fn rapid_identifier(s: &str) -> bool {
     let mut c = s.chars();
     c.next().is_some_and(|f| f.is_ascii_alphabetic())
@@ -387,10 +390,7 @@ impl EgmSetup {
                     w,
                     "            \\x:=ILC_BAND \\y:=ILC_BAND \\z:=ILC_BAND \\rx:=ILC_BAND \\ry:=ILC_BAND \\rz:=ILC_BAND"
                 );
-                let _ = writeln!(
-                    w,
-                    "            \\LpFilter:=ILC_LPFILTER_HZ \\SampleRate:=ILC_SAMPLE_MS \\MaxPosDeviation:=ILC_MAX_POS_DEV \\MaxSpeedDeviation:=ILC_MAX_SPEED_DEV;"
-                );
+                let _ = writeln!(w, "{ACT_OPTIONS}");
                 let _ = writeln!(
                     w,
                     "        EGMRunPose ilc_id, EGM_STOP_HOLD \\NoWaitCond \\x \\y \\z \\RampInTime:=ILC_RAMP_IN_S \\PosCorrGain:=ILC_POSCORRGAIN;"
@@ -405,10 +405,7 @@ impl EgmSetup {
                 );
                 let _ = writeln!(w, "        EGMActJoint ilc_id \\Tool:={tool} \\WObj:={wobj}");
                 let _ = writeln!(w, "            {}", bands.join(" "));
-                let _ = writeln!(
-                    w,
-                    "            \\LpFilter:=ILC_LPFILTER_HZ \\SampleRate:=ILC_SAMPLE_MS \\MaxPosDeviation:=ILC_MAX_POS_DEV \\MaxSpeedDeviation:=ILC_MAX_SPEED_DEV;"
-                );
+                let _ = writeln!(w, "{ACT_OPTIONS}");
                 let _ = writeln!(
                     w,
                     "        EGMRunJoint ilc_id, EGM_STOP_HOLD \\NoWaitCond {} \\RampInTime:=ILC_RAMP_IN_S \\PosCorrGain:=ILC_POSCORRGAIN;",
