@@ -163,6 +163,20 @@ fn run(
         )
         .into());
     }
+    // The controller link before the folder: a bad egm.toml, a robot without an adapter or a
+    // recording that exists leave no folder behind.
+    let mut adapter = match &hardware {
+        None => None,
+        Some(h) => {
+            // The controller runs every session from the path's start for the path's length.
+            options.identify_on_path = true;
+            let setup = ilc_egm::EgmSetup::load(&h.setup)?;
+            if let Some(r) = h.record.as_ref().filter(|r| r.exists()) {
+                return Err(format!("{}: exists; a recording never overwrites a file", r.display()).into());
+            }
+            Some(loaded.robot.egm_adapter(&loaded.path, &setup)?)
+        }
+    };
     // One writer per folder, for the whole command.
     let mut folder = RunFolder::open(&out, &format!("ilc run {}", file.display()))?;
     let has_run = ["checkpoint.json", "report.json"].iter().any(|f| out.join(f).exists());
@@ -179,6 +193,12 @@ fn run(
     let files = ilc_experiment::run_files(loaded.spec.engine.iterations);
     // A file of the user's where the run would write is refused now, not after identification.
     folder.check_claim(&files)?;
+    // The recording starts once the run is sure to start.
+    if let Some(r) = hardware.as_ref().and_then(|h| h.record.as_ref())
+        && let Some(plant) = adapter.take()
+    {
+        adapter = Some(plant.record_to(r)?);
+    }
     let mut progress = progress::Progress::new(mode);
     let mut takeover = Takeover {
         folder: &mut folder,
@@ -192,7 +212,7 @@ fn run(
         }
         e => loaded.explain(&e),
     };
-    let run = match hardware {
+    let run = match adapter.as_mut() {
         None => ilc_experiment::run(
             &loaded.spec,
             loaded.robot.as_ref(),
@@ -201,27 +221,18 @@ fn run(
             options,
             &mut takeover,
         ),
-        Some(h) => {
-            // The controller runs every session from the path's start for the path's length.
-            options.identify_on_path = true;
-            let setup = ilc_egm::EgmSetup::load(&h.setup)?;
-            let mut plant = loaded.robot.egm_adapter(&loaded.path, &setup)?;
-            if let Some(r) = &h.record {
-                plant = plant.record_to(r)?;
-            }
-            ilc_experiment::run_on(
-                &loaded.spec,
-                loaded.robot.as_ref(),
-                &loaded.path,
-                ilc_experiment::Plants {
-                    trials: &mut plant,
-                    identification: None,
-                },
-                &out,
-                options,
-                &mut takeover,
-            )
-        }
+        Some(plant) => ilc_experiment::run_on(
+            &loaded.spec,
+            loaded.robot.as_ref(),
+            &loaded.path,
+            ilc_experiment::Plants {
+                trials: plant,
+                identification: None,
+            },
+            &out,
+            options,
+            &mut takeover,
+        ),
     }
     .map_err(explain)?;
     png::render_all(&plots::write_plots(&run, &out)?)?;

@@ -5,7 +5,6 @@
 use std::net::UdpSocket;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
-use std::time::Duration;
 
 fn ilc() -> Command {
     Command::new(env!("CARGO_BIN_EXE_ilc"))
@@ -237,5 +236,5 @@ fn bring_up_against_the_simulated_controller_listen_run_over_egm_record_and_repl
     ]);
     assert!(!again.status.success());
     assert!(text(&again.stderr).contains("exists"), "{}", text(&again.stderr));
-    std::thread::sleep(Duration::from_millis(10));
+    assert!(!dir.path().join("run2").exists(), "a refused run leaves no folder behind");
 }
