@@ -3,8 +3,10 @@
 //! one session per trial, 4 ms cycles, the controller's loop `speed = k (pos_ref − pos) +
 //! speed_ref`, the accelerometer and gauges on a second UDP stream aligned by time stamps.
 //!
-//! The law (model inverse, Q 15 Hz: see below) is designed on the same controller model in-process (identifying in real time over
-//! the link would take a minute; on hardware, pass the `EgmPlant` as the design plant too).
+//! The law (model inverse, Q 15 Hz: see below) is designed on the same controller model
+//! in-process (identifying in real time over the link takes a minute; on hardware,
+//! `ilc run robots/gantry-tau/experiments/case2_egm.toml --egm egm.toml` identifies over the
+//! link too, see the README's bring-up).
 //! The report's true tool error comes from the simulated controller's truth; the adapter never
 //! sees it. Each iteration's link statistics (lost, late, p50/p99 cycle) are in `report.json`.
 //!
