@@ -8,7 +8,7 @@
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use ilc::core::{Channel, Estimator, InjectionPoint, Signals, TrialCommand};
-use ilc::estimate::kalman::{LinearModel, filter, smooth};
+use ilc::estimate::kalman::{FilterOutput, LinearModel, SmootherOutput, filter, filter_into, smooth, smooth_into};
 use ilc::estimate::{AxisChannels, ComplementaryFilter};
 use nalgebra::{SMatrix, SVector};
 use std::hint::black_box;
@@ -92,10 +92,13 @@ fn bench_scaling(c: &mut Criterion) {
     let model = rts_model();
     for n in [1_500usize, 15_000, 150_000, 1_500_000] {
         let ys = measurements(n);
+        // As an estimator runs trial after trial: the buffers of the previous pass reused.
+        let (mut f, mut s) = (FilterOutput::default(), SmootherOutput::default());
         g.bench_with_input(BenchmarkId::new("rts_3state_2meas", n), &n, |b, _| {
             b.iter(|| {
-                let f = filter(&model, black_box(&ys)).unwrap();
-                smooth(&model, &f).unwrap()
+                filter_into(&model, black_box(&ys), &mut f).unwrap();
+                smooth_into(&model, &f, &mut s).unwrap();
+                s.mean.len()
             })
         });
         let (cmd, measured) = complementary_inputs(n);

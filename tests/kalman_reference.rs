@@ -4,7 +4,7 @@
 
 mod common;
 use common::{load, mat_f64};
-use ilc::estimate::kalman::{LinearModel, filter, smooth};
+use ilc::estimate::kalman::{FilterOutput, LinearModel, SmootherOutput, filter, filter_into, smooth, smooth_into};
 use nalgebra::{SMatrix, SVector};
 
 fn m<const R: usize, const C: usize>(v: &serde_json::Value) -> SMatrix<f64, R, C> {
@@ -38,6 +38,15 @@ fn filter_and_smoother_match_pykalman() {
 
     let f = filter(&model, &ys).unwrap();
     let s = smooth(&model, &f).unwrap();
+    // The same passes into buffers that held a longer and a different trial: the same bits.
+    let (mut fb, mut sb) = (FilterOutput::default(), SmootherOutput::default());
+    let longer: Vec<SVector<f64, 2>> = ys.iter().chain(&ys).map(|y| y * 2.0).collect();
+    filter_into(&model, &longer, &mut fb).unwrap();
+    smooth_into(&model, &fb, &mut sb).unwrap();
+    filter_into(&model, &ys, &mut fb).unwrap();
+    smooth_into(&model, &fb, &mut sb).unwrap();
+    assert_eq!(fb, f, "filter_into into used buffers");
+    assert_eq!(sb, s, "smooth_into into used buffers");
     for (name, ours, theirs) in [
         ("filtered", &f.mean, mat_f64(&d["filtered_mean"])),
         ("smoothed", &s.mean, mat_f64(&d["smoothed_mean"])),

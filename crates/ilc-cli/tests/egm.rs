@@ -236,5 +236,8 @@ fn bring_up_against_the_simulated_controller_listen_run_over_egm_record_and_repl
     ]);
     assert!(!again.status.success());
     assert!(text(&again.stderr).contains("exists"), "{}", text(&again.stderr));
-    assert!(!dir.path().join("run2").exists(), "a refused run leaves no folder behind");
+    assert!(
+        !dir.path().join("run2").exists(),
+        "a refused run leaves no folder behind"
+    );
 }

@@ -36,6 +36,9 @@ impl AxisChannels {
 /// is NaN.
 pub fn filled(measured: &Signals, name: &str) -> Result<Vec<f64>, EstimateError> {
     let src = measured.get(name)?;
+    if src.iter().all(|v| v.is_finite()) {
+        return Ok(src.to_vec());
+    }
     let valid: Vec<usize> = (0..src.len()).filter(|&i| src[i].is_finite()).collect();
     if valid.is_empty() {
         return Err(EstimateError::Signal(SignalError::NonFinite {

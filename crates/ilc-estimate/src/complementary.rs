@@ -22,6 +22,10 @@ pub struct ComplementaryFilter {
     order: usize,
     cutoff_hz: f64,
     fs_hz: f64,
+    /// Work buffers kept between trials (`ya − yc`, then its low-pass): a long trial does not
+    /// pay for fresh memory every pass.
+    d: Vec<f64>,
+    low: Vec<f64>,
 }
 
 impl ComplementaryFilter {
@@ -36,6 +40,8 @@ impl ComplementaryFilter {
             order,
             cutoff_hz,
             fs_hz,
+            d: Vec::new(),
+            low: Vec::new(),
         })
     }
 
@@ -66,9 +72,17 @@ impl ComplementaryFilter {
 
 /// `ya`: trapezoidal double integration of `a` (m/s²) from rest at zero, sample time `ts` s.
 pub fn double_integral(a: &[f64], ts: f64) -> Vec<f64> {
+    let mut out = Vec::new();
+    double_integral_into(a, ts, &mut out);
+    out
+}
+
+/// [`double_integral`] into `out` (its memory reused).
+pub fn double_integral_into(a: &[f64], ts: f64, out: &mut Vec<f64>) {
     let mut v = 0.0;
     let mut p = 0.0;
-    let mut out = Vec::with_capacity(a.len());
+    out.clear();
+    out.reserve(a.len());
     out.push(0.0);
     for w in a.windows(2) {
         let v_next = v + 0.5 * ts * (w[0] + w[1]);
@@ -77,7 +91,6 @@ pub fn double_integral(a: &[f64], ts: f64) -> Vec<f64> {
         out.push(p);
     }
     out.truncate(a.len());
-    out
 }
 
 /// Removes the least-squares quadratic `c0 + c1 t + c2 t²` from `x` in place (t normalised to
@@ -127,20 +140,21 @@ impl Estimator for ComplementaryFilter {
         }
         let mut channels = Vec::with_capacity(self.axes.len());
         for ax in &self.axes {
-            let yc = filled(measured, &ax.position)?;
+            // z = yc + (d − G d) with d = ya − yc, built in yc's own buffer.
+            let mut z = filled(measured, &ax.position)?;
             let a = filled(measured, &ax.acceleration)?;
-            let ya = double_integral(&a, ts);
-            let mut d: Vec<f64> = ya.iter().zip(&yc).map(|(p, c)| p - c).collect();
-            detrend_quadratic(&mut d);
-            let low = self
-                .g
-                .filter(&d)
+            double_integral_into(&a, ts, &mut self.d);
+            for (d, c) in self.d.iter_mut().zip(&z) {
+                *d -= c;
+            }
+            detrend_quadratic(&mut self.d);
+            self.low.resize(self.d.len(), 0.0);
+            self.g
+                .filter_into(&self.d, &mut self.low)
                 .map_err(|e| EstimateError::Failed(format!("axis {}: {e}", ax.output)))?;
-            let z = yc
-                .iter()
-                .zip(d.iter().zip(&low))
-                .map(|(c, (d, l))| c + (d - l))
-                .collect();
+            for (c, (d, l)) in z.iter_mut().zip(self.d.iter().zip(&self.low)) {
+                *c += d - l;
+            }
             let unit = measured.channel(&ax.position)?.unit.clone();
             channels.push(Channel::new(ax.output.clone(), unit, z));
         }

@@ -172,16 +172,52 @@ pub fn filter<const N: usize, const M: usize>(
     model: &impl StateSpaceModel<N, M>,
     measurements: &[SVector<f64, M>],
 ) -> Result<FilterOutput<N>, KalmanError> {
+    let mut out = FilterOutput::default();
+    filter_into(model, measurements, &mut out)?;
+    Ok(out)
+}
+
+impl<const N: usize> Default for FilterOutput<N> {
+    fn default() -> Self {
+        Self {
+            mean: Vec::new(),
+            cov: Vec::new(),
+            predicted_mean: Vec::new(),
+            predicted_cov: Vec::new(),
+        }
+    }
+}
+
+impl<const N: usize> Default for SmootherOutput<N> {
+    fn default() -> Self {
+        Self {
+            mean: Vec::new(),
+            cov: Vec::new(),
+        }
+    }
+}
+
+/// [`filter`] into `out`, whose memory is reused: an estimator that keeps `out` between trials
+/// of one length allocates nothing (long trials otherwise pay for fresh memory every pass: the
+/// allocator returns large freed blocks to the system, and touching them again faults each
+/// page in).
+pub fn filter_into<const N: usize, const M: usize>(
+    model: &impl StateSpaceModel<N, M>,
+    measurements: &[SVector<f64, M>],
+    out: &mut FilterOutput<N>,
+) -> Result<(), KalmanError> {
     if measurements.is_empty() {
         return Err(KalmanError::Empty);
     }
     let n = measurements.len();
-    let mut out = FilterOutput {
-        mean: Vec::with_capacity(n),
-        cov: Vec::with_capacity(n),
-        predicted_mean: Vec::with_capacity(n),
-        predicted_cov: Vec::with_capacity(n),
-    };
+    for v in [&mut out.mean, &mut out.predicted_mean] {
+        v.clear();
+        v.reserve(n);
+    }
+    for v in [&mut out.cov, &mut out.predicted_cov] {
+        v.clear();
+        v.reserve(n);
+    }
     let mut x = model.initial_mean();
     let mut p = model.initial_covariance();
     for (k, y) in measurements.iter().enumerate() {
@@ -220,7 +256,7 @@ pub fn filter<const N: usize, const M: usize>(
         out.mean.push(x);
         out.cov.push(p);
     }
-    Ok(out)
+    Ok(())
 }
 
 /// Means and covariances of the RTS smoother, one per sample.
@@ -239,12 +275,24 @@ pub fn smooth<const N: usize, const M: usize>(
     model: &impl StateSpaceModel<N, M>,
     filtered: &FilterOutput<N>,
 ) -> Result<SmootherOutput<N>, KalmanError> {
+    let mut out = SmootherOutput::default();
+    smooth_into(model, filtered, &mut out)?;
+    Ok(out)
+}
+
+/// [`smooth`] into `out`, whose memory is reused (see [`filter_into`]).
+pub fn smooth_into<const N: usize, const M: usize>(
+    model: &impl StateSpaceModel<N, M>,
+    filtered: &FilterOutput<N>,
+    out: &mut SmootherOutput<N>,
+) -> Result<(), KalmanError> {
     let n = filtered.mean.len();
     if n == 0 {
         return Err(KalmanError::Empty);
     }
-    let mut mean = filtered.mean.clone();
-    let mut cov = filtered.cov.clone();
+    out.mean.clone_from(&filtered.mean);
+    out.cov.clone_from(&filtered.cov);
+    let (mean, cov) = (&mut out.mean, &mut out.cov);
     for k in (0..n - 1).rev() {
         let f = model.transition(k);
         let pp = filtered.predicted_cov[k + 1];
@@ -263,5 +311,5 @@ pub fn smooth<const N: usize, const M: usize>(
         mean[k] = filtered.mean[k] + c * (mean[k + 1] - filtered.predicted_mean[k + 1]);
         cov[k] = filtered.cov[k] + c * (cov[k + 1] - pp) * c.transpose();
     }
-    Ok(SmootherOutput { mean, cov })
+    Ok(())
 }

@@ -2,7 +2,7 @@
 //! kinematic estimate `yc` with the accelerometer.
 
 use crate::axes::AxisChannels;
-use crate::kalman::{LinearModel, filter, smooth};
+use crate::kalman::{FilterOutput, LinearModel, SmootherOutput, filter_into, smooth_into};
 use ilc_core::{Channel, EstimateError, Estimator, Signals, TrialCommand};
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
@@ -73,6 +73,9 @@ pub struct ToolKalman {
     /// Per axis, the discretised and validated model for the last sample time seen: the matrix
     /// exponentials depend on `Ts` only, so they are computed once, not every trial.
     models: Vec<Option<(f64, LinearModel<6, 2>)>>,
+    /// Per axis, the filter's and the smoother's buffers, reused trial after trial (a long
+    /// trial does not pay for fresh memory every pass).
+    passes: Vec<(FilterOutput<6>, SmootherOutput<6>)>,
 }
 
 impl ToolKalman {
@@ -91,7 +94,13 @@ impl ToolKalman {
             }
         }
         let models = vec![None; axes.len()];
-        Ok(Self { axes, params, models })
+        let passes = vec![Default::default(); axes.len()];
+        Ok(Self {
+            axes,
+            params,
+            models,
+            passes,
+        })
     }
 
     /// The rigid axes with the Gantry-Tau's channels and no modes.
@@ -195,13 +204,14 @@ impl Estimator for ToolKalman {
             model.x0[0] = p0;
             let ys: Vec<SVector<f64, 2>> = yc.iter().zip(a).map(|(p, a)| SVector::from([*p, *a])).collect();
             let out = |x: &SVector<f64, 6>| x[0] + x[3];
-            let f = filter(&model, &ys).map_err(|e| EstimateError::Failed(format!("axis {}: {e}", ax.output)))?;
+            let (f, s) = &mut self.passes[i];
+            let failed = |e| EstimateError::Failed(format!("axis {}: {e}", ax.output));
+            filter_into(&model, &ys, f).map_err(failed)?;
             let means = if self.params.smooth {
-                smooth(&model, &f)
-                    .map_err(|e| EstimateError::Failed(format!("axis {}: {e}", ax.output)))?
-                    .mean
+                smooth_into(&model, f, s).map_err(failed)?;
+                &s.mean
             } else {
-                f.mean
+                &f.mean
             };
             let unit = measured.channel(&ax.position)?.unit.clone();
             channels.push(Channel::new(ax.output.clone(), unit, means.iter().map(out).collect()));
