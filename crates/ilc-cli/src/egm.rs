@@ -3,7 +3,7 @@
 //! replaying a recorded session.
 
 use crate::{Failure, Registry};
-use ilc_core::{InjectionPoint, PlantError};
+use ilc_core::InjectionPoint;
 use ilc_egm::timing::quantile;
 use ilc_egm::version::{self, VersionSetting};
 use ilc_egm::wire::RobotView;
@@ -208,7 +208,7 @@ fn replay(path: &std::path::Path) -> Result<ExitCode, Failure> {
                     g("egm_reply_p99_ms")
                 );
             }
-            Err(e) => say!("trial {}: {}", cmd.iteration, describe(e)),
+            Err(e) => say!("trial {}: {e}", cmd.iteration),
         }
     }
     let d = &r.divergence;
@@ -227,8 +227,4 @@ fn replay(path: &std::path::Path) -> Result<ExitCode, Failure> {
         );
         Ok(ExitCode::FAILURE)
     }
-}
-
-fn describe(e: &PlantError) -> String {
-    e.to_string()
 }

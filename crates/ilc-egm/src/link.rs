@@ -432,7 +432,7 @@ impl Replay {
         }
     }
 
-    /// The next event that is not a trial mark (which the runner consumes).
+    /// The next event to hand out.
     fn peek(&self) -> Option<&(Duration, Event)> {
         self.events.get(self.next)
     }

@@ -391,8 +391,8 @@ impl EgmPlant {
         Self::on(cfg, Box::new(udp))
     }
 
+    /// An adapter over `transport` with a validated `cfg`.
     fn on(cfg: EgmConfig, transport: Box<dyn Transport>) -> Result<Self, PlantError> {
-        cfg.validate()?;
         let peer = Peer::parse(&cfg.controller).ok_or_else(|| PlantError::Failed("EGM config: controller".into()))?;
         Ok(Self {
             cfg,
@@ -457,6 +457,7 @@ impl EgmPlant {
                 header.format
             )));
         }
+        header.config.validate()?;
         let mut plant = Self::on(header.config, Box::new(Replay::new(events)))?;
         plant.motor_reference = header.motor_reference;
         plant.seqno = header.seqno;
@@ -572,28 +573,20 @@ impl EgmPlant {
 
     /// Writes the joints (SI), pose (m) and force of a message's feedback into `row`; errors on
     /// missing or non-finite values.
-    fn feedback(&self, v: &RobotView, version: RobotWare, row: &mut [f64]) -> Result<(), FeedbackError> {
+    fn feedback(&self, v: &RobotView, version: RobotWare, row: &mut [f64]) -> Result<(), String> {
         let nj = self.cfg.joints.len();
         if !v.has_feedback {
-            return Err(FeedbackError::Abort("no feedback".into()));
+            return Err("no feedback".into());
         }
-        let joints = v
-            .joints
-            .as_ref()
-            .ok_or_else(|| FeedbackError::Abort("no joint feedback".into()))?;
+        let joints = v.joints.as_ref().ok_or_else(|| "no joint feedback".to_owned())?;
         let joints = joints.as_slice();
         if joints.len() < nj {
-            return Err(FeedbackError::Abort(format!(
-                "{} joints in the feedback, the robot has {nj}",
-                joints.len()
-            )));
+            return Err(format!("{} joints in the feedback, the robot has {nj}", joints.len()));
         }
         for (k, ((_, kind), w)) in self.cfg.joints.iter().zip(joints).enumerate() {
             row[k] = w / kind.wire_per_si();
         }
-        let pos = v
-            .pos
-            .ok_or_else(|| FeedbackError::Abort("no Cartesian feedback".into()))?;
+        let pos = v.pos.ok_or_else(|| "no Cartesian feedback".to_owned())?;
         for k in 0..3 {
             row[nj + k] = pos[k] / MM_PER_M;
         }
@@ -604,26 +597,23 @@ impl EgmPlant {
                     row[nj + 3..nj + 3 + nf].copy_from_slice(&f.as_slice()[..nf])
                 }
                 Ok(Some(f)) => {
-                    return Err(FeedbackError::Abort(format!(
+                    return Err(format!(
                         "{} measured force values, `force` names {nf}",
                         f.as_slice().len()
-                    )));
-                }
-                Ok(None) => {
-                    return Err(FeedbackError::Abort(
-                        "no measuredForce in the feedback, but `force` channels are configured \
-                         (is the controller's force sensor option set up?)"
-                            .into(),
                     ));
                 }
-                Err(_) => return Err(FeedbackError::OtherVersion),
+                Ok(None) => {
+                    return Err("no measuredForce in the feedback, but `force` channels are configured \
+                         (is the controller's force sensor option set up?)"
+                        .into());
+                }
+                // The other version's layout is skipped before (`version::conflicts`): this is a
+                // force field neither layout can read.
+                Err(reason) => return Err(format!("{reason} in the feedback")),
             }
         }
         if row[..nj + 3 + nf].iter().any(|x| !x.is_finite()) {
-            return Err(FeedbackError::Abort(format!(
-                "non-finite feedback: {:?}",
-                &row[..nj + 3 + nf]
-            )));
+            return Err(format!("non-finite feedback: {:?}", &row[..nj + 3 + nf]));
         }
         Ok(())
     }
@@ -693,12 +683,6 @@ impl EgmPlant {
             }
         }
     }
-}
-
-enum FeedbackError {
-    Abort(String),
-    /// The message is in the other RobotWare version's layout.
-    OtherVersion,
 }
 
 /// The wire positions sent in reply to sample `i` (rows of `m`; NaN = none sent).
@@ -924,14 +908,8 @@ impl EgmPlant {
             if let Err(reason) = Self::check_state(v) {
                 break Err(PlantError::Aborted { sample: i, reason });
             }
-            match self.feedback(v, version, &mut row) {
-                Ok(()) => {}
-                Err(FeedbackError::Abort(reason)) => break Err(PlantError::Aborted { sample: i, reason }),
-                Err(FeedbackError::OtherVersion) => {
-                    log.lost -= gap;
-                    log.conflicts += 1;
-                    continue;
-                }
+            if let Err(reason) = self.feedback(v, version, &mut row) {
+                break Err(PlantError::Aborted { sample: i, reason });
             }
             let position: &[f64] = match cmd.injection {
                 InjectionPoint::MotorReference => &row[..nj],

@@ -11,7 +11,6 @@ use crate::plant::EgmConfig;
 use crate::version::VersionSetting;
 use ilc_core::config::{ConfigError, read_toml};
 use serde::{Deserialize, Serialize};
-use std::fmt::Write as _;
 use std::net::{IpAddr, SocketAddr};
 use std::path::Path;
 
@@ -116,9 +115,6 @@ pub struct EgmSetup {
     #[serde(default)]
     pub link: LinkSetup,
 }
-
-/// The options of `EGMActPose` / `EGMActJoint` that carry the file's loop and cycle.
-const ACT_OPTIONS: &str = "            \\LpFilter:=ILC_LPFILTER_HZ \\SampleRate:=ILC_SAMPLE_MS \\MaxPosDeviation:=ILC_MAX_POS_DEV \\MaxSpeedDeviation:=ILC_MAX_SPEED_DEV;";
 
 fn rapid_identifier(s: &str) -> bool {
     let mut c = s.chars();
@@ -260,164 +256,113 @@ impl EgmSetup {
             let s = s.trim_end_matches('0').trim_end_matches('.').to_owned();
             if s == "-0" { "0".to_owned() } else { s }
         };
-        let trial_s = samples as f64 * self.sample_time_s;
-        let mut m = String::new();
-        let w = &mut m;
-        let _ = writeln!(w, "MODULE ILC_EGM");
-        let _ = writeln!(
-            w,
-            "    ! One iterative-learning trial per EGM session, for the `ilc` EGM adapter."
-        );
-        let _ = writeln!(
-            w,
-            "    ! Written by `ilc egm rapid` from {source}: change that file and"
-        );
-        let _ = writeln!(
-            w,
-            "    ! write this module again rather than editing the values below, so that the"
-        );
-        let _ = writeln!(w, "    ! PC's design model and the controller keep the same loop.");
-        let _ = writeln!(w, "    !");
-        let _ = writeln!(
-            w,
-            "    ! Each pass of main: move to the trial's start (a fine point: the"
-        );
-        let _ = writeln!(
-            w,
-            "    ! adapter refuses a session that does not start at rest there), stream"
-        );
-        let _ = writeln!(
-            w,
-            "    ! the trial for its length, stop and hold, then pause while the PC learns."
-        );
-        let _ = writeln!(w);
-        let _ = writeln!(w, "    ! UDPUC transmission protocol that sends to the PC (SIO.cfg).");
-        let _ = writeln!(w, "    CONST string ILC_DEVICE := \"{}\";", r.device);
-        let _ = writeln!(w, "    ! EGM cycle, ms (\\SampleRate).");
-        let _ = writeln!(w, "    CONST num ILC_SAMPLE_MS := {};", num(self.sample_time_s * 1e3));
-        let _ = writeln!(
-            w,
-            "    ! Low-pass of the EGM position loop, Hz (\\LpFilter): overrides the configuration's."
-        );
-        let _ = writeln!(w, "    CONST num ILC_LPFILTER_HZ := {};", num(self.loop_law.lowpass_hz));
-        let _ = writeln!(
-            w,
-            "    ! K of speed = K (pos_ref - pos) + speed_ref (\\PosCorrGain), 1/s."
-        );
-        let _ = writeln!(w, "    CONST num ILC_POSCORRGAIN := {};", num(self.loop_law.gain_per_s));
-        let _ = writeln!(w, "    ! The trial: {samples} cycles.");
-        let _ = writeln!(w, "    CONST num ILC_TRIAL_S := {};", num(trial_s));
-        let _ = writeln!(
-            w,
-            "    ! Pause between sessions, s: the PC's learning update fits in it."
-        );
-        let _ = writeln!(w, "    CONST num ILC_PAUSE_S := {};", num(r.pause_s));
-        let _ = writeln!(w, "    CONST num ILC_RAMP_IN_S := {};", num(r.ramp_in_s));
-        let _ = writeln!(w, "    CONST num ILC_MAX_POS_DEV := {};", num(r.max_pos_deviation));
-        let _ = writeln!(w, "    CONST num ILC_MAX_SPEED_DEV := {};", num(r.max_speed_deviation));
-        let _ = writeln!(
-            w,
-            "    ! The session ends by EGMStop after the trial; the controller times out after 1 s of silence."
-        );
-        let _ = writeln!(w, "    CONST num ILC_COMM_TIMEOUT_S := 1;");
-        let _ = writeln!(
-            w,
-            "    ! Convergence is never waited for (\\NoWaitCond): any band will do."
-        );
-        let _ = writeln!(w, "    CONST egm_minmax ILC_BAND := [-1, 1];");
-        let _ = writeln!(w, "    CONST pose ILC_FRAME := [[0, 0, 0], [1, 0, 0, 0]];");
+        let (tool, wobj) = (&r.tool, &r.wobj);
         let q = r.orientation.map(num);
-        match mode {
+        // The lines that differ between EGMRunPose and EGMRunJoint.
+        let (start_decl, move_to, setup, act, band, run) = match mode {
             RapidMode::Pose => {
-                let p = start.iter().map(|v| num(v * 1e3)).collect::<Vec<_>>();
-                let _ = writeln!(
-                    w,
-                    "    ! Where each trial starts: the path's first point, mm, in {}.",
-                    r.wobj
-                );
-                let _ = writeln!(
-                    w,
-                    "    CONST robtarget ILC_START := [[{}, {}, {}], [{}, {}, {}, {}], [0, 0, 0, 0], [9E9, 9E9, 9E9, 9E9, 9E9, 9E9]];",
-                    p[0], p[1], p[2], q[0], q[1], q[2], q[3]
-                );
+                let p: Vec<String> = start.iter().map(|v| num(v * 1e3)).collect();
+                (
+                    format!(
+                        "    ! Where each trial starts: the path's first point, mm, in {wobj}.\n    CONST robtarget ILC_START := [[{}, {}, {}], [{}, {}, {}, {}], [0, 0, 0, 0], [9E9, 9E9, 9E9, 9E9, 9E9, 9E9]];",
+                        p[0], p[1], p[2], q[0], q[1], q[2], q[3]
+                    ),
+                    "MoveL",
+                    "Pose",
+                    format!(
+                        "EGMActPose ilc_id \\Tool:={tool} \\WObj:={wobj}, ILC_FRAME, EGM_FRAME_WOBJ, ILC_FRAME, EGM_FRAME_WOBJ"
+                    ),
+                    "\\x:=ILC_BAND \\y:=ILC_BAND \\z:=ILC_BAND \\rx:=ILC_BAND \\ry:=ILC_BAND \\rz:=ILC_BAND".to_owned(),
+                    "EGMRunPose ilc_id, EGM_STOP_HOLD \\NoWaitCond \\x \\y \\z".to_owned(),
+                )
             }
             RapidMode::Joint => {
                 let mut j: Vec<String> = start.iter().map(|v| num(v.to_degrees())).collect();
                 j.resize(6, "0".into());
-                let _ = writeln!(
-                    w,
-                    "    ! Where each trial starts: the joints at the path's first point, deg."
-                );
-                let _ = writeln!(
-                    w,
-                    "    CONST jointtarget ILC_START := [[{}], [9E9, 9E9, 9E9, 9E9, 9E9, 9E9]];",
-                    j.join(", ")
-                );
+                let joints = 1..=start.len();
+                (
+                    format!(
+                        "    ! Where each trial starts: the joints at the path's first point, deg.\n    CONST jointtarget ILC_START := [[{}], [9E9, 9E9, 9E9, 9E9, 9E9, 9E9]];",
+                        j.join(", ")
+                    ),
+                    "MoveAbsJ",
+                    "Joint",
+                    format!("EGMActJoint ilc_id \\Tool:={tool} \\WObj:={wobj}"),
+                    joints
+                        .clone()
+                        .map(|k| format!("\\J{k}:=ILC_BAND"))
+                        .collect::<Vec<_>>()
+                        .join(" "),
+                    format!(
+                        "EGMRunJoint ilc_id, EGM_STOP_HOLD \\NoWaitCond {}",
+                        joints.map(|k| format!("\\J{k}")).collect::<Vec<_>>().join(" ")
+                    ),
+                )
             }
-        }
-        let _ = writeln!(w, "    VAR egmident ilc_id;");
-        let _ = writeln!(w);
-        let _ = writeln!(w, "    PROC main()");
-        let _ = writeln!(w, "        WHILE TRUE DO");
-        let _ = writeln!(w, "            ilc_trial;");
-        let _ = writeln!(w, "            WaitTime ILC_PAUSE_S;");
-        let _ = writeln!(w, "        ENDWHILE");
-        let _ = writeln!(w, "    ENDPROC");
-        let _ = writeln!(w);
-        let _ = writeln!(w, "    PROC ilc_trial()");
-        let (tool, wobj) = (&r.tool, &r.wobj);
-        match mode {
-            RapidMode::Pose => {
-                let _ = writeln!(w, "        MoveL ILC_START, v100, fine, {tool} \\WObj:={wobj};");
-            }
-            RapidMode::Joint => {
-                let _ = writeln!(w, "        MoveAbsJ ILC_START, v100, fine, {tool} \\WObj:={wobj};");
-            }
-        }
-        let _ = writeln!(w, "        EGMReset ilc_id;");
-        let _ = writeln!(w, "        EGMGetId ilc_id;");
-        match mode {
-            RapidMode::Pose => {
-                let _ = writeln!(
-                    w,
-                    "        EGMSetupUC ROB_1, ilc_id, \"default\", ILC_DEVICE \\Pose \\CommTimeout:=ILC_COMM_TIMEOUT_S;"
-                );
-                let _ = writeln!(
-                    w,
-                    "        EGMActPose ilc_id \\Tool:={tool} \\WObj:={wobj}, ILC_FRAME, EGM_FRAME_WOBJ, ILC_FRAME, EGM_FRAME_WOBJ"
-                );
-                let _ = writeln!(
-                    w,
-                    "            \\x:=ILC_BAND \\y:=ILC_BAND \\z:=ILC_BAND \\rx:=ILC_BAND \\ry:=ILC_BAND \\rz:=ILC_BAND"
-                );
-                let _ = writeln!(w, "{ACT_OPTIONS}");
-                let _ = writeln!(
-                    w,
-                    "        EGMRunPose ilc_id, EGM_STOP_HOLD \\NoWaitCond \\x \\y \\z \\RampInTime:=ILC_RAMP_IN_S \\PosCorrGain:=ILC_POSCORRGAIN;"
-                );
-            }
-            RapidMode::Joint => {
-                let bands: Vec<String> = (1..=start.len()).map(|k| format!("\\J{k}:=ILC_BAND")).collect();
-                let switches: Vec<String> = (1..=start.len()).map(|k| format!("\\J{k}")).collect();
-                let _ = writeln!(
-                    w,
-                    "        EGMSetupUC ROB_1, ilc_id, \"default\", ILC_DEVICE \\Joint \\CommTimeout:=ILC_COMM_TIMEOUT_S;"
-                );
-                let _ = writeln!(w, "        EGMActJoint ilc_id \\Tool:={tool} \\WObj:={wobj}");
-                let _ = writeln!(w, "            {}", bands.join(" "));
-                let _ = writeln!(w, "{ACT_OPTIONS}");
-                let _ = writeln!(
-                    w,
-                    "        EGMRunJoint ilc_id, EGM_STOP_HOLD \\NoWaitCond {} \\RampInTime:=ILC_RAMP_IN_S \\PosCorrGain:=ILC_POSCORRGAIN;",
-                    switches.join(" ")
-                );
-            }
-        }
-        let _ = writeln!(w, "        WaitTime ILC_TRIAL_S;");
-        let _ = writeln!(w, "        EGMStop ilc_id, EGM_STOP_HOLD;");
-        let _ = writeln!(w, "    ENDPROC");
-        let _ = writeln!(w, "ENDMODULE");
-        Ok(m)
+        };
+        let device = &r.device;
+        let sample_ms = num(self.sample_time_s * 1e3);
+        let lowpass = num(self.loop_law.lowpass_hz);
+        let gain = num(self.loop_law.gain_per_s);
+        let trial_s = num(samples as f64 * self.sample_time_s);
+        let (pause, ramp_in) = (num(r.pause_s), num(r.ramp_in_s));
+        let (max_pos, max_speed) = (num(r.max_pos_deviation), num(r.max_speed_deviation));
+        Ok(format!(
+            r#"MODULE ILC_EGM
+    ! One iterative-learning trial per EGM session, for the `ilc` EGM adapter.
+    ! Written by `ilc egm rapid` from {source}: change that file and
+    ! write this module again rather than editing the values below, so that the
+    ! PC's design model and the controller keep the same loop.
+    !
+    ! Each pass of main: move to the trial's start (a fine point: the
+    ! adapter refuses a session that does not start at rest there), stream
+    ! the trial for its length, stop and hold, then pause while the PC learns.
+
+    ! UDPUC transmission protocol that sends to the PC (SIO.cfg).
+    CONST string ILC_DEVICE := "{device}";
+    ! EGM cycle, ms (\SampleRate).
+    CONST num ILC_SAMPLE_MS := {sample_ms};
+    ! Low-pass of the EGM position loop, Hz (\LpFilter): overrides the configuration's.
+    CONST num ILC_LPFILTER_HZ := {lowpass};
+    ! K of speed = K (pos_ref - pos) + speed_ref (\PosCorrGain), 1/s.
+    CONST num ILC_POSCORRGAIN := {gain};
+    ! The trial: {samples} cycles.
+    CONST num ILC_TRIAL_S := {trial_s};
+    ! Pause between sessions, s: the PC's learning update fits in it.
+    CONST num ILC_PAUSE_S := {pause};
+    CONST num ILC_RAMP_IN_S := {ramp_in};
+    CONST num ILC_MAX_POS_DEV := {max_pos};
+    CONST num ILC_MAX_SPEED_DEV := {max_speed};
+    ! The session ends by EGMStop after the trial; the controller times out after 1 s of silence.
+    CONST num ILC_COMM_TIMEOUT_S := 1;
+    ! Convergence is never waited for (\NoWaitCond): any band will do.
+    CONST egm_minmax ILC_BAND := [-1, 1];
+    CONST pose ILC_FRAME := [[0, 0, 0], [1, 0, 0, 0]];
+{start_decl}
+    VAR egmident ilc_id;
+
+    PROC main()
+        WHILE TRUE DO
+            ilc_trial;
+            WaitTime ILC_PAUSE_S;
+        ENDWHILE
+    ENDPROC
+
+    PROC ilc_trial()
+        {move_to} ILC_START, v100, fine, {tool} \WObj:={wobj};
+        EGMReset ilc_id;
+        EGMGetId ilc_id;
+        EGMSetupUC ROB_1, ilc_id, "default", ILC_DEVICE \{setup} \CommTimeout:=ILC_COMM_TIMEOUT_S;
+        {act}
+            {band}
+            \LpFilter:=ILC_LPFILTER_HZ \SampleRate:=ILC_SAMPLE_MS \MaxPosDeviation:=ILC_MAX_POS_DEV \MaxSpeedDeviation:=ILC_MAX_SPEED_DEV;
+        {run} \RampInTime:=ILC_RAMP_IN_S \PosCorrGain:=ILC_POSCORRGAIN;
+        WaitTime ILC_TRIAL_S;
+        EGMStop ilc_id, EGM_STOP_HOLD;
+    ENDPROC
+ENDMODULE
+"#
+        ))
     }
 
     /// The controller's UDP device (an `SIO.cfg` to load, or the three values to enter in

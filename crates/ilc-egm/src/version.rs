@@ -67,25 +67,40 @@ pub struct Markers {
     pub rw6: Vec<&'static str>,
 }
 
+/// Each version-specific field: its name, the version that alone sends it, and whether `view`
+/// has it (no allocation: the cycle checks these).
+fn fields(view: &RobotView) -> [(&'static str, RobotWare, bool); 5] {
+    let f = view.force.as_ref();
+    [
+        ("feedBack.timeStamp (PTP)", RobotWare::Rw7, view.timestamp.is_some()),
+        ("moveIndex", RobotWare::Rw7, view.move_index.is_some()),
+        (
+            "fields 12-14 (collision info, RAPID data, torque references)",
+            RobotWare::Rw7,
+            view.rw7_extras,
+        ),
+        (
+            "measuredForce {fcActive = 1, force = 2}",
+            RobotWare::Rw7,
+            f.is_some_and(|f| f.fc_active.is_some() || f.field2_doubles.is_some()),
+        ),
+        (
+            "measuredForce {force = 1}",
+            RobotWare::Rw6,
+            f.is_some_and(|f| f.field1_doubles.is_some()),
+        ),
+    ]
+}
+
 /// The version-specific fields of `view`.
 pub fn markers(view: &RobotView) -> Markers {
     let mut m = Markers::default();
-    if view.timestamp.is_some() {
-        m.rw7.push("feedBack.timeStamp (PTP)");
-    }
-    if view.move_index.is_some() {
-        m.rw7.push("moveIndex");
-    }
-    if view.rw7_extras {
-        m.rw7
-            .push("fields 12-14 (collision info, RAPID data, torque references)");
-    }
-    if let Some(f) = &view.force {
-        if f.fc_active.is_some() || f.field2_doubles.is_some() {
-            m.rw7.push("measuredForce {fcActive = 1, force = 2}");
-        }
-        if f.field1_doubles.is_some() {
-            m.rw6.push("measuredForce {force = 1}");
+    for (name, version, present) in fields(view) {
+        if present {
+            match version {
+                RobotWare::Rw6 => m.rw6.push(name),
+                RobotWare::Rw7 => m.rw7.push(name),
+            }
         }
     }
     m
@@ -147,13 +162,5 @@ pub fn force(version: RobotWare, field: &Option<ForceField>) -> Result<Option<Ax
 /// `view` carries a field of the version other than `version` (checked per cycle, without
 /// allocating: the version never changes mid-session).
 pub fn conflicts(version: RobotWare, view: &RobotView) -> bool {
-    let rw7_force = view
-        .force
-        .as_ref()
-        .is_some_and(|f| f.fc_active.is_some() || f.field2_doubles.is_some());
-    let rw6_force = view.force.as_ref().is_some_and(|f| f.field1_doubles.is_some());
-    match version {
-        RobotWare::Rw6 => view.timestamp.is_some() || view.move_index.is_some() || view.rw7_extras || rw7_force,
-        RobotWare::Rw7 => rw6_force,
-    }
+    fields(view).iter().any(|(_, v, present)| *present && *v != version)
 }

@@ -195,15 +195,20 @@ fn sub<'a>(v: Value<'a>) -> Result<&'a [u8], &'static str> {
     }
 }
 
-/// Appends a repeated double, packed or not.
-fn repeated_double(into: &mut Axes, v: Value) -> Result<(), &'static str> {
+/// Each double of one occurrence of a repeated double field, packed or not.
+fn each_double(v: Value, mut f: impl FnMut(f64) -> Result<(), &'static str>) -> Result<(), &'static str> {
     match v {
-        Value::Fixed64(bits) => into.push(f64::from_bits(bits)),
+        Value::Fixed64(bits) => f(f64::from_bits(bits)),
         Value::Bytes(b) if b.len() % 8 == 0 => b
             .chunks_exact(8)
-            .try_for_each(|c| into.push(f64::from_le_bytes(c.try_into().unwrap_or([0; 8])))),
+            .try_for_each(|c| f(f64::from_le_bytes(c.try_into().unwrap_or([0; 8])))),
         _ => Err(WRONG_TYPE),
     }
+}
+
+/// Appends a repeated double, packed or not.
+fn repeated_double(into: &mut Axes, v: Value) -> Result<(), &'static str> {
+    each_double(v, |x| into.push(x))
 }
 
 fn joints(into: &mut Option<Axes>, msg: &[u8]) -> Result<(), &'static str> {
@@ -216,21 +221,14 @@ fn joints(into: &mut Option<Axes>, msg: &[u8]) -> Result<(), &'static str> {
     Ok(())
 }
 
-fn cartesian(into: &mut Option<[f64; 3]>, msg: &[u8]) -> Result<(), &'static str> {
-    let p = into.get_or_insert([0.0; 3]);
+/// A message of `K` double fields numbered 1..=K (`EgmCartesian`, `EgmQuaternion`).
+fn doubles<const K: usize>(into: &mut Option<[f64; K]>, msg: &[u8]) -> Result<(), &'static str> {
+    let p = into.get_or_insert([0.0; K]);
     for f in fields(msg) {
-        if let (n @ 1..=3, v) = f? {
+        if let (n, v) = f?
+            && (1..=K).contains(&(n as usize))
+        {
             p[n as usize - 1] = double(v)?;
-        }
-    }
-    Ok(())
-}
-
-fn quaternion(into: &mut Option<[f64; 4]>, msg: &[u8]) -> Result<(), &'static str> {
-    let q = into.get_or_insert([0.0; 4]);
-    for f in fields(msg) {
-        if let (n @ 1..=4, v) = f? {
-            q[n as usize - 1] = double(v)?;
         }
     }
     Ok(())
@@ -253,11 +251,11 @@ fn pose(pos: &mut Option<[f64; 3]>, orient: Option<&mut Option<[f64; 4]>>, msg: 
     let mut orient = orient;
     for f in fields(msg) {
         match f? {
-            (1, v) => cartesian(pos, sub(v)?)?,
+            (1, v) => doubles(pos, sub(v)?)?,
             (2, v) => {
                 let b = sub(v)?;
                 if let Some(o) = orient.as_deref_mut() {
-                    quaternion(o, b)?;
+                    doubles(o, b)?;
                 }
             }
             (3, v) => {
@@ -405,18 +403,11 @@ pub fn decode_sample_into(bytes: &[u8], values: &mut [f64]) -> Result<f64, &'sta
     for f in fields(bytes) {
         match f? {
             (2, v) => time = Some(double(v)?),
-            (3, Value::Fixed64(bits)) => {
-                *values.get_mut(count).ok_or("too many values")? = f64::from_bits(bits);
+            (3, v) => each_double(v, |x| {
+                *values.get_mut(count).ok_or("too many values")? = x;
                 count += 1;
-            }
-            (3, Value::Bytes(b)) if b.len() % 8 == 0 => {
-                for c in b.chunks_exact(8) {
-                    *values.get_mut(count).ok_or("too many values")? =
-                        f64::from_le_bytes(c.try_into().unwrap_or([0; 8]));
-                    count += 1;
-                }
-            }
-            (3, _) => return Err(WRONG_TYPE),
+                Ok(())
+            })?,
             _ => {}
         }
     }
