@@ -94,6 +94,28 @@ impl Driver {
         assert!(v["value"].get("error").is_none(), "{method} {path}: {v}");
         v["value"].clone()
     }
+
+    /// Opens `url` in session `id` and waits until the document is parsed to its end.
+    ///
+    /// ChromeDriver's navigation can return while a large page is still being parsed (seen on
+    /// a loaded CI machine: one figure of seven in the DOM), so the test waits for
+    /// the new document's `readyState == "complete"` itself before it looks at the page.
+    fn open(&self, id: &str, url: &str) {
+        self.ok("POST", &format!("/session/{id}/url"), Some(json!({ "url": url })));
+        let t0 = Instant::now();
+        loop {
+            let state = self.ok(
+                "POST",
+                &format!("/session/{id}/execute/sync"),
+                Some(json!({"script": "return [location.href, document.readyState];", "args": []})),
+            );
+            if state == json!([url, "complete"]) {
+                return;
+            }
+            assert!(t0.elapsed() < Duration::from_secs(60), "{url} still {state} after 60 s");
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
 }
 
 const SCRIPT: &str = "const size = e => { const r = e.getBoundingClientRect(); return [r.width, r.height]; };
@@ -147,11 +169,7 @@ fn the_report_page_renders_in_chromium() {
     let id = session["sessionId"].as_str().unwrap().to_owned();
     let url = |p: &Path| format!("file://{}", p.canonicalize().unwrap().display());
 
-    d.ok(
-        "POST",
-        &format!("/session/{id}/url"),
-        Some(json!({"url": url(&out.join("report.html"))})),
-    );
+    d.open(&id, &url(&out.join("report.html")));
     let page = d.ok(
         "POST",
         &format!("/session/{id}/execute/sync"),
@@ -209,11 +227,7 @@ fn the_report_page_renders_in_chromium() {
     );
 
     // The index over the folder links the run's page.
-    d.ok(
-        "POST",
-        &format!("/session/{id}/url"),
-        Some(json!({"url": url(&runs.join("index.html"))})),
-    );
+    d.open(&id, &url(&runs.join("index.html")));
     let index = d.ok(
         "POST",
         &format!("/session/{id}/execute/sync"),
