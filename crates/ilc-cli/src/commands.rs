@@ -3,7 +3,7 @@
 use crate::{Command, Failure, Registry, png, progress, step};
 use ilc_core::folder::RunFolder;
 use ilc_core::report::{Report, write_json};
-use ilc_core::{IterationView, Observer, ObserverError, RunResult, RunStart};
+use ilc_core::{IterationView, Observer, ObserverError, Plant, RunResult, RunStart};
 use ilc_experiment::{
     Design, ExperimentError, Loaded, RobotPlugin, RunOptions, compare_estimators, compare_table, load, plots,
 };
@@ -36,8 +36,11 @@ pub(crate) fn dispatch(registry: &Registry, command: Command) -> Result<ExitCode
                 allow_failing_design,
                 ..RunOptions::default()
             };
-            let hardware = egm.map(|setup| Hardware { setup, record });
-            run(registry, &experiment, out, seed, options, replace, mode, hardware)
+            let trials = match egm {
+                Some(setup) => Trials::Egm(Hardware { setup, record }),
+                None => Trials::Simulated,
+            };
+            run(registry, &experiment, out, seed, options, replace, mode, trials, false).map(|_| ExitCode::SUCCESS)
         }
         Command::Check { experiment, seed } => check(registry, &experiment, seed),
         Command::CompareEstimators {
@@ -69,6 +72,32 @@ pub(crate) fn dispatch(registry: &Registry, command: Command) -> Result<ExitCode
                 allow_failing_design,
             },
         ),
+        Command::Sweep {
+            sweep,
+            jobs,
+            dry_run,
+            quiet,
+        } => {
+            let plan = crate::sweep::Sweep::read(&sweep)?;
+            if dry_run {
+                plan.prepare(registry)?;
+                for r in &plan.runs {
+                    say!("{}  {}", r.name, plan.describe(r));
+                }
+                say!("{} runs in {}", plan.runs.len(), plan.output.display());
+                return Ok(ExitCode::SUCCESS);
+            }
+            let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            let rows = crate::sweep::run_local(registry, &plan, jobs, quiet)?;
+            if !quiet {
+                say!(
+                    "summary: {} ({} runs)",
+                    plan.output.join("summary.csv").display(),
+                    rows.len()
+                );
+            }
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Robots => {
             for p in registry.plugins() {
                 say!("{:<16} {}", p.name(), p.description());
@@ -114,13 +143,24 @@ impl Observer for Takeover<'_> {
 }
 
 /// `ilc run --egm FILE [--record FILE]`: the trials run on the controller.
-struct Hardware {
+pub(crate) struct Hardware {
     setup: PathBuf,
     record: Option<PathBuf>,
 }
 
+/// Where a run's trials (identification included) run.
+pub(crate) enum Trials<'a> {
+    /// The robot's own simulation, seeded by the experiment.
+    Simulated,
+    /// The robot's controller over EGM.
+    Egm(Hardware),
+    /// A plant of the caller's (a Python simulator or driver, say) in the robot's place.
+    External(&'a mut dyn Plant),
+}
+
+/// `ilc run`: the finished run's folder.
 #[allow(clippy::too_many_arguments)]
-fn run(
+pub(crate) fn run(
     registry: &Registry,
     file: &Path,
     out: Option<PathBuf>,
@@ -128,8 +168,14 @@ fn run(
     mut options: RunOptions,
     replace: bool,
     mode: progress::Mode,
-    hardware: Option<Hardware>,
-) -> Result<ExitCode, Failure> {
+    trials: Trials<'_>,
+    silent: bool,
+) -> Result<PathBuf, Failure> {
+    let (hardware, mut external) = match trials {
+        Trials::Simulated => (None, None),
+        Trials::Egm(h) => (Some(h), None),
+        Trials::External(p) => (None, Some(p)),
+    };
     let loaded = load_with_seed(registry, file, seed)?;
     let out = out.unwrap_or(loaded.output.clone());
     // The page shows how to start this run afresh: the same whether it was resumed or not.
@@ -212,7 +258,12 @@ fn run(
         }
         e => loaded.explain(&e),
     };
-    let run = match adapter.as_mut() {
+    let plant: Option<&mut dyn Plant> = match (adapter.as_mut(), external.as_mut()) {
+        (Some(a), _) => Some(a),
+        (None, Some(p)) => Some(&mut **p),
+        (None, None) => None,
+    };
+    let run = match plant {
         None => ilc_experiment::run(
             &loaded.spec,
             loaded.robot.as_ref(),
@@ -236,7 +287,8 @@ fn run(
     }
     .map_err(explain)?;
     png::render_all(&plots::write_plots(&run, &out)?)?;
-    if mode != progress::Mode::Json {
+    // A caller of `run_experiment` has the folder in its hands and wants no output.
+    if mode != progress::Mode::Json && !silent {
         if mode == progress::Mode::Bar {
             say!(
                 "{} on {}: {}",
@@ -248,7 +300,7 @@ fn run(
         }
         say!("report: {}", out.join("report.json").display());
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(out)
 }
 
 fn print_design(design: &Design) {

@@ -34,6 +34,7 @@ mod png;
 mod progress;
 mod serve;
 mod step;
+pub mod sweep;
 
 pub use ilc_experiment::Registry;
 pub use png::{render as render_png, render_all as render_pngs};
@@ -184,6 +185,24 @@ pub enum Command {
   ilc egm replay session.egmrec"
     )]
     Egm(egm::Egm),
+    /// Run a grid of experiments (seeds × laws × estimators × Q cutoffs × robot parameters)
+    /// into ordinary run folders on the local cores, with one summary table.
+    #[command(
+        after_help = "Example:\n  ilc sweep robots/gantry-tau/experiments/sweep_seeds.toml --jobs 2\n\nA sweep cut short goes on where it stopped when run again (each run resumes from its\ncheckpoint). From Python, the same sweep runs on any concurrent.futures executor:\nilc.sweep.run(FILE, executor)."
+    )]
+    Sweep {
+        /// The sweep file (TOML: `experiment`, `output`, `[grid]`).
+        sweep: PathBuf,
+        /// Runs at a time (default: the machine's cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Expand and check the grid, write the run files, run nothing.
+        #[arg(long)]
+        dry_run: bool,
+        /// No line per finished run.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// List the registered robots.
     Robots,
 }
@@ -221,6 +240,54 @@ pub fn finish(result: Result<ExitCode, Failure>) -> ExitCode {
 /// Runs one subcommand on `registry`'s robots.
 pub fn run(registry: &Registry, command: Command) -> Result<ExitCode, Failure> {
     commands::dispatch(registry, command)
+}
+
+/// `ilc run FILE` for a program of one's own (the Python package, a sweep's worker): the same
+/// checks, folder rules, run and figures, without progress output.
+#[derive(Debug, Clone, Default)]
+pub struct RunRequest {
+    /// The experiment file (TOML).
+    pub experiment: PathBuf,
+    /// Output folder (default: the file's `output`, or `out/LABEL`).
+    pub out: Option<PathBuf>,
+    /// Seed of the simulation (overrides the file's).
+    pub seed: Option<u64>,
+    /// Continue the run from the checkpoint in the output folder (`--resume`).
+    pub resume: bool,
+    /// Replace a run in the output folder, its files only (`--replace`).
+    pub replace: bool,
+    /// Run a design that fails eq. 8 on independent data (`--allow-failing-design`).
+    pub allow_failing_design: bool,
+}
+
+/// Runs `request` on `registry`'s robots; with `plant`, every trial (identification included)
+/// runs on that plant in place of the robot's simulation, and the robot gives the rest
+/// (kinematics, sensors, identification plan). Returns the run's folder.
+pub fn run_experiment(
+    registry: &Registry,
+    request: &RunRequest,
+    plant: Option<&mut dyn ilc_core::Plant>,
+) -> Result<PathBuf, Failure> {
+    let options = ilc_experiment::RunOptions {
+        resume: request.resume,
+        allow_failing_design: request.allow_failing_design,
+        ..Default::default()
+    };
+    let trials = match plant {
+        Some(p) => commands::Trials::External(p),
+        None => commands::Trials::Simulated,
+    };
+    commands::run(
+        registry,
+        &request.experiment,
+        request.out.clone(),
+        request.seed,
+        options,
+        request.replace,
+        progress::Mode::Quiet,
+        trials,
+        true,
+    )
 }
 
 /// A file format of `ilc report --export`.
