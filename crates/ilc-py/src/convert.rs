@@ -1,0 +1,199 @@
+//! NumPy and Python values to the framework's types and back, and Rust errors as Python ones.
+
+use ilc_core::{Channel, Signals};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyTuple};
+use std::borrow::Cow;
+
+pyo3::create_exception!(
+    _native,
+    IlcError,
+    PyValueError,
+    "An error of the framework (bad value, failed check, refused run): a ValueError with the Rust error's message."
+);
+
+/// A 1-D float64 NumPy array handed to Python.
+pub type Array1<'py, T = f64> = Bound<'py, PyArray1<T>>;
+
+/// A Rust error as [`IlcError`] (a `ValueError`) with its message.
+pub fn err(e: impl std::fmt::Display) -> PyErr {
+    IlcError::new_err(e.to_string())
+}
+
+/// `ValueError` naming the argument.
+pub fn value_error(name: &str, reason: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(format!("{name}: {reason}"))
+}
+
+/// A 1-D float64 argument: a NumPy float64 array (read in place when contiguous, so a large
+/// input is not copied) or a sequence of numbers. Another dtype is a `TypeError`, not a silent
+/// conversion.
+pub struct Vector<'py> {
+    array: Option<PyReadonlyArray1<'py, f64>>,
+    owned: Option<Vec<f64>>,
+}
+
+impl Vector<'_> {
+    /// The values.
+    pub fn as_slice(&self) -> Cow<'_, [f64]> {
+        match (&self.array, &self.owned) {
+            (Some(a), _) => match a.as_slice() {
+                Ok(s) => Cow::Borrowed(s),
+                Err(_) => Cow::Owned(a.as_array().to_vec()),
+            },
+            (None, Some(v)) => Cow::Borrowed(v),
+            (None, None) => Cow::Borrowed(&[]),
+        }
+    }
+}
+
+/// Reads `obj` as a 1-D float64 vector (see [`Vector`]).
+pub fn vector<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Vector<'py>> {
+    if let Ok(a) = obj.cast::<numpy::PyUntypedArray>() {
+        if a.ndim() != 1 {
+            return Err(value_error(
+                name,
+                format!("expected a 1-D array, got {} dimensions", a.ndim()),
+            ));
+        }
+        let dtype = a.dtype();
+        let Ok(typed) = obj.extract::<PyReadonlyArray1<'py, f64>>() else {
+            return Err(PyTypeError::new_err(format!(
+                "{name}: expected a float64 array, got dtype {dtype} (convert with .astype(float))"
+            )));
+        };
+        return Ok(Vector {
+            array: Some(typed),
+            owned: None,
+        });
+    }
+    if obj.is_instance_of::<pyo3::types::PyString>() {
+        return Err(PyTypeError::new_err(format!("{name}: expected numbers, got a string")));
+    }
+    match obj.extract::<Vec<f64>>() {
+        Ok(v) => Ok(Vector {
+            array: None,
+            owned: Some(v),
+        }),
+        Err(_) => Err(PyTypeError::new_err(format!(
+            "{name}: expected a 1-D float64 array or a sequence of numbers, got {}",
+            obj.get_type().name()?
+        ))),
+    }
+}
+
+/// `vector`, owned.
+pub fn vec_of(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
+    Ok(vector(obj, name)?.as_slice().into_owned())
+}
+
+/// Refuses a NaN or infinity in `x`.
+pub fn finite(x: &[f64], name: &str) -> PyResult<()> {
+    match x.iter().position(|v| !v.is_finite()) {
+        Some(i) => Err(value_error(name, format!("sample {i} is {} (not finite)", x[i]))),
+        None => Ok(()),
+    }
+}
+
+/// A 2-D float64 argument (any memory order) as rows × columns, row-major.
+pub fn matrix(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(usize, usize, Vec<f64>)> {
+    let a = obj.cast::<numpy::PyUntypedArray>().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "{name}: expected a 2-D float64 NumPy array, got {}",
+            obj.get_type().name().map(|n| n.to_string()).unwrap_or_default()
+        ))
+    })?;
+    if a.ndim() != 2 {
+        return Err(value_error(
+            name,
+            format!("expected a 2-D array, got {} dimensions", a.ndim()),
+        ));
+    }
+    let typed = obj
+        .extract::<numpy::PyReadonlyArray2<'_, f64>>()
+        .map_err(|_| PyTypeError::new_err(format!("{name}: expected a float64 array, got dtype {}", a.dtype())))?;
+    let view = typed.as_array();
+    let (r, c) = view.dim();
+    Ok((r, c, view.iter().copied().collect()))
+}
+
+/// A vector as a new NumPy array.
+pub fn array<'py>(py: Python<'py>, v: Vec<f64>) -> Bound<'py, PyArray1<f64>> {
+    PyArray1::from_vec(py, v)
+}
+
+/// Rows of equal length as a new 2-D NumPy array.
+pub fn array2<'py>(py: Python<'py>, rows: usize, cols: usize, data: Vec<f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    PyArray1::from_vec(py, data).reshape([rows, cols])
+}
+
+/// `Signals` as `{name: array}` (units are in the plant's `describe()`).
+pub fn signals_to_dict<'py>(py: Python<'py>, s: &Signals) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for c in s.channels() {
+        d.set_item(&c.name, array(py, c.values.clone()))?;
+    }
+    Ok(d)
+}
+
+/// `{name: array}` as `Signals` sampled every `ts` s, units from `units` (name → unit) where
+/// given. `what` names the value in errors.
+pub fn dict_to_signals(obj: &Bound<'_, PyAny>, ts: f64, units: &[(String, String)], what: &str) -> PyResult<Signals> {
+    let d = obj.cast::<PyDict>().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "{what}: expected a dict of channel name -> 1-D float64 array, got {}",
+            obj.get_type().name().map(|n| n.to_string()).unwrap_or_default()
+        ))
+    })?;
+    let mut channels = Vec::with_capacity(d.len());
+    for (k, v) in d.iter() {
+        let name: String = k
+            .extract()
+            .map_err(|_| PyTypeError::new_err(format!("{what}: channel names must be strings")))?;
+        let values = vec_of(&v, &format!("{what}[{name:?}]"))?;
+        let unit = units
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map_or_else(String::new, |(_, u)| u.clone());
+        channels.push(Channel::new(name, unit, values));
+    }
+    Signals::new(ts, channels).map_err(|e| value_error(what, e))
+}
+
+/// Channel specs from `["x", "y"]` or `[("x", "m"), ...]`.
+pub fn channel_specs(obj: Option<Bound<'_, PyAny>>, what: &str) -> PyResult<Vec<ilc_core::ChannelSpec>> {
+    let Some(obj) = obj else { return Ok(Vec::new()) };
+    if obj.is_none() {
+        return Ok(Vec::new());
+    }
+    let list = obj
+        .cast::<PyList>()
+        .map(|l| l.iter().collect::<Vec<_>>())
+        .or_else(|_| obj.cast::<PyTuple>().map(|t| t.iter().collect::<Vec<_>>()))
+        .map_err(|_| {
+            PyTypeError::new_err(format!(
+                "{what}: expected a list of channel names or (name, unit) pairs"
+            ))
+        })?;
+    list.iter()
+        .map(|item| {
+            if let Ok(name) = item.extract::<String>() {
+                Ok(ilc_core::ChannelSpec::new(name, ""))
+            } else if let Ok((name, unit)) = item.extract::<(String, String)>() {
+                Ok(ilc_core::ChannelSpec::new(name, unit))
+            } else {
+                Err(PyTypeError::new_err(format!(
+                    "{what}: expected a channel name or a (name, unit) pair, got {item}"
+                )))
+            }
+        })
+        .collect()
+}
+
+/// A `serde` value as the Python value `json.loads` would give.
+pub fn to_python<'py, T: serde::Serialize>(py: Python<'py>, v: &T) -> PyResult<Bound<'py, PyAny>> {
+    let text = serde_json::to_string(v).map_err(err)?;
+    py.import("json")?.call_method1("loads", (text,))
+}

@@ -1,0 +1,406 @@
+//! Estimators: the linear Kalman filter and RTS smoother on arrays, the complementary filter,
+//! the tool Kalman model, and the Rust estimators as objects the engine takes.
+
+use crate::convert::{
+    array, array2, dict_to_signals, err, finite, matrix, signals_to_dict, value_error, vec_of, vector,
+};
+use crate::engine::{TrialCommandPy, command_from};
+use ilc_estimate::kalman::{self, LinearModel};
+use ilc_estimate::{AxisChannels, AxisMode, KalmanAxis, ToolKalmanParams};
+use nalgebra::{SMatrix, SVector};
+use numpy::{PyArray1, PyArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::sync::Mutex;
+
+/// The model's arrays, checked for shape, row-major.
+struct Dense {
+    n: usize,
+    m: usize,
+    f: Vec<f64>,
+    h: Vec<f64>,
+    q: Vec<f64>,
+    r: Vec<f64>,
+    x0: Vec<f64>,
+    p0: Vec<f64>,
+    /// Samples × m, row-major; NaN = missing.
+    y: Vec<f64>,
+    samples: usize,
+}
+
+/// The most states and measurements per sample the array interface takes (the filter itself is
+/// fixed-size: each size is its own compiled filter).
+const MAX_STATES: usize = 8;
+const MAX_MEASUREMENTS: usize = 4;
+
+#[allow(clippy::too_many_arguments)]
+fn dense(
+    f: &Bound<'_, PyAny>,
+    h: &Bound<'_, PyAny>,
+    q: &Bound<'_, PyAny>,
+    r: &Bound<'_, PyAny>,
+    x0: &Bound<'_, PyAny>,
+    p0: &Bound<'_, PyAny>,
+    y: &Bound<'_, PyAny>,
+) -> PyResult<Dense> {
+    let (n, n2, f) = matrix(f, "F")?;
+    if n != n2 {
+        return Err(value_error("F", format!("must be square, is {n}×{n2}")));
+    }
+    if n == 0 || n > MAX_STATES {
+        return Err(value_error("F", format!("{n} states; 1 to {MAX_STATES} are supported")));
+    }
+    let (m, hn, h) = matrix(h, "H")?;
+    if hn != n {
+        return Err(value_error(
+            "H",
+            format!("is {m}×{hn}, must have {n} columns (the states of F)"),
+        ));
+    }
+    if m == 0 || m > MAX_MEASUREMENTS {
+        return Err(value_error(
+            "H",
+            format!("{m} measurements; 1 to {MAX_MEASUREMENTS} are supported"),
+        ));
+    }
+    let (qr, qc, q) = matrix(q, "Q")?;
+    if (qr, qc) != (n, n) {
+        return Err(value_error("Q", format!("is {qr}×{qc}, must be {n}×{n}")));
+    }
+    let (p0r, p0c, p0) = matrix(p0, "P0")?;
+    if (p0r, p0c) != (n, n) {
+        return Err(value_error("P0", format!("is {p0r}×{p0c}, must be {n}×{n}")));
+    }
+    // R: variances of the (independent) measurements, or a diagonal matrix of them.
+    let r = match matrix(r, "R") {
+        Ok((rr, rc, rv)) => {
+            if (rr, rc) != (m, m) {
+                return Err(value_error("R", format!("is {rr}×{rc}, must be {m}×{m}")));
+            }
+            for i in 0..m {
+                for j in 0..m {
+                    if i != j && rv[i * m + j] != 0.0 {
+                        return Err(value_error(
+                            "R",
+                            "off-diagonal entries: the filter updates one measurement at a time and needs independent measurement noise (diagonal R)",
+                        ));
+                    }
+                }
+            }
+            (0..m).map(|i| rv[i * m + i]).collect()
+        }
+        Err(_) => {
+            let v = vec_of(r, "R")?;
+            if v.len() != m {
+                return Err(value_error("R", format!("{} variances for {m} measurements", v.len())));
+            }
+            v
+        }
+    };
+    let x0 = vec_of(x0, "x0")?;
+    if x0.len() != n {
+        return Err(value_error("x0", format!("{} entries for {n} states", x0.len())));
+    }
+    let (samples, ym, y) = match matrix(y, "y") {
+        Ok(t) => t,
+        Err(_) if m == 1 => {
+            let v = vec_of(y, "y")?;
+            (v.len(), 1, v)
+        }
+        Err(e) => return Err(e),
+    };
+    if ym != m {
+        return Err(value_error("y", format!("has {ym} columns, H has {m} measurements")));
+    }
+    if let Some(i) = y.iter().position(|v| v.is_infinite()) {
+        return Err(value_error(
+            "y",
+            format!("sample {} is infinite (NaN marks a missing one)", i / m),
+        ));
+    }
+    Ok(Dense {
+        n,
+        m,
+        f,
+        h,
+        q,
+        r,
+        x0,
+        p0,
+        y,
+        samples,
+    })
+}
+
+/// Means (samples × N) and covariances (samples × N × N) of one pass.
+type Pass = (Vec<f64>, Vec<f64>);
+
+/// Filter (and smoother) outputs flattened row-major.
+struct Passes {
+    filtered: Pass,
+    predicted: Pass,
+    smoothed: Option<Pass>,
+}
+
+fn flatten<const N: usize>(mean: &[SVector<f64, N>], cov: &[SMatrix<f64, N, N>]) -> Pass {
+    let mut m = Vec::with_capacity(mean.len() * N);
+    let mut c = Vec::with_capacity(cov.len() * N * N);
+    for x in mean {
+        m.extend(x.iter());
+    }
+    for p in cov {
+        for i in 0..N {
+            for j in 0..N {
+                c.push(p[(i, j)]);
+            }
+        }
+    }
+    (m, c)
+}
+
+fn run_sized<const N: usize, const M: usize>(d: &Dense, smooth: bool) -> Result<Passes, kalman::KalmanError> {
+    let model = LinearModel::<N, M> {
+        f: SMatrix::from_row_slice(&d.f),
+        h: SMatrix::from_row_slice(&d.h),
+        q: SMatrix::from_row_slice(&d.q),
+        r: SVector::from_row_slice(&d.r),
+        x0: SVector::from_row_slice(&d.x0),
+        p0: SMatrix::from_row_slice(&d.p0),
+    };
+    model.validate()?;
+    let y: Vec<SVector<f64, M>> = d.y.chunks(M).map(SVector::from_row_slice).collect();
+    let out = kalman::filter(&model, &y)?;
+    let smoothed = smooth
+        .then(|| kalman::smooth(&model, &out).map(|s| flatten(&s.mean, &s.cov)))
+        .transpose()?;
+    Ok(Passes {
+        filtered: flatten(&out.mean, &out.cov),
+        predicted: flatten(&out.predicted_mean, &out.predicted_cov),
+        smoothed,
+    })
+}
+
+macro_rules! dispatch {
+    ($d:expr, $smooth:expr; $($n:literal),*; $ms:tt) => {
+        match $d.n {
+            $( $n => dispatch!(@m $d, $smooth, $n; $ms), )*
+            _ => unreachable!("sizes checked in dense()"),
+        }
+    };
+    (@m $d:expr, $smooth:expr, $n:literal; [$($m:literal),*]) => {
+        match $d.m {
+            $( $m => run_sized::<$n, $m>($d, $smooth), )*
+            _ => unreachable!("sizes checked in dense()"),
+        }
+    };
+}
+
+fn run(d: &Dense, smooth: bool) -> PyResult<Passes> {
+    dispatch!(d, smooth; 1, 2, 3, 4, 5, 6, 7, 8; [1, 2, 3, 4]).map_err(err)
+}
+
+fn pass_arrays<'py>(py: Python<'py>, d: &Dense, p: Pass) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+    let mean = array2(py, d.samples, d.n, p.0)?.into_any();
+    let cov = array(py, p.1).reshape([d.samples, d.n, d.n])?.into_any();
+    Ok((mean, cov))
+}
+
+/// The linear Kalman filter `x_{k+1} = F x_k + w`, `y_k = H x_k + v` (w ~ N(0, Q), v ~ N(0, R)
+/// with R diagonal: a vector of variances or a diagonal matrix), from `x0`, `P0`, on `y`
+/// (samples × measurements; NaN = missing, that measurement is skipped). Joseph-form update, one
+/// measurement at a time. Returns a dict: `mean` (samples × N), `cov` (samples × N × N),
+/// `predicted_mean`, `predicted_cov`.
+#[pyfunction]
+#[pyo3(name = "kalman_filter", signature = (F, H, Q, R, x0, P0, y))]
+#[allow(non_snake_case, clippy::too_many_arguments)]
+pub fn kalman_filter_py<'py>(
+    py: Python<'py>,
+    F: &Bound<'py, PyAny>,
+    H: &Bound<'py, PyAny>,
+    Q: &Bound<'py, PyAny>,
+    R: &Bound<'py, PyAny>,
+    x0: &Bound<'py, PyAny>,
+    P0: &Bound<'py, PyAny>,
+    y: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = dense(F, H, Q, R, x0, P0, y)?;
+    let out = py.detach(|| run(&d, false))?;
+    let dict = PyDict::new(py);
+    let (m, c) = pass_arrays(py, &d, out.filtered)?;
+    dict.set_item("mean", m)?;
+    dict.set_item("cov", c)?;
+    let (m, c) = pass_arrays(py, &d, out.predicted)?;
+    dict.set_item("predicted_mean", m)?;
+    dict.set_item("predicted_cov", c)?;
+    Ok(dict)
+}
+
+/// The Kalman filter followed by the Rauch–Tung–Striebel smoother (same arguments as
+/// `kalman_filter`): `(mean, cov)` of the smoothed states, samples × N and samples × N × N.
+#[pyfunction]
+#[pyo3(name = "rts_smoother", signature = (F, H, Q, R, x0, P0, y))]
+#[allow(non_snake_case, clippy::too_many_arguments)]
+pub fn rts_smoother_py<'py>(
+    py: Python<'py>,
+    F: &Bound<'py, PyAny>,
+    H: &Bound<'py, PyAny>,
+    Q: &Bound<'py, PyAny>,
+    R: &Bound<'py, PyAny>,
+    x0: &Bound<'py, PyAny>,
+    P0: &Bound<'py, PyAny>,
+    y: &Bound<'py, PyAny>,
+) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+    let d = dense(F, H, Q, R, x0, P0, y)?;
+    let out = py.detach(|| run(&d, true))?;
+    pass_arrays(py, &d, out.smoothed.expect("smoothed"))
+}
+
+/// The complementary filter of eq. 10 on one axis: `ẑ = G yc + (1 − G) ∬a`, `G` a zero-phase
+/// Butterworth low-pass of `order` at `cutoff_hz` (Hz), sample rate `fs_hz`; `yc` the
+/// kinematic position (m), `acc` the tool acceleration (m/s²).
+#[pyfunction]
+#[pyo3(signature = (yc, acc, cutoff_hz, fs_hz, order = 2))]
+pub fn complementary_blend<'py>(
+    py: Python<'py>,
+    yc: &Bound<'py, PyAny>,
+    acc: &Bound<'py, PyAny>,
+    cutoff_hz: f64,
+    fs_hz: f64,
+    order: usize,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let (yc, acc) = (vector(yc, "yc")?, vector(acc, "acc")?);
+    let (yc, acc) = (yc.as_slice(), acc.as_slice());
+    finite(&yc, "yc")?;
+    finite(&acc, "acc")?;
+    let mut cf =
+        ilc_estimate::ComplementaryFilter::new(vec![AxisChannels::new("z", "yc", "acc")], order, cutoff_hz, fs_hz)
+            .map_err(err)?;
+    Ok(array(py, cf.blend(&yc, &acc).map_err(err)?))
+}
+
+/// The double integral of an acceleration (m/s²) sampled every `ts` s, from rest (m).
+#[pyfunction]
+pub fn double_integral<'py>(py: Python<'py>, acc: &Bound<'py, PyAny>, ts: f64) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    if !(ts.is_finite() && ts > 0.0) {
+        return Err(value_error("ts", format!("{ts} s must be positive")));
+    }
+    let a = vec_of(acc, "acc")?;
+    finite(&a, "acc")?;
+    Ok(array(py, ilc_estimate::double_integral(&a, ts)))
+}
+
+/// An estimator of the framework (complementary filter, tool Kalman model, measured channels):
+/// `estimate(command, measured)` from Python, or the engine's estimator in `run_engine`.
+#[pyclass(module = "ilc", name = "Estimator")]
+pub struct RustEstimator {
+    pub(crate) inner: Mutex<Box<dyn ilc_core::Estimator + Send>>,
+}
+
+fn axes_of(axes: Vec<(String, String, String)>) -> Vec<AxisChannels> {
+    axes.iter().map(|(o, p, a)| AxisChannels::new(o, p, a)).collect()
+}
+
+#[pymethods]
+impl RustEstimator {
+    /// The complementary filter (eq. 10) per axis `(output, position, acceleration)` channel
+    /// names, `G` a zero-phase Butterworth of `order` at `cutoff_hz` (Hz), sample rate `fs_hz`.
+    #[staticmethod]
+    #[pyo3(signature = (axes, cutoff_hz, fs_hz, order = 2))]
+    fn complementary(axes: Vec<(String, String, String)>, cutoff_hz: f64, fs_hz: f64, order: usize) -> PyResult<Self> {
+        let cf = ilc_estimate::ComplementaryFilter::new(axes_of(axes), order, cutoff_hz, fs_hz).map_err(err)?;
+        Ok(Self {
+            inner: Mutex::new(Box::new(cf)),
+        })
+    }
+
+    /// The tool Kalman model per axis `(output, position, acceleration)`: rigid motion driven
+    /// by white jerk, an accelerometer bias and, per axis, an optional structural mode
+    /// `(frequency_hz, damping, coupling)`; filtered, then RTS-smoothed when `smooth`.
+    #[staticmethod]
+    #[pyo3(signature = (axes, modes = None, jerk_psd = 50.0, bias_walk = 1e-6, position_std_m = 1e-4, accel_std = 0.07, smooth = true))]
+    fn tool_kalman(
+        axes: Vec<(String, String, String)>,
+        modes: Option<Vec<Option<(f64, f64, f64)>>>,
+        jerk_psd: f64,
+        bias_walk: f64,
+        position_std_m: f64,
+        accel_std: f64,
+        smooth: bool,
+    ) -> PyResult<Self> {
+        let channels = axes_of(axes);
+        let modes = modes.unwrap_or_else(|| vec![None; channels.len()]);
+        if modes.len() != channels.len() {
+            return Err(value_error(
+                "modes",
+                format!("{} entries for {} axes", modes.len(), channels.len()),
+            ));
+        }
+        let axes = channels
+            .into_iter()
+            .zip(modes)
+            .map(|(channels, m)| KalmanAxis {
+                channels,
+                mode: m.map(|(frequency_hz, damping, coupling)| AxisMode {
+                    frequency_hz,
+                    damping,
+                    coupling,
+                }),
+            })
+            .collect();
+        let params = ToolKalmanParams {
+            jerk_psd,
+            bias_walk,
+            position_std_m,
+            accel_std,
+            smooth,
+        };
+        Ok(Self {
+            inner: Mutex::new(Box::new(ilc_estimate::ToolKalman::new(axes, params).map_err(err)?)),
+        })
+    }
+
+    /// The measured channels as the estimate: `{output: measured channel}` (the paper's case 1
+    /// learns on the motor angles).
+    #[staticmethod]
+    fn measured(channels: Vec<(String, String)>) -> Self {
+        Self {
+            inner: Mutex::new(Box::new(ilc_core::MeasuredChannels::new(channels))),
+        }
+    }
+
+    /// The estimator's name in reports.
+    #[getter]
+    fn name(&self) -> String {
+        self.inner.lock().unwrap_or_else(|p| p.into_inner()).name()
+    }
+
+    /// The estimate from `measured` (`{channel: array}` sampled every `sample_time_s` s) for
+    /// trial `command` (None: a command of the measured channels, for estimators that do not
+    /// read the command).
+    #[pyo3(signature = (measured, sample_time_s, command = None))]
+    fn estimate<'py>(
+        &self,
+        py: Python<'py>,
+        measured: &Bound<'py, PyAny>,
+        sample_time_s: f64,
+        command: Option<PyRef<'py, TrialCommandPy>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        if !(sample_time_s.is_finite() && sample_time_s > 0.0) {
+            return Err(value_error(
+                "sample_time_s",
+                format!("{sample_time_s} s must be positive"),
+            ));
+        }
+        let m = dict_to_signals(measured, sample_time_s, &[], "measured")?;
+        let cmd = match command {
+            Some(c) => c.inner.clone(),
+            None => command_from(&m),
+        };
+        let mut guard = self.inner.lock().unwrap_or_else(|p| p.into_inner());
+        let est: &mut (dyn ilc_core::Estimator + Send) = &mut **guard;
+        let z = py
+            .detach(|| est.estimate(&cmd, &m).map_err(|e| e.to_string()))
+            .map_err(err)?;
+        signals_to_dict(py, &z)
+    }
+}
