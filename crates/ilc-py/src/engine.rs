@@ -25,7 +25,7 @@ pub struct Raised(Arc<Mutex<Option<PyErr>>>);
 
 impl Raised {
     /// Keeps `e` (the first one wins) and returns its message for the Rust error.
-    fn keep(&self, e: PyErr) -> String {
+    pub(crate) fn keep(&self, e: PyErr) -> String {
         let msg = e.to_string();
         let mut slot = self.0.lock().unwrap_or_else(|p| p.into_inner());
         if slot.is_none() {
@@ -585,7 +585,8 @@ pub fn run_engine<'py>(
     let (result, collect) = match outcome {
         Ok(r) => r,
         Err(e) => {
-            return Err(match raised.take() {
+            let from_estimator = rust_est.as_ref().and_then(|r| r.raised.as_ref()).and_then(|r| r.take());
+            return Err(match raised.take().or(from_estimator) {
                 Some(py_err) => py_err,
                 None => err(e),
             });

@@ -5,6 +5,7 @@ use crate::convert::{
     array, array2, dict_to_signals, err, finite, matrix, signals_to_dict, value_error, vec_of, vector,
 };
 use crate::engine::{TrialCommandPy, command_from};
+use ilc_core::Estimator as _;
 use ilc_estimate::kalman::{self, LinearModel};
 use ilc_estimate::{AxisChannels, AxisMode, KalmanAxis, ToolKalmanParams};
 use nalgebra::{SMatrix, SVector};
@@ -255,9 +256,11 @@ pub fn rts_smoother_py<'py>(
     pass_arrays(py, &d, out.smoothed.expect("smoothed"))
 }
 
-/// The complementary filter of eq. 10 on one axis: `ẑ = G yc + (1 − G) ∬a`, `G` a zero-phase
-/// Butterworth low-pass of `order` at `cutoff_hz` (Hz), sample rate `fs_hz`; `yc` the
-/// kinematic position (m), `acc` the tool acceleration (m/s²).
+/// The complementary filter of eq. 10 on one axis: `ẑ = G yc + (1 − G) ya`, `ya` the
+/// trapezoidal double integral of `acc` (m/s², from rest) with its least-squares quadratic
+/// removed from `ya − yc` (the drift G passes anyway), `G` a zero-phase Butterworth low-pass of
+/// `order` at `cutoff_hz` (Hz, MATLAB padding) at sample rate `fs_hz`; `yc` the kinematic
+/// position (m). Exactly the engine's `Estimator.complementary` on one axis.
 #[pyfunction]
 #[pyo3(signature = (yc, acc, cutoff_hz, fs_hz, order = 2))]
 pub fn complementary_blend<'py>(
@@ -268,14 +271,68 @@ pub fn complementary_blend<'py>(
     fs_hz: f64,
     order: usize,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let (yc, acc) = (vector(yc, "yc")?, vector(acc, "acc")?);
-    let (yc, acc) = (yc.as_slice(), acc.as_slice());
+    let measured = axis_signals(yc, acc, fs_hz)?;
+    let mut cf = ilc_estimate::ComplementaryFilter::new(vec![one_axis()], order, cutoff_hz, fs_hz).map_err(err)?;
+    let cmd = command_from(&measured);
+    let z = py
+        .detach(|| cf.estimate(&cmd, &measured).map_err(|e| e.to_string()))
+        .map_err(err)?;
+    Ok(array(py, z.get("z").map_err(err)?.to_vec()))
+}
+
+/// Tunes the cutoff of the complementary filter's `G` as the paper did (section 6.2): the
+/// candidate (Hz) with the smallest maximum error |ẑ − truth| (m) on one trial of one axis.
+/// Returns `(cutoff_hz, max_error_m)`.
+#[pyfunction]
+#[pyo3(signature = (yc, acc, truth, candidates_hz, fs_hz, order = 2))]
+pub fn tune_complementary<'py>(
+    py: Python<'py>,
+    yc: &Bound<'py, PyAny>,
+    acc: &Bound<'py, PyAny>,
+    truth: &Bound<'py, PyAny>,
+    candidates_hz: &Bound<'py, PyAny>,
+    fs_hz: f64,
+    order: usize,
+) -> PyResult<(f64, f64)> {
+    let measured = axis_signals(yc, acc, fs_hz)?;
+    let t = vector(truth, "truth")?.as_slice().into_owned();
+    finite(&t, "truth")?;
+    let truth = ilc_core::Signals::new(1.0 / fs_hz, vec![ilc_core::Channel::new("z", "m", t)]).map_err(err)?;
+    let candidates = vec_of(candidates_hz, "candidates_hz")?;
+    let cmd = command_from(&measured);
+    py.detach(|| {
+        ilc_estimate::tune_cutoff(&[one_axis()], order, &candidates, &cmd, &measured, &truth).map_err(|e| e.to_string())
+    })
+    .map_err(err)
+}
+
+fn one_axis() -> AxisChannels {
+    AxisChannels::new("z", "yc", "acc")
+}
+
+/// One axis's `yc` (m) and `acc` (m/s²) as measured signals at `fs_hz`.
+fn axis_signals(yc: &Bound<'_, PyAny>, acc: &Bound<'_, PyAny>, fs_hz: f64) -> PyResult<ilc_core::Signals> {
+    if !(fs_hz.is_finite() && fs_hz > 0.0) {
+        return Err(value_error("fs_hz", format!("{fs_hz} Hz must be positive")));
+    }
+    let yc = vector(yc, "yc")?.as_slice().into_owned();
+    let acc = vector(acc, "acc")?.as_slice().into_owned();
     finite(&yc, "yc")?;
     finite(&acc, "acc")?;
-    let mut cf =
-        ilc_estimate::ComplementaryFilter::new(vec![AxisChannels::new("z", "yc", "acc")], order, cutoff_hz, fs_hz)
-            .map_err(err)?;
-    Ok(array(py, cf.blend(&yc, &acc).map_err(err)?))
+    if yc.len() != acc.len() {
+        return Err(value_error(
+            "acc",
+            format!("{} samples, yc has {}", acc.len(), yc.len()),
+        ));
+    }
+    ilc_core::Signals::new(
+        1.0 / fs_hz,
+        vec![
+            ilc_core::Channel::new("yc", "m", yc),
+            ilc_core::Channel::new("acc", "m/s^2", acc),
+        ],
+    )
+    .map_err(err)
 }
 
 /// The double integral of an acceleration (m/s²) sampled every `ts` s, from rest (m).
@@ -294,6 +351,17 @@ pub fn double_integral<'py>(py: Python<'py>, acc: &Bound<'py, PyAny>, ts: f64) -
 #[pyclass(module = "ilc", name = "Estimator")]
 pub struct RustEstimator {
     pub(crate) inner: Mutex<Box<dyn ilc_core::Estimator + Send>>,
+    /// Where Python callbacks inside the estimator (EKF kinematics) keep their exception.
+    pub(crate) raised: Option<crate::engine::Raised>,
+}
+
+impl RustEstimator {
+    fn of(e: impl ilc_core::Estimator + Send + 'static) -> Self {
+        Self {
+            inner: Mutex::new(Box::new(e)),
+            raised: None,
+        }
+    }
 }
 
 fn axes_of(axes: Vec<(String, String, String)>) -> Vec<AxisChannels> {
@@ -308,9 +376,7 @@ impl RustEstimator {
     #[pyo3(signature = (axes, cutoff_hz, fs_hz, order = 2))]
     fn complementary(axes: Vec<(String, String, String)>, cutoff_hz: f64, fs_hz: f64, order: usize) -> PyResult<Self> {
         let cf = ilc_estimate::ComplementaryFilter::new(axes_of(axes), order, cutoff_hz, fs_hz).map_err(err)?;
-        Ok(Self {
-            inner: Mutex::new(Box::new(cf)),
-        })
+        Ok(Self::of(cf))
     }
 
     /// The tool Kalman model per axis `(output, position, acceleration)`: rigid motion driven
@@ -354,18 +420,69 @@ impl RustEstimator {
             accel_std,
             smooth,
         };
-        Ok(Self {
-            inner: Mutex::new(Box::new(ilc_estimate::ToolKalman::new(axes, params).map_err(err)?)),
-        })
+        Ok(Self::of(ilc_estimate::ToolKalman::new(axes, params).map_err(err)?))
     }
 
     /// The measured channels as the estimate: `{output: measured channel}` (the paper's case 1
     /// learns on the motor angles).
     #[staticmethod]
     fn measured(channels: Vec<(String, String)>) -> Self {
-        Self {
-            inner: Mutex::new(Box::new(ilc_core::MeasuredChannels::new(channels))),
-        }
+        Self::of(ilc_core::MeasuredChannels::new(channels))
+    }
+
+    /// The extended Kalman filter/smoother of the tool position through any robot's
+    /// kinematics (a Python object with `inverse(p)`, `forward(q)`, optionally `jacobian(q)` and
+    /// `joint_count`): joint channels `joints` as `(name, scale to joint units)`, accelerometer
+    /// channels `accel` along task X, Y, Z (None for an axis without one), output names
+    /// `outputs`; `modes` per task axis `(frequency_hz, damping, coupling)` or None; `home` (m) a
+    /// reachable tool point to count the joints by when the object has no `joint_count`.
+    #[staticmethod]
+    #[pyo3(signature = (kinematics, joints, accel, outputs = ("x".to_string(), "y".to_string(), "z".to_string()), modes = None, jerk_psd = 50.0, bias_walk = 1e-6, accel_std = 0.07, joint_std = 1e-4, constraint_std_m = 1e-4, smooth = true, home = [0.0, 0.0, 0.0]))]
+    #[allow(clippy::too_many_arguments)]
+    fn ekf(
+        kinematics: &Bound<'_, PyAny>,
+        joints: Vec<(String, f64)>,
+        accel: [Option<String>; 3],
+        outputs: (String, String, String),
+        modes: Option<[Option<(f64, f64, f64)>; 3]>,
+        jerk_psd: f64,
+        bias_walk: f64,
+        accel_std: f64,
+        joint_std: f64,
+        constraint_std_m: f64,
+        smooth: bool,
+        home: [f64; 3],
+    ) -> PyResult<Self> {
+        let kin = crate::kinematics::PyKinematics::new(kinematics, home)?;
+        let raised = kin.raised.clone();
+        let modes = modes.unwrap_or([None; 3]).map(|m| {
+            m.map(|(frequency_hz, damping, coupling)| AxisMode {
+                frequency_hz,
+                damping,
+                coupling,
+            })
+        });
+        let params = ilc_estimate::EkfParams {
+            axis: ToolKalmanParams {
+                jerk_psd,
+                bias_walk,
+                accel_std,
+                smooth,
+                ..ToolKalmanParams::default()
+            },
+            joint_std,
+            constraint_std_m,
+        };
+        let channels = ilc_estimate::EkfChannels {
+            joints,
+            accel,
+            outputs: [outputs.0, outputs.1, outputs.2],
+        };
+        let ekf = ilc_estimate::KinematicEkf::new(kin, channels, modes, params, smooth).map_err(err)?;
+        Ok(Self {
+            inner: Mutex::new(Box::new(ekf)),
+            raised: Some(raised),
+        })
     }
 
     /// The estimator's name in reports.
@@ -398,9 +515,8 @@ impl RustEstimator {
         };
         let mut guard = self.inner.lock().unwrap_or_else(|p| p.into_inner());
         let est: &mut (dyn ilc_core::Estimator + Send) = &mut **guard;
-        let z = py
-            .detach(|| est.estimate(&cmd, &m).map_err(|e| e.to_string()))
-            .map_err(err)?;
+        let z = py.detach(|| est.estimate(&cmd, &m).map_err(|e| e.to_string()));
+        let z = z.map_err(|e| self.raised.as_ref().and_then(|r| r.take()).unwrap_or_else(|| err(e)))?;
         signals_to_dict(py, &z)
     }
 }

@@ -11,6 +11,7 @@ mod dsp;
 mod engine;
 mod estimate;
 mod ident;
+mod kinematics;
 mod learn;
 mod workbench;
 
@@ -30,6 +31,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(estimate::rts_smoother_py, m)?)?;
     m.add_function(wrap_pyfunction!(estimate::complementary_blend, m)?)?;
     m.add_function(wrap_pyfunction!(estimate::double_integral, m)?)?;
+    m.add_function(wrap_pyfunction!(estimate::tune_complementary, m)?)?;
     m.add_class::<estimate::RustEstimator>()?;
     m.add_class::<learn::RustLaw>()?;
     m.add_function(wrap_pyfunction!(ident::prbs, m)?)?;
