@@ -162,7 +162,8 @@ pub fn dict_to_signals(obj: &Bound<'_, PyAny>, ts: f64, units: &[(String, String
     Signals::new(ts, channels).map_err(|e| value_error(what, e))
 }
 
-/// Channel specs from `["x", "y"]` or `[("x", "m"), ...]`.
+/// Channel specs from `["x", "y"]`, `[("x", "m"), ...]` or `[{"name": "x", "unit": "m"}, ...]`
+/// (what `describe()` of a Rust plant returns).
 pub fn channel_specs(obj: Option<Bound<'_, PyAny>>, what: &str) -> PyResult<Vec<ilc_core::ChannelSpec>> {
     let Some(obj) = obj else { return Ok(Vec::new()) };
     if obj.is_none() {
@@ -183,9 +184,17 @@ pub fn channel_specs(obj: Option<Bound<'_, PyAny>>, what: &str) -> PyResult<Vec<
                 Ok(ilc_core::ChannelSpec::new(name, ""))
             } else if let Ok((name, unit)) = item.extract::<(String, String)>() {
                 Ok(ilc_core::ChannelSpec::new(name, unit))
+            } else if let Ok(d) = item.cast::<PyDict>()
+                && let Some(name) = d.get_item("name")?
+            {
+                let unit = match d.get_item("unit")? {
+                    Some(u) => u.extract::<String>()?,
+                    None => String::new(),
+                };
+                Ok(ilc_core::ChannelSpec::new(name.extract::<String>()?, unit))
             } else {
                 Err(PyTypeError::new_err(format!(
-                    "{what}: expected a channel name or a (name, unit) pair, got {item}"
+                    "{what}: expected a channel name, a (name, unit) pair or {{\"name\": ..., \"unit\": ...}}, got {item}"
                 )))
             }
         })
