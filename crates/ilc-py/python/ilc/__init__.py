@@ -22,7 +22,7 @@ wrong type (say an int array where float64 is expected) is a ``TypeError``.
 
 from __future__ import annotations
 
-from pathlib import Path
+from pathlib import Path  # noqa: F401 (re-exported for scripts)
 from typing import Dict, Optional, Union
 
 import numpy as np

@@ -1,0 +1,122 @@
+"""Experiments and sweeps from Python: the same run folders as `ilc run`, reports as Python
+objects, sweeps on a Dask cluster equal to the serial run bit for bit."""
+
+import json
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+
+import ilc
+import ilc.sweep
+from conftest import EXPERIMENTS
+
+SHORT_CASE2 = """\
+robot = "gantry-tau"
+case = "case2"
+estimator = "complementary"
+seed = 1
+iterations = 2
+threshold = 0.95
+
+[law]
+kind = "model-inverse"
+gamma = 0.9
+"""
+
+
+@pytest.fixture
+def experiment(tmp_path):
+    path = tmp_path / "case2_short.toml"
+    path.write_text(SHORT_CASE2)
+    return path
+
+
+def test_registered_robots():
+    names = [name for name, _ in ilc.robots()]
+    assert "gantry-tau" in names and "flexible-link" in names
+
+
+def test_run_an_experiment_and_read_its_folder(experiment, tmp_path):
+    folder = ilc.run_experiment(str(experiment), out=str(tmp_path / "run"))
+    run = ilc.Run(folder)
+    assert run.report["robot"] == "gantry-tau" and run.report["case"] == "case2_short"
+    assert [r["k"] for r in run.iterations] == [0, 1, 2]
+    on_disk = json.loads((run.folder / "report.json").read_text())
+    assert on_disk["iterations"] == run.report["iterations"]
+    s = run.signals(2)
+    n = run.report["samples"]
+    assert s["t_s"].shape == (n,) and s["t_s"].dtype == np.float64
+    assert set(s["zhat"]) == {"x", "y"} and s["zhat"]["x"].shape == (n,)
+    # eps = r − ẑ, as eq. 6 with the estimate; the error falls over the iterations.
+    assert np.allclose(s["eps"]["x"], s["r"]["x"] - s["zhat"]["x"], rtol=0, atol=1e-12)
+    err = run.metric("tool_error_percent", "x")
+    assert err[-1] < err[0]
+    assert (run.folder / "report.html").exists()
+    # The same seed again, into another folder: the same numbers, bit for bit.
+    again = ilc.Run(ilc.run_experiment(str(experiment), out=str(tmp_path / "again")))
+    assert again.report["iterations"] == run.report["iterations"]
+
+
+def test_a_typo_in_the_experiment_names_the_file_and_the_field(tmp_path):
+    bad = tmp_path / "typo.toml"
+    bad.write_text(SHORT_CASE2.replace("gamma", "gama"))
+    with pytest.raises(ilc.IlcError) as info:
+        ilc.run_experiment(str(bad), out=str(tmp_path / "run"))
+    assert "typo.toml" in str(info.value) and "gama" in str(info.value)
+    assert isinstance(info.value, ValueError)
+    assert not (tmp_path / "run" / "report.json").exists()
+    with pytest.raises(ilc.IlcError, match="report.json"):
+        ilc.Run(tmp_path / "nowhere")
+
+
+def write_sweep(tmp_path, experiment, name):
+    path = tmp_path / f"{name}.toml"
+    path.write_text(
+        f'experiment = "{experiment}"\noutput = "{tmp_path / name}"\n\n[grid]\nseed = [1, 2]\n'
+        'estimator = ["complementary", "rts"]\n'
+    )
+    return path
+
+
+def summary_files(file):
+    out = ilc.Path(ilc.sweep._native.sweep_output(str(file)))
+    return (out / "summary.csv").read_bytes(), json.loads((out / "summary.json").read_text())
+
+
+def test_a_sweep_on_a_dask_cluster_equals_the_serial_run_bit_for_bit(tmp_path, experiment):
+    distributed = pytest.importorskip("distributed")
+    serial = ilc.sweep.run(write_sweep(tmp_path, experiment, "serial"))
+    assert len(serial) == 4 and all(row["status"] == "completed" for row in serial), serial
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        with distributed.Client(cluster) as client:
+            dask_file = write_sweep(tmp_path, experiment, "dask")
+            on_dask = ilc.sweep.run(dask_file, client.get_executor())
+    assert on_dask == serial
+    csv_serial, json_serial = summary_files(tmp_path / "serial.toml")
+    csv_dask, json_dask = summary_files(dask_file)
+    assert csv_serial == csv_dask and json_serial == json_dask
+
+
+def test_a_sweep_resumes_per_run_and_runs_in_any_order(tmp_path, experiment):
+    file = write_sweep(tmp_path, experiment, "threads")
+    runs = ilc.sweep.prepare(file)
+    assert [r.values for r in runs][:2] == [{"seed": "1", "estimator": "complementary"}, {"seed": "1", "estimator": "rts"}]
+    # Half of the runs, in reverse order, on threads; then the whole sweep resumes the rest.
+    with ThreadPoolExecutor(2) as pool:
+        list(pool.map(ilc.sweep.run_one, [r.experiment for r in runs[::-2]], [r.folder for r in runs[::-2]]))
+    # A finished run is only re-reported: its iterations are not run again.
+    signals = lambda f: sorted(p.stat().st_mtime_ns for p in ilc.Path(f, "signals").iterdir())
+    done = {r.folder: signals(r.folder) for r in runs[::-2]}
+    rows = ilc.sweep.run(file)
+    assert all(signals(f) == t for f, t in done.items())
+    assert [row["run"] for row in rows] == [r.name for r in runs]
+    serial = ilc.sweep.run(write_sweep(tmp_path, experiment, "serial2"))
+    assert rows == serial
+
+
+def test_a_bad_grid_key_is_named(tmp_path, experiment):
+    path = tmp_path / "bad.toml"
+    path.write_text(f'experiment = "{experiment}"\noutput = "{tmp_path / "bad"}"\n\n[grid]\nsede = [1, 2]\n')
+    with pytest.raises(ilc.IlcError, match="sede"):
+        ilc.sweep.prepare(path)
