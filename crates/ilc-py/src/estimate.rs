@@ -9,7 +9,7 @@ use ilc_core::Estimator as _;
 use ilc_estimate::kalman::{self, LinearModel};
 use ilc_estimate::{AxisChannels, AxisMode, KalmanAxis, ToolKalmanParams};
 use nalgebra::{SMatrix, SVector};
-use numpy::{PyArray1, PyArrayMethods};
+use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::sync::Mutex;
@@ -104,9 +104,14 @@ fn dense(
     }
     let (samples, ym, y) = match matrix(y, "y") {
         Ok(t) => t,
-        Err(_) if m == 1 => {
-            let v = vec_of(y, "y")?;
-            (v.len(), 1, v)
+        // One measurement: `y` may also be a vector. A 2-D array keeps the 2-D reading's error.
+        Err(e) if m == 1 => {
+            let two_d = y.cast::<numpy::PyUntypedArray>().is_ok_and(|a| a.ndim() == 2);
+            match vec_of(y, "y") {
+                Ok(v) => (v.len(), 1, v),
+                Err(_) if two_d => return Err(e),
+                Err(e) => return Err(e),
+            }
         }
         Err(e) => return Err(e),
     };

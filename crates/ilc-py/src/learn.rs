@@ -174,7 +174,7 @@ impl RustLaw {
     /// The convergence criterion of eq. 8 for channel `channel` on `model` T at `freqs_hz`
     /// (Hz), sample rate `fs_hz`: a dict of arrays `freq_hz`, `magnitude` = |Q(1 − L T)|,
     /// `magnitude_without_q` = |1 − L T|, `q_magnitude` = |Q| (the paper's Fig. 12), and
-    /// `max` = (frequency, value) of the largest. Q/L laws only.
+    /// `max` the largest magnitude and `max_freq_hz` where it is (Hz). Q/L laws only.
     #[pyo3(signature = (model, freqs_hz, fs_hz, channel = 0))]
     fn criterion<'py>(
         &self,
@@ -238,6 +238,8 @@ fn criterion_dict<'py>(py: Python<'py>, c: &Criterion) -> PyResult<Bound<'py, Py
     d.set_item("magnitude", array(py, c.magnitude.clone()))?;
     d.set_item("magnitude_without_q", array(py, c.magnitude_without_q.clone()))?;
     d.set_item("q_magnitude", array(py, c.q_magnitude.clone()))?;
-    d.set_item("max", c.max())?;
+    let (max, at) = c.max();
+    d.set_item("max", max)?;
+    d.set_item("max_freq_hz", at)?;
     Ok(d)
 }
