@@ -23,7 +23,7 @@ wrong type (say an int array where float64 is expected) is a ``TypeError``.
 from __future__ import annotations
 
 from pathlib import Path  # noqa: F401 (re-exported for scripts)
-from typing import Dict, Optional, Union
+from typing import Any, Dict, List, Optional, Union
 
 import numpy as np
 
@@ -98,12 +98,14 @@ class Run:
 
     def __init__(self, folder: Union[str, Path]):
         self.folder = Path(folder)
-        self.report: dict = load_report(str(self.folder))
+        self.report: Dict[str, Any] = load_report(str(self.folder))
 
     @property
-    def iterations(self) -> list:
-        """The per-iteration records of report.json (``k``, errors, estimator and law names)."""
-        return self.report["iterations"]
+    def iterations(self) -> List[Dict[str, Any]]:
+        """The per-iteration records of report.json (``k``, errors in m and in % of the
+        reference's RMS, the estimate's error, the input's RMS)."""
+        records: List[Dict[str, Any]] = self.report["iterations"]
+        return records
 
     def signals(self, k: int) -> Dict[str, Dict[str, np.ndarray]]:
         """Iteration ``k``'s signals: ``{group: {channel: array}}``, groups ``r`` (reference),

@@ -15,7 +15,7 @@ from __future__ import annotations
 from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Dict, List, Optional, Union
+from typing import Any, Dict, List, Optional, Union
 
 from . import _native
 
@@ -47,13 +47,13 @@ def run_one(experiment: str, folder: str) -> str:
     return _native.sweep_run(experiment, folder)
 
 
-def summarize(file: Union[str, Path]) -> List[dict]:
+def summarize(file: Union[str, Path]) -> List[Dict[str, Any]]:
     """Writes the sweep's ``summary.csv`` and ``summary.json`` from its run folders; returns
     the rows."""
     return _native.sweep_summarize(str(file))
 
 
-def run(file: Union[str, Path], executor: Optional[Executor] = None) -> List[dict]:
+def run(file: Union[str, Path], executor: Optional[Executor] = None) -> List[Dict[str, Any]]:
     """Runs the sweep ``file`` on ``executor`` (anything with ``submit(fn, *args)`` returning
     futures, e.g. a ``concurrent.futures`` pool or a Dask ``Client.get_executor()``; None: one
     after the other in this process) and returns the summary rows. A failing run does not stop
@@ -65,13 +65,13 @@ def run(file: Union[str, Path], executor: Optional[Executor] = None) -> List[dic
             run_one(r.experiment, r.folder)
     else:
         futures = [executor.submit(run_one, r.experiment, r.folder) for r in runs]
-        failures = []
+        failures: List[tuple[PreparedRun, BaseException]] = []
         for r, fut in zip(runs, futures):
             try:
                 fut.result()
             except Exception as e:  # noqa: BLE001 - every run's outcome is collected first
                 failures.append((r, e))
         if failures:
-            r, e = failures[0]
-            raise RuntimeError(f"{len(failures)} of {len(runs)} runs failed; first: {r.name}: {e}") from e
+            first, error = failures[0]
+            raise RuntimeError(f"{len(failures)} of {len(runs)} runs failed; first: {first.name}: {error}") from error
     return summarize(file)
