@@ -141,25 +141,22 @@ fn dense(
 /// Means (samples × N) and covariances (samples × N × N) of one pass.
 type Pass = (Vec<f64>, Vec<f64>);
 
-/// Filter (and smoother) outputs flattened row-major.
-struct Passes {
-    filtered: Pass,
-    predicted: Pass,
-    smoothed: Option<Pass>,
+/// Filter or smoother outputs flattened row-major (the smoother returns only its own: the
+/// filter's are not copied for nothing).
+enum Passes {
+    Filter { filtered: Pass, predicted: Pass },
+    Smoother(Pass),
 }
 
 fn flatten<const N: usize>(mean: &[SVector<f64, N>], cov: &[SMatrix<f64, N, N>]) -> Pass {
-    let mut m = Vec::with_capacity(mean.len() * N);
-    let mut c = Vec::with_capacity(cov.len() * N * N);
-    for x in mean {
-        m.extend(x.iter());
+    let mut m = vec![0.0; mean.len() * N];
+    for (out, x) in m.chunks_exact_mut(N).zip(mean) {
+        out.copy_from_slice(x.as_slice());
     }
-    for p in cov {
-        for i in 0..N {
-            for j in 0..N {
-                c.push(p[(i, j)]);
-            }
-        }
+    // nalgebra is column-major, NumPy's (samples, N, N) row-major: each matrix transposed.
+    let mut c = vec![0.0; cov.len() * N * N];
+    for (out, p) in c.chunks_exact_mut(N * N).zip(cov) {
+        out.copy_from_slice(p.transpose().as_slice());
     }
     (m, c)
 }
@@ -176,13 +173,13 @@ fn run_sized<const N: usize, const M: usize>(d: &Dense, smooth: bool) -> Result<
     model.validate()?;
     let y: Vec<SVector<f64, M>> = d.y.chunks(M).map(SVector::from_row_slice).collect();
     let out = kalman::filter(&model, &y)?;
-    let smoothed = smooth
-        .then(|| kalman::smooth(&model, &out).map(|s| flatten(&s.mean, &s.cov)))
-        .transpose()?;
-    Ok(Passes {
+    if smooth {
+        let s = kalman::smooth(&model, &out)?;
+        return Ok(Passes::Smoother(flatten(&s.mean, &s.cov)));
+    }
+    Ok(Passes::Filter {
         filtered: flatten(&out.mean, &out.cov),
         predicted: flatten(&out.predicted_mean, &out.predicted_cov),
-        smoothed,
     })
 }
 
@@ -230,12 +227,14 @@ pub fn kalman_filter_py<'py>(
     y: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let d = dense(F, H, Q, R, x0, P0, y)?;
-    let out = py.detach(|| run(&d, false))?;
+    let Passes::Filter { filtered, predicted } = py.detach(|| run(&d, false))? else {
+        unreachable!("run(.., false) filters")
+    };
     let dict = PyDict::new(py);
-    let (m, c) = pass_arrays(py, &d, out.filtered)?;
+    let (m, c) = pass_arrays(py, &d, filtered)?;
     dict.set_item("mean", m)?;
     dict.set_item("cov", c)?;
-    let (m, c) = pass_arrays(py, &d, out.predicted)?;
+    let (m, c) = pass_arrays(py, &d, predicted)?;
     dict.set_item("predicted_mean", m)?;
     dict.set_item("predicted_cov", c)?;
     Ok(dict)
@@ -257,8 +256,10 @@ pub fn rts_smoother_py<'py>(
     y: &Bound<'py, PyAny>,
 ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
     let d = dense(F, H, Q, R, x0, P0, y)?;
-    let out = py.detach(|| run(&d, true))?;
-    pass_arrays(py, &d, out.smoothed.expect("smoothed"))
+    let Passes::Smoother(smoothed) = py.detach(|| run(&d, true))? else {
+        unreachable!("run(.., true) smooths")
+    };
+    pass_arrays(py, &d, smoothed)
 }
 
 /// The complementary filter of eq. 10 on one axis: `ẑ = G yc + (1 − G) ya`, `ya` the

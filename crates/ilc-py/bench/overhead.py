@@ -1,0 +1,122 @@
+"""Per-call cost of the Python bindings against the Rust benches and the Python peers.
+
+The same two workloads as the criterion benches `filtfilt_order2_1500x1` (benches/dsp.rs)
+and `rts_3state_2meas_1500` (benches/estimators.rs), called from Python: the binding's
+overhead is the Python median minus the Rust median (argument checks, the NumPy views, the
+output arrays; for filtfilt also building the filter from (b, a) on every call, which the Rust
+bench does once). SciPy's `filtfilt` and filterpy's Kalman filter + RTS smoother run the same
+workloads side by side.
+
+    python crates/ilc-py/bench/overhead.py            # runs the two criterion benches first
+    python crates/ilc-py/bench/overhead.py --no-cargo # reuses target/criterion/ results
+
+Medians of many calls; the machines are shared, so compare numbers from one run.
+"""
+
+import argparse
+import json
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import scipy.signal as ss
+
+import ilc
+
+REPO = Path(__file__).resolve().parents[3]
+CRITERION = REPO / "target" / "criterion"
+
+
+def median_us(f, calls: int) -> float:
+    f()
+    ts = []
+    for _ in range(calls):
+        t = time.perf_counter()
+        f()
+        ts.append(time.perf_counter() - t)
+    return 1e6 * float(np.median(ts))
+
+
+def rust_us(bench: str, name: str, run_cargo: bool) -> float:
+    if run_cargo:
+        subprocess.run(
+            ["cargo", "bench", "--bench", bench, "--", "--exact", name, "--warm-up-time", "1", "--measurement-time", "3"],
+            cwd=REPO,
+            check=True,
+            stdout=subprocess.DEVNULL,
+        )
+    path = CRITERION / name / "new" / "estimates.json"
+    if not path.exists():
+        return float("nan")
+    return json.loads(path.read_text())["median"]["point_estimate"] / 1e3
+
+
+def rts_model():
+    """The Rust bench's model (white-jerk, 3 states, 2 measurements) and its 1500 samples."""
+    dt, q = 0.004, 50.0
+    F = np.array([[1, dt, dt * dt / 2], [0, 1, dt], [0, 0, 1]])
+    H = np.array([[1.0, 0, 0], [0, 0, 1.0]])
+    Q = q * np.array(
+        [
+            [dt**5 / 20, dt**4 / 8, dt**3 / 6],
+            [dt**4 / 8, dt**3 / 3, dt**2 / 2],
+            [dt**3 / 6, dt**2 / 2, dt],
+        ]
+    )
+    R = np.array([4e-8, 0.0049])
+    i = np.arange(1500)
+    t = i * dt
+    y = np.stack([0.005 * np.sin(3 * t), -0.045 * np.sin(3 * t) + 0.07 * ((i * 7919 % 1000) / 500.0 - 1)], axis=1)
+    return F, H, Q, R, np.zeros(3), np.diag([1e-6, 1e-4, 1e-2]), y
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--no-cargo", action="store_true", help="read earlier criterion results instead of running them")
+    p.add_argument("--out", default=str(REPO / "out" / "bench_python_overhead.json"))
+    args = p.parse_args()
+
+    n = 1500
+    i = np.arange(n)
+    x = np.sin(i * 0.01) + 0.1 * np.cos(i * 0.7)
+    b, a = ilc.butter(2, 10.0, 250.0)
+    F, H, Q, R, x0, P0, y = rts_model()
+
+    rows = {}
+    rows["filtfilt 1500"] = {
+        "ilc (Python)": median_us(lambda: ilc.filtfilt(b, a, x, padding="matlab"), 3000),
+        "ilc (Rust bench)": rust_us("dsp", "filtfilt_order2_1500x1", not args.no_cargo),
+        "scipy.signal.filtfilt": median_us(lambda: ss.filtfilt(b, a, x, padlen=6), 3000),
+    }
+    rows["KF + RTS 1500"] = {
+        "ilc (Python)": median_us(lambda: ilc.rts_smoother(F, H, Q, R, x0, P0, y), 300),
+        "ilc (Rust bench)": rust_us("estimators", "rts_3state_2meas_1500", not args.no_cargo),
+    }
+    try:
+        import filterpy.kalman as fk
+
+        def filterpy_rts():
+            f = fk.KalmanFilter(dim_x=3, dim_z=2)
+            f.F, f.H, f.Q, f.R = F, H, Q, np.diag(R)
+            f.x, f.P = x0.copy(), P0.copy()
+            mu, cov, _, _ = f.batch_filter(y)
+            f.rts_smoother(mu, cov)
+
+        rows["KF + RTS 1500"]["filterpy"] = median_us(filterpy_rts, 10)
+    except ImportError:
+        pass
+
+    print(f"{'workload':<16}{'ilc (Python)':>14}{'ilc (Rust)':>12}{'overhead':>11}   peers")
+    for name, r in rows.items():
+        py, rust = r["ilc (Python)"], r["ilc (Rust bench)"]
+        r["overhead"] = py - rust
+        peers = ", ".join(f"{k} {v:.1f} µs" for k, v in r.items() if k not in ("ilc (Python)", "ilc (Rust bench)", "overhead"))
+        print(f"{name:<16}{py:>11.1f} µs{rust:>9.1f} µs{py - rust:>8.1f} µs   {peers}")
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps(rows, indent=2) + "\n")
+    print(f"-> {args.out}")
+
+
+if __name__ == "__main__":
+    main()
