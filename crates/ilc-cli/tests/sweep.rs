@@ -1,0 +1,145 @@
+//! `ilc sweep` end to end: a grid expanded into ordinary run folders with one summary table,
+//! the same table whatever the number of jobs, a rerun that resumes (finished runs are not run
+//! again), bad grids refused in one line naming the file and the key before anything is written,
+//! and a folder of the user's left alone.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn ilc(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_ilc")).args(args).output().unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+const EXPERIMENT: &str = "robot = \"gantry-tau\"\ncase = \"case2\"\nestimator = \"complementary\"\nseed = 1\n\
+                          iterations = 2\nthreshold = 0.95\n\n[law]\nkind = \"model-inverse\"\ngamma = 0.9\n";
+
+/// A sweep of 2 seeds × 2 estimators over a 2-iteration case 2, into `dir/name`.
+fn sweep(dir: &Path, name: &str, grid: &str) -> PathBuf {
+    std::fs::write(dir.join("short.toml"), EXPERIMENT).unwrap();
+    let file = dir.join(format!("{name}.toml"));
+    let out = dir.join(name);
+    std::fs::write(
+        &file,
+        format!(
+            "experiment = \"short.toml\"\noutput = \"{}\"\n\n[grid]\n{grid}",
+            out.display()
+        ),
+    )
+    .unwrap();
+    file
+}
+
+const GRID: &str = "seed = [1, 2]\nestimator = [\"complementary\", \"rts\"]\n";
+
+fn mtimes(dir: &Path) -> Vec<std::time::SystemTime> {
+    let mut v: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().metadata().unwrap().modified().unwrap())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn a_sweep_runs_resumes_and_summarises_the_same_on_any_number_of_jobs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = sweep(tmp.path(), "two_jobs", GRID);
+    let f = file.to_str().unwrap();
+
+    let dry = ilc(&["sweep", f, "--dry-run"]);
+    assert!(dry.status.success(), "{}", stderr(&dry));
+    let listing = String::from_utf8_lossy(&dry.stdout);
+    assert!(
+        listing.contains("000_seed-1_estimator-complementary  seed = 1, estimator = complementary"),
+        "{listing}"
+    );
+    assert!(listing.contains("4 runs in"), "{listing}");
+    assert!(!tmp.path().join("two_jobs/runs").exists(), "a dry run runs nothing");
+
+    let o = ilc(&["sweep", f, "--jobs", "2", "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = tmp.path().join("two_jobs");
+    let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 5, "{csv}");
+    assert!(
+        lines[0].starts_with("run,grid.seed,grid.estimator,status,iterations,best_k"),
+        "{csv}"
+    );
+    assert!(
+        lines[1].starts_with("000_seed-1_estimator-complementary,1,complementary,completed,3,"),
+        "{csv}"
+    );
+    assert!(
+        lines[4].starts_with("003_seed-2_estimator-rts,2,rts,completed,3,"),
+        "{csv}"
+    );
+    for name in ["000_seed-1_estimator-complementary", "003_seed-2_estimator-rts"] {
+        let report: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("runs").join(name).join("report.json")).unwrap())
+                .unwrap();
+        assert_eq!(report["iterations"].as_array().unwrap().len(), 3);
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary.as_array().unwrap().len(), 4);
+
+    // Rerun: every run resumes from its checkpoint (finished: nothing is run again).
+    let signals = out.join("runs/001_seed-1_estimator-rts/signals");
+    let before = mtimes(&signals);
+    let again = ilc(&["sweep", f, "--jobs", "2", "--quiet"]);
+    assert!(again.status.success(), "{}", stderr(&again));
+    assert_eq!(mtimes(&signals), before);
+    assert_eq!(std::fs::read_to_string(out.join("summary.csv")).unwrap(), csv);
+
+    // One job, another folder: the same table (the run column names runs, not folders).
+    let serial = sweep(tmp.path(), "one_job", GRID);
+    let o = ilc(&["sweep", serial.to_str().unwrap(), "--jobs", "1", "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read_to_string(tmp.path().join("one_job/summary.csv")).unwrap(),
+        csv
+    );
+}
+
+#[test]
+fn bad_sweeps_fail_in_one_line_naming_the_file_and_the_key() {
+    let tmp = tempfile::tempdir().unwrap();
+    for (name, grid, key) in [
+        ("typo", "sede = [1, 2]\n", "sede"),
+        ("empty", "seed = []\n", "seed"),
+        ("bad_value", "\"law.gamma\" = [0.5, \"fast\"]\n", "gamma"),
+    ] {
+        let file = sweep(tmp.path(), name, grid);
+        let o = ilc(&["sweep", file.to_str().unwrap(), "--quiet"]);
+        let err = stderr(&o);
+        assert!(!o.status.success(), "{name}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{name}: one line: {err}");
+        assert!(
+            err.contains(&format!("{name}.toml")) && err.contains(key),
+            "{name}: {err}"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(!tmp.path().join(name).join("runs").exists(), "{name}: nothing run");
+    }
+}
+
+#[test]
+fn a_folder_of_the_users_is_not_taken_over() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = sweep(tmp.path(), "mine", GRID);
+    let mine = tmp.path().join("mine");
+    std::fs::create_dir_all(&mine).unwrap();
+    std::fs::write(mine.join("summary.csv"), "my own table\n").unwrap();
+    let o = ilc(&["sweep", file.to_str().unwrap(), "--quiet"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("summary.csv"), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read_to_string(mine.join("summary.csv")).unwrap(),
+        "my own table\n"
+    );
+}
