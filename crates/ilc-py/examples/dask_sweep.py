@@ -44,7 +44,8 @@ def main() -> None:
     for r in rows:
         cells = [str(r["values"][k]) for k in keys]
         cells += [f"{r['final_tool_error_percent'][a]:.3f}" for a in axes]
-        cells += [f"{r['table3'][a]:.3f}" for a in axes]
+        # Table 3 needs the paper's 10 iterations; a shorter sweep has none.
+        cells += [f"{r['table3'][a]:.3f}" if a in r["table3"] else "-" for a in axes]
         print("  ".join(f"{c:>16}" for c in cells))
 
 if __name__ == "__main__":
