@@ -3,7 +3,7 @@
 
 use crate::convert::{array, dict_to_signals, err, signals_to_dict, value_error, vec_of};
 use crate::dsp::TransferOperator;
-use ilc_core::LearningFilter;
+use ilc_core::{LearnError, LearningFilter};
 use ilc_learn::{Criterion, NormOptimal, NormOptimalWeights, QLearning, RiccatiNormOptimal, WeightProfile};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -52,6 +52,20 @@ fn models(ms: &[PyRef<'_, TransferOperator>]) -> PyResult<Vec<ilc_dsp::TransferO
     Ok(ms.iter().map(|m| m.inner.clone()).collect())
 }
 
+impl RustLaw {
+    fn q(q: Result<QLearning, LearnError>) -> PyResult<Self> {
+        Ok(Self {
+            inner: Mutex::new(LawImpl::Q(q.map_err(err)?)),
+        })
+    }
+
+    fn other(law: Result<impl LearningFilter + Send + 'static, LearnError>) -> PyResult<Self> {
+        Ok(Self {
+            inner: Mutex::new(LawImpl::Other(Box::new(law.map_err(err)?))),
+        })
+    }
+}
+
 fn weights(error: f64, input: f64, change: f64) -> NormOptimalWeights {
     NormOptimalWeights { error, input, change }
 }
@@ -63,10 +77,7 @@ impl RustLaw {
     #[staticmethod]
     #[pyo3(signature = (gamma, fs_hz, delta = 0, q_cutoff_hz = None, q_order = 2))]
     fn p_type(gamma: f64, fs_hz: f64, delta: i64, q_cutoff_hz: Option<f64>, q_order: usize) -> PyResult<Self> {
-        let q = QLearning::p_type(gamma, delta, q_of(q_cutoff_hz, q_order), fs_hz).map_err(err)?;
-        Ok(Self {
-            inner: Mutex::new(LawImpl::Q(q)),
-        })
+        Self::q(QLearning::p_type(gamma, delta, q_of(q_cutoff_hz, q_order), fs_hz))
     }
 
     /// Model-inverse ILC `u+ = Q(u + γ G_i⁻¹ e)` per channel (stable inverse of each model).
@@ -79,11 +90,13 @@ impl RustLaw {
         q_cutoff_hz: Option<f64>,
         q_order: usize,
     ) -> PyResult<Self> {
-        let q = QLearning::model_inverse_per_channel(&self::models(&models)?, gamma, q_of(q_cutoff_hz, q_order), fs_hz)
-            .map_err(err)?;
-        Ok(Self {
-            inner: Mutex::new(LawImpl::Q(q)),
-        })
+        let models = self::models(&models)?;
+        Self::q(QLearning::model_inverse_per_channel(
+            &models,
+            gamma,
+            q_of(q_cutoff_hz, q_order),
+            fs_hz,
+        ))
     }
 
     /// Gradient ILC `u+ = Q(u + γ G_iᵀ e)` per channel.
@@ -96,10 +109,12 @@ impl RustLaw {
         q_cutoff_hz: Option<f64>,
         q_order: usize,
     ) -> PyResult<Self> {
-        let q = QLearning::gradient(&self::models(&models)?, gamma, q_of(q_cutoff_hz, q_order), fs_hz).map_err(err)?;
-        Ok(Self {
-            inner: Mutex::new(LawImpl::Q(q)),
-        })
+        Self::q(QLearning::gradient(
+            &self::models(&models)?,
+            gamma,
+            q_of(q_cutoff_hz, q_order),
+            fs_hz,
+        ))
     }
 
     /// Norm-optimal ILC on the lifted models over `samples` samples: minimises
@@ -114,11 +129,11 @@ impl RustLaw {
         input: f64,
         change: f64,
     ) -> PyResult<Self> {
-        let law =
-            NormOptimal::per_channel(&self::models(&models)?, samples, weights(error, input, change)).map_err(err)?;
-        Ok(Self {
-            inner: Mutex::new(LawImpl::Other(Box::new(law))),
-        })
+        Self::other(NormOptimal::per_channel(
+            &self::models(&models)?,
+            samples,
+            weights(error, input, change),
+        ))
     }
 
     /// The same norm-optimal update by a Riccati recursion: O(N) time and memory, any trial
@@ -134,10 +149,7 @@ impl RustLaw {
     ) -> PyResult<Self> {
         let ms = self::models(&models)?;
         let profile = WeightProfile::uniform(weights(error, input, change), ms.len(), samples).map_err(err)?;
-        let law = RiccatiNormOptimal::per_channel(&ms, &profile).map_err(err)?;
-        Ok(Self {
-            inner: Mutex::new(LawImpl::Other(Box::new(law))),
-        })
+        Self::other(RiccatiNormOptimal::per_channel(&ms, &profile))
     }
 
     /// The law's description in reports.
