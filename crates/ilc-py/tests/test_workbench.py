@@ -120,3 +120,18 @@ def test_a_bad_grid_key_is_named(tmp_path, experiment):
     path.write_text(f'experiment = "{experiment}"\noutput = "{tmp_path / "bad"}"\n\n[grid]\nsede = [1, 2]\n')
     with pytest.raises(ilc.IlcError, match="sede"):
         ilc.sweep.prepare(path)
+
+
+def test_an_exception_of_an_external_plant_comes_out_of_run_experiment_as_itself(experiment, tmp_path):
+    class Rig:
+        """A driver that loses its connection on the first trial it is given."""
+
+        def describe(self):
+            return {"name": "rig", "sample_time_s": 0.004, "measured": ["theta_m1"]}
+
+        def run_trial(self, command):
+            raise ConnectionError("the controller went away")
+
+    with pytest.raises(ConnectionError, match="the controller went away"):
+        ilc.run_experiment(str(experiment), out=str(tmp_path / "rig"), plant=Rig())
+    assert not (tmp_path / "rig" / "report.json").exists()
