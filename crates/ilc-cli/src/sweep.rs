@@ -148,7 +148,7 @@ fn absolute(p: &Path) -> Result<PathBuf, Failure> {
 
 impl Sweep {
     /// Reads `file` and expands its grid; every key is checked against the base experiment
-    /// ([`Sweep::check`] loads each run's experiment as `ilc run` would).
+    /// ([`Sweep::prepare`] loads each run's experiment as `ilc run` would).
     pub fn read(file: &Path) -> Result<Self, Failure> {
         let text = std::fs::read_to_string(file).map_err(|e| format!("{}: {e}", file.display()))?;
         let sweep: SweepFile = toml::from_str(&text).map_err(|e| format!("{}: {e}", file.display()))?;
