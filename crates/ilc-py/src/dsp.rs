@@ -60,10 +60,14 @@ pub fn lfilter<'py>(
     let x = xv.as_slice();
     finite(&x, "x")?;
     match zi {
-        None => Ok(array(py, ilc_dsp::lfilter(&b, &a, &x).map_err(err)?).into_any()),
+        None => {
+            let y = py.detach(|| ilc_dsp::lfilter(&b, &a, &x).map_err(|e| e.to_string()));
+            Ok(array(py, y.map_err(err)?).into_any())
+        }
         Some(zi) => {
             let zi = vec_of(zi, "zi")?;
-            let (y, zf) = ilc_dsp::lfilter_with_state(&b, &a, &x, &zi).map_err(err)?;
+            let out = py.detach(|| ilc_dsp::lfilter_with_state(&b, &a, &x, &zi).map_err(|e| e.to_string()));
+            let (y, zf) = out.map_err(err)?;
             Ok((array(py, y), array(py, zf)).into_pyobject(py)?.into_any())
         }
     }
@@ -101,7 +105,9 @@ pub fn filtfilt<'py>(
     let xv = vector(x, "x")?;
     let x = xv.as_slice();
     finite(&x, "x")?;
-    Ok(array(py, ilc_dsp::filtfilt(&b, &a, &x, pad).map_err(err)?))
+    // Reads the caller's array in place with the GIL released, as NumPy's own loops do.
+    let y = py.detach(|| ilc_dsp::filtfilt(&b, &a, &x, pad).map_err(|e| e.to_string()));
+    Ok(array(py, y.map_err(err)?))
 }
 
 /// A discrete transfer operator `q^shift B(q⁻¹)/A(q⁻¹)` on one trial (zero initial state; a
