@@ -116,7 +116,12 @@ pub fn matrix(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(usize, usize, Vec
         .map_err(|_| PyTypeError::new_err(format!("{name}: expected a float64 array, got dtype {}", a.dtype())))?;
     let view = typed.as_array();
     let (r, c) = view.dim();
-    Ok((r, c, view.iter().copied().collect()))
+    // A C-ordered array is one memcpy; any other layout is read element by element.
+    let data = match view.as_slice() {
+        Some(s) => s.to_vec(),
+        None => view.iter().copied().collect(),
+    };
+    Ok((r, c, data))
 }
 
 /// A vector as a new NumPy array.

@@ -149,14 +149,14 @@ enum Passes {
 }
 
 fn flatten<const N: usize>(mean: &[SVector<f64, N>], cov: &[SMatrix<f64, N, N>]) -> Pass {
-    let mut m = vec![0.0; mean.len() * N];
-    for (out, x) in m.chunks_exact_mut(N).zip(mean) {
-        out.copy_from_slice(x.as_slice());
+    let mut m = Vec::with_capacity(mean.len() * N);
+    for x in mean {
+        m.extend_from_slice(x.as_slice());
     }
     // nalgebra is column-major, NumPy's (samples, N, N) row-major: each matrix transposed.
-    let mut c = vec![0.0; cov.len() * N * N];
-    for (out, p) in c.chunks_exact_mut(N * N).zip(cov) {
-        out.copy_from_slice(p.transpose().as_slice());
+    let mut c = Vec::with_capacity(cov.len() * N * N);
+    for p in cov {
+        c.extend_from_slice(p.transpose().as_slice());
     }
     (m, c)
 }
