@@ -8,7 +8,9 @@
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use ilc::core::{Channel, Estimator, InjectionPoint, Signals, TrialCommand};
-use ilc::estimate::kalman::{FilterOutput, LinearModel, SmootherOutput, filter, filter_into, smooth, smooth_into};
+use ilc::estimate::kalman::{
+    FilterOutput, LinearModel, SmootherOutput, filter, filter_into, smooth_into, smooth_owned,
+};
 use ilc::estimate::{AxisChannels, ComplementaryFilter};
 use nalgebra::{SMatrix, SVector};
 use std::hint::black_box;
@@ -72,10 +74,11 @@ fn complementary_inputs(n: usize) -> (TrialCommand, Signals) {
 fn bench(c: &mut Criterion) {
     let model = rts_model();
     let ys = measurements(1500);
+    // One-shot, as `ilc.rts_smoother` from Python runs it: the smoother over the filter's buffers.
     c.bench_function("rts_3state_2meas_1500", |b| {
         b.iter(|| {
             let f = filter(&model, black_box(&ys)).unwrap();
-            smooth(&model, &f).unwrap()
+            smooth_owned(&model, f).unwrap()
         })
     });
     let (cmd, measured) = complementary_inputs(1500);

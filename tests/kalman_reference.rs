@@ -4,7 +4,9 @@
 
 mod common;
 use common::{load, mat_f64};
-use ilc::estimate::kalman::{FilterOutput, LinearModel, SmootherOutput, filter, filter_into, smooth, smooth_into};
+use ilc::estimate::kalman::{
+    FilterOutput, LinearModel, SmootherOutput, filter, filter_into, smooth, smooth_into, smooth_owned,
+};
 use nalgebra::{SMatrix, SVector};
 
 fn m<const R: usize, const C: usize>(v: &serde_json::Value) -> SMatrix<f64, R, C> {
@@ -47,6 +49,11 @@ fn filter_and_smoother_match_pykalman() {
     smooth_into(&model, &fb, &mut sb).unwrap();
     assert_eq!(fb, f, "filter_into into used buffers");
     assert_eq!(sb, s, "smooth_into into used buffers");
+    assert_eq!(
+        smooth_owned(&model, f.clone()).unwrap(),
+        s,
+        "smoothing in place over the filter's buffers"
+    );
     for (name, ours, theirs) in [
         ("filtered", &f.mean, mat_f64(&d["filtered_mean"])),
         ("smoothed", &s.mean, mat_f64(&d["smoothed_mean"])),

@@ -286,30 +286,69 @@ pub fn smooth_into<const N: usize, const M: usize>(
     filtered: &FilterOutput<N>,
     out: &mut SmootherOutput<N>,
 ) -> Result<(), KalmanError> {
-    let n = filtered.mean.len();
-    if n == 0 {
+    if filtered.mean.is_empty() {
         return Err(KalmanError::Empty);
     }
     out.mean.clone_from(&filtered.mean);
     out.cov.clone_from(&filtered.cov);
-    let (mean, cov) = (&mut out.mean, &mut out.cov);
+    backward(
+        model,
+        &filtered.predicted_mean,
+        &filtered.predicted_cov,
+        &mut out.mean,
+        &mut out.cov,
+    )
+}
+
+/// [`smooth`] over a filter pass it consumes: the smoothed means and covariances are written
+/// over the filtered ones, so a one-shot smoothing copies nothing and allocates nothing beyond
+/// the filter's own buffers. The same arithmetic as [`smooth`], bit for bit.
+pub fn smooth_owned<const N: usize, const M: usize>(
+    model: &impl StateSpaceModel<N, M>,
+    filtered: FilterOutput<N>,
+) -> Result<SmootherOutput<N>, KalmanError> {
+    let FilterOutput {
+        mut mean,
+        mut cov,
+        predicted_mean,
+        predicted_cov,
+    } = filtered;
+    if mean.is_empty() {
+        return Err(KalmanError::Empty);
+    }
+    backward(model, &predicted_mean, &predicted_cov, &mut mean, &mut cov)?;
+    Ok(SmootherOutput { mean, cov })
+}
+
+/// The RTS backward pass over `mean` and `cov`, which hold the filtered values on entry and the
+/// smoothed ones on return: step k reads the filtered `x_{k|k}`, `P_{k|k}` before it overwrites
+/// them, and the smoothed `k + 1` written the step before.
+fn backward<const N: usize, const M: usize>(
+    model: &impl StateSpaceModel<N, M>,
+    predicted_mean: &[SVector<f64, N>],
+    predicted_cov: &[SMatrix<f64, N, N>],
+    mean: &mut [SVector<f64, N>],
+    cov: &mut [SMatrix<f64, N, N>],
+) -> Result<(), KalmanError> {
+    let n = mean.len();
     for k in (0..n - 1).rev() {
         let f = model.transition(k);
-        let pp = filtered.predicted_cov[k + 1];
+        let pp = predicted_cov[k + 1];
+        let (xf, pf) = (mean[k], cov[k]);
         // C = P F^T Pp^-1, solved through Pp's Cholesky factor (Pp is SPD after a prediction
         // with Q ≥ 0 from a PSD P, except in degenerate models).
-        let rhs = (filtered.cov[k] * f.transpose()).transpose();
+        let rhs = (pf * f.transpose()).transpose();
         let c = match pp.cholesky() {
             Some(ch) => ch.solve(&rhs).transpose(),
             None => {
                 let inv = pp
                     .try_inverse()
                     .ok_or(KalmanError::SingularPrediction { sample: k + 1 })?;
-                filtered.cov[k] * f.transpose() * inv
+                pf * f.transpose() * inv
             }
         };
-        mean[k] = filtered.mean[k] + c * (mean[k + 1] - filtered.predicted_mean[k + 1]);
-        cov[k] = filtered.cov[k] + c * (cov[k + 1] - pp) * c.transpose();
+        mean[k] = xf + c * (mean[k + 1] - predicted_mean[k + 1]);
+        cov[k] = pf + c * (cov[k + 1] - pp) * c.transpose();
     }
     Ok(())
 }

@@ -2,10 +2,11 @@
 
 use ilc_core::{Channel, Signals};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 use std::borrow::Cow;
+use std::sync::{Mutex, MutexGuard, TryLockError};
 
 pyo3::create_exception!(
     _native,
@@ -22,6 +23,21 @@ pub fn err(e: impl std::fmt::Display) -> PyErr {
     IlcError::new_err(e.to_string())
 }
 
+/// Locks an object's Rust state without waiting, or raises `RuntimeError`: its calls run with
+/// the GIL released, so a second thread blocking here with the GIL held would wait for a call
+/// that cannot finish before it gets the GIL back (a deadlock). One object runs one call at a
+/// time, as PyO3's own `&mut self` borrows do. `what` names the object in the error.
+pub fn lock<'a, T: ?Sized>(m: &'a Mutex<T>, what: &str) -> PyResult<MutexGuard<'a, T>> {
+    match m.try_lock() {
+        Ok(g) => Ok(g),
+        // A panic was already reported as an exception; the state is whole between calls.
+        Err(TryLockError::Poisoned(p)) => Ok(p.into_inner()),
+        Err(TryLockError::WouldBlock) => Err(PyRuntimeError::new_err(format!(
+            "this {what} is in use by another call (another thread, or the run it is part of); one object runs one call at a time: give each thread its own"
+        ))),
+    }
+}
+
 /// `ValueError` naming the argument.
 pub fn value_error(name: &str, reason: impl std::fmt::Display) -> PyErr {
     PyValueError::new_err(format!("{name}: {reason}"))
@@ -30,21 +46,22 @@ pub fn value_error(name: &str, reason: impl std::fmt::Display) -> PyErr {
 /// A 1-D float64 argument: a NumPy float64 array (read in place when contiguous, so a large
 /// input is not copied) or a sequence of numbers. Another dtype is a `TypeError`, not a silent
 /// conversion.
-pub struct Vector<'py> {
-    array: Option<PyReadonlyArray1<'py, f64>>,
-    owned: Option<Vec<f64>>,
+pub enum Vector<'py> {
+    /// A float64 NumPy array, borrowed.
+    Array(PyReadonlyArray1<'py, f64>),
+    /// A Python sequence, read into Rust.
+    Owned(Vec<f64>),
 }
 
 impl Vector<'_> {
-    /// The values.
+    /// The values (borrowed from the array unless it is strided).
     pub fn as_slice(&self) -> Cow<'_, [f64]> {
-        match (&self.array, &self.owned) {
-            (Some(a), _) => match a.as_slice() {
+        match self {
+            Vector::Array(a) => match a.as_slice() {
                 Ok(s) => Cow::Borrowed(s),
                 Err(_) => Cow::Owned(a.as_array().to_vec()),
             },
-            (None, Some(v)) => Cow::Borrowed(v),
-            (None, None) => Cow::Borrowed(&[]),
+            Vector::Owned(v) => Cow::Borrowed(v),
         }
     }
 }
@@ -64,19 +81,13 @@ pub fn vector<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Vector<'py>>
                 "{name}: expected a float64 array, got dtype {dtype} (convert with .astype(float))"
             )));
         };
-        return Ok(Vector {
-            array: Some(typed),
-            owned: None,
-        });
+        return Ok(Vector::Array(typed));
     }
     if obj.is_instance_of::<pyo3::types::PyString>() {
         return Err(PyTypeError::new_err(format!("{name}: expected numbers, got a string")));
     }
     match obj.extract::<Vec<f64>>() {
-        Ok(v) => Ok(Vector {
-            array: None,
-            owned: Some(v),
-        }),
+        Ok(v) => Ok(Vector::Owned(v)),
         Err(_) => Err(PyTypeError::new_err(format!(
             "{name}: expected a 1-D float64 array or a sequence of numbers, got {}",
             obj.get_type().name()?
@@ -97,8 +108,30 @@ pub fn finite(x: &[f64], name: &str) -> PyResult<()> {
     }
 }
 
-/// A 2-D float64 argument (any memory order) as rows × columns, row-major.
-pub fn matrix(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(usize, usize, Vec<f64>)> {
+/// A 2-D float64 NumPy array argument (any memory order), borrowed.
+pub struct Matrix<'py> {
+    array: numpy::PyReadonlyArray2<'py, f64>,
+}
+
+impl Matrix<'_> {
+    /// Rows × columns.
+    pub fn dim(&self) -> (usize, usize) {
+        self.array.as_array().dim()
+    }
+
+    /// The values row-major: borrowed from a C-ordered array (no copy of a large input), read
+    /// element by element from any other layout.
+    pub fn values(&self) -> Cow<'_, [f64]> {
+        let view = self.array.as_array();
+        match self.array.as_slice() {
+            Ok(s) => Cow::Borrowed(s),
+            Err(_) => Cow::Owned(view.iter().copied().collect()),
+        }
+    }
+}
+
+/// Reads `obj` as a 2-D float64 array (see [`Matrix`]).
+pub fn matrix_view<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Matrix<'py>> {
     let a = obj.cast::<numpy::PyUntypedArray>().map_err(|_| {
         PyTypeError::new_err(format!(
             "{name}: expected a 2-D float64 NumPy array, got {}",
@@ -111,17 +144,17 @@ pub fn matrix(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(usize, usize, Vec
             format!("expected a 2-D array, got {} dimensions", a.ndim()),
         ));
     }
-    let typed = obj
-        .extract::<numpy::PyReadonlyArray2<'_, f64>>()
+    let array = obj
+        .extract::<numpy::PyReadonlyArray2<'py, f64>>()
         .map_err(|_| PyTypeError::new_err(format!("{name}: expected a float64 array, got dtype {}", a.dtype())))?;
-    let view = typed.as_array();
-    let (r, c) = view.dim();
-    // A C-ordered array is one memcpy; any other layout is read element by element.
-    let data = match view.as_slice() {
-        Some(s) => s.to_vec(),
-        None => view.iter().copied().collect(),
-    };
-    Ok((r, c, data))
+    Ok(Matrix { array })
+}
+
+/// A 2-D float64 argument (any memory order) as rows × columns, row-major, owned.
+pub fn matrix(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(usize, usize, Vec<f64>)> {
+    let m = matrix_view(obj, name)?;
+    let (r, c) = m.dim();
+    Ok((r, c, m.values().into_owned()))
 }
 
 /// A vector as a new NumPy array.

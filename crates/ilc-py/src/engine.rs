@@ -7,7 +7,7 @@
 //! finished iterations, as for any failure) and the caller gets the exception itself, with its
 //! traceback.
 
-use crate::convert::{channel_specs, dict_to_signals, err, signals_to_dict, to_python, value_error};
+use crate::convert::{channel_specs, dict_to_signals, err, lock, signals_to_dict, to_python, value_error};
 use crate::estimate::RustEstimator;
 use crate::learn::RustLaw;
 use ilc_core::{
@@ -406,13 +406,13 @@ impl LtiPlantPy {
 
     /// The plant's description (as a Python plant's `describe()`).
     fn describe<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let info = self.inner.lock().unwrap_or_else(|p| p.into_inner()).describe();
+        let info = lock(&self.inner, "LtiPlant")?.describe();
         to_python(py, &info)
     }
 
     /// One trial: `{"measured": ..., "truth": ...}`.
     fn run_trial<'py>(&self, py: Python<'py>, command: PyRef<'py, TrialCommandPy>) -> PyResult<Bound<'py, PyDict>> {
-        let mut plant = self.inner.lock().unwrap_or_else(|p| p.into_inner());
+        let mut plant = lock(&self.inner, "LtiPlant")?;
         let plant: &mut ilc_core::LtiPlant = &mut plant;
         let cmd = command.inner.clone();
         let data = py.detach(|| plant.run_trial(&cmd)).map_err(err)?;
@@ -505,9 +505,7 @@ pub fn run_engine<'py>(
     let injection = injection_of(injection)?;
     // The Rust objects stay borrowed (and locked) for the run; the closure gets `Send` views.
     let rust_plant = plant.cast::<LtiPlantPy>().ok().map(|p| p.borrow());
-    let mut rust_plant_guard = rust_plant
-        .as_ref()
-        .map(|p| p.inner.lock().unwrap_or_else(|e| e.into_inner()));
+    let mut rust_plant_guard = rust_plant.as_ref().map(|p| lock(&p.inner, "LtiPlant")).transpose()?;
     let mut any_plant = match rust_plant_guard.as_mut() {
         Some(g) => AnyPlant::Rust(g),
         None => AnyPlant::Python(PyPlant::new(plant, raised.clone())?),
@@ -519,9 +517,7 @@ pub fn run_engine<'py>(
     }
 
     let rust_law = law.cast::<RustLaw>().ok().map(|l| l.borrow());
-    let mut rust_law_guard = rust_law
-        .as_ref()
-        .map(|l| l.inner.lock().unwrap_or_else(|e| e.into_inner()));
+    let mut rust_law_guard = rust_law.as_ref().map(|l| lock(&l.inner, "Law")).transpose()?;
     let mut py_law = match rust_law_guard {
         Some(_) => None,
         None => {
@@ -547,9 +543,7 @@ pub fn run_engine<'py>(
     let rust_est = estimator
         .and_then(|e| e.cast::<RustEstimator>().ok())
         .map(|e| e.borrow());
-    let mut rust_est_guard = rust_est
-        .as_ref()
-        .map(|e| e.inner.lock().unwrap_or_else(|p| p.into_inner()));
+    let mut rust_est_guard = rust_est.as_ref().map(|e| lock(&e.inner, "Estimator")).transpose()?;
     let mut py_est = match (estimator, rust_est_guard.is_some()) {
         (Some(e), false) if !e.is_none() => Some(PyEstimator::new(e, raised.clone())?),
         _ => None,

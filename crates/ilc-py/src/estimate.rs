@@ -2,7 +2,8 @@
 //! the tool Kalman model, and the Rust estimators as objects the engine takes.
 
 use crate::convert::{
-    array, array2, dict_to_signals, err, finite, matrix, signals_to_dict, value_error, vec_of, vector,
+    Matrix, Vector, array, array2, dict_to_signals, err, finite, lock, matrix, matrix_view, signals_to_dict,
+    value_error, vec_of, vector,
 };
 use crate::engine::{TrialCommandPy, command_from};
 use ilc_core::Estimator as _;
@@ -12,6 +13,7 @@ use nalgebra::{SMatrix, SVector};
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use std::borrow::Cow;
 use std::sync::Mutex;
 
 /// The model's arrays, checked for shape, row-major.
@@ -24,9 +26,6 @@ struct Dense {
     r: Vec<f64>,
     x0: Vec<f64>,
     p0: Vec<f64>,
-    /// Samples × m, row-major; NaN = missing.
-    y: Vec<f64>,
-    samples: usize,
 }
 
 /// The most states and measurements per sample the array interface takes (the filter itself is
@@ -34,7 +33,6 @@ struct Dense {
 const MAX_STATES: usize = 8;
 const MAX_MEASUREMENTS: usize = 4;
 
-#[allow(clippy::too_many_arguments)]
 fn dense(
     f: &Bound<'_, PyAny>,
     h: &Bound<'_, PyAny>,
@@ -42,7 +40,6 @@ fn dense(
     r: &Bound<'_, PyAny>,
     x0: &Bound<'_, PyAny>,
     p0: &Bound<'_, PyAny>,
-    y: &Bound<'_, PyAny>,
 ) -> PyResult<Dense> {
     let (n, n2, f) = matrix(f, "F")?;
     if n != n2 {
@@ -102,28 +99,6 @@ fn dense(
     if x0.len() != n {
         return Err(value_error("x0", format!("{} entries for {n} states", x0.len())));
     }
-    let (samples, ym, y) = match matrix(y, "y") {
-        Ok(t) => t,
-        // One measurement: `y` may also be a vector. A 2-D array keeps the 2-D reading's error.
-        Err(e) if m == 1 => {
-            let two_d = y.cast::<numpy::PyUntypedArray>().is_ok_and(|a| a.ndim() == 2);
-            match vec_of(y, "y") {
-                Ok(v) => (v.len(), 1, v),
-                Err(_) if two_d => return Err(e),
-                Err(e) => return Err(e),
-            }
-        }
-        Err(e) => return Err(e),
-    };
-    if ym != m {
-        return Err(value_error("y", format!("has {ym} columns, H has {m} measurements")));
-    }
-    if let Some(i) = y.iter().position(|v| v.is_infinite()) {
-        return Err(value_error(
-            "y",
-            format!("sample {} is infinite (NaN marks a missing one)", i / m),
-        ));
-    }
     Ok(Dense {
         n,
         m,
@@ -133,35 +108,73 @@ fn dense(
         r,
         x0,
         p0,
-        y,
-        samples,
     })
 }
 
-/// Means (samples × N) and covariances (samples × N × N) of one pass.
+/// The measurements `y`: samples × m (a vector when m = 1), borrowed from the array.
+enum Measurements<'py> {
+    Matrix(Matrix<'py>),
+    Vector(Vector<'py>),
+}
+
+impl<'py> Measurements<'py> {
+    fn read(y: &Bound<'py, PyAny>, m: usize) -> PyResult<Self> {
+        let e = match matrix_view(y, "y") {
+            Ok(mv) => {
+                let (_, ym) = mv.dim();
+                if ym != m {
+                    return Err(value_error("y", format!("has {ym} columns, H has {m} measurements")));
+                }
+                return Ok(Self::Matrix(mv));
+            }
+            Err(e) => e,
+        };
+        // One measurement: `y` may also be a vector. A 2-D array keeps the 2-D reading's error.
+        let two_d = y.cast::<numpy::PyUntypedArray>().is_ok_and(|a| a.ndim() == 2);
+        if m != 1 || two_d {
+            return Err(e);
+        }
+        Ok(Self::Vector(vector(y, "y")?))
+    }
+
+    /// Samples × m row-major; NaN = missing, an infinity refused.
+    fn values(&self, m: usize) -> PyResult<Cow<'_, [f64]>> {
+        let y = match self {
+            Self::Matrix(mv) => mv.values(),
+            Self::Vector(v) => v.as_slice(),
+        };
+        // The whole scan first (it vectorises); the position only for the message.
+        if y.iter().fold(false, |bad, v| bad | v.is_infinite()) {
+            let i = y.iter().position(|v| v.is_infinite()).unwrap_or(0);
+            return Err(value_error(
+                "y",
+                format!("sample {} is infinite (NaN marks a missing one)", i / m),
+            ));
+        }
+        Ok(y)
+    }
+}
+
+/// Means (samples × N) and covariances (samples × N × N, each matrix column-major) of one
+/// pass: the filter's own buffers, reinterpreted as `f64`, not copied.
 type Pass = (Vec<f64>, Vec<f64>);
 
-/// Filter or smoother outputs flattened row-major (the smoother returns only its own: the
-/// filter's are not copied for nothing).
+/// Filter or smoother outputs (the smoother returns only its own: the filter's are dropped).
 enum Passes {
     Filter { filtered: Pass, predicted: Pass },
     Smoother(Pass),
 }
 
-fn flatten<const N: usize>(mean: &[SVector<f64, N>], cov: &[SMatrix<f64, N, N>]) -> Pass {
-    let mut m = Vec::with_capacity(mean.len() * N);
-    for x in mean {
-        m.extend_from_slice(x.as_slice());
-    }
-    // nalgebra is column-major, NumPy's (samples, N, N) row-major: each matrix transposed.
-    let mut c = Vec::with_capacity(cov.len() * N * N);
-    for p in cov {
-        c.extend_from_slice(p.transpose().as_slice());
-    }
-    (m, c)
+fn pass<const N: usize>(mean: Vec<SVector<f64, N>>, cov: Vec<SMatrix<f64, N, N>>) -> Pass {
+    // Same alignment, sizes multiples of 8 bytes: the casts cannot fail.
+    (bytemuck::cast_vec(mean), bytemuck::cast_vec(cov))
 }
 
-fn run_sized<const N: usize, const M: usize>(d: &Dense, smooth: bool) -> Result<Passes, kalman::KalmanError> {
+fn run_sized<const N: usize, const M: usize>(
+    d: &Dense,
+    y: &[f64],
+    smooth: bool,
+) -> Result<Passes, kalman::KalmanError> {
     let model = LinearModel::<N, M> {
         f: SMatrix::from_row_slice(&d.f),
         h: SMatrix::from_row_slice(&d.h),
@@ -171,40 +184,49 @@ fn run_sized<const N: usize, const M: usize>(d: &Dense, smooth: bool) -> Result<
         p0: SMatrix::from_row_slice(&d.p0),
     };
     model.validate()?;
-    let y: Vec<SVector<f64, M>> = d.y.chunks(M).map(SVector::from_row_slice).collect();
-    let out = kalman::filter(&model, &y)?;
+    // Samples × M row-major is exactly M-vectors in a row (Measurements::read checked M).
+    let y: &[SVector<f64, M>] = bytemuck::cast_slice(y);
+    // What `filter` does, called directly: the bench's code path (filter_into out of line);
+    // through `filter` LLVM inlined it here and the pass measured 3–4 % slower.
+    let mut out = kalman::FilterOutput::default();
+    kalman::filter_into(&model, y, &mut out)?;
     if smooth {
-        let s = kalman::smooth(&model, &out)?;
-        return Ok(Passes::Smoother(flatten(&s.mean, &s.cov)));
+        let s = kalman::smooth_owned(&model, out)?;
+        return Ok(Passes::Smoother(pass(s.mean, s.cov)));
     }
     Ok(Passes::Filter {
-        filtered: flatten(&out.mean, &out.cov),
-        predicted: flatten(&out.predicted_mean, &out.predicted_cov),
+        filtered: pass(out.mean, out.cov),
+        predicted: pass(out.predicted_mean, out.predicted_cov),
     })
 }
 
 macro_rules! dispatch {
-    ($d:expr, $smooth:expr; $($n:literal),*; $ms:tt) => {
+    ($d:expr, $y:expr, $smooth:expr; $($n:literal),*; $ms:tt) => {
         match $d.n {
-            $( $n => dispatch!(@m $d, $smooth, $n; $ms), )*
+            $( $n => dispatch!(@m $d, $y, $smooth, $n; $ms), )*
             _ => unreachable!("sizes checked in dense()"),
         }
     };
-    (@m $d:expr, $smooth:expr, $n:literal; [$($m:literal),*]) => {
+    (@m $d:expr, $y:expr, $smooth:expr, $n:literal; [$($m:literal),*]) => {
         match $d.m {
-            $( $m => run_sized::<$n, $m>($d, $smooth), )*
+            $( $m => run_sized::<$n, $m>($d, $y, $smooth), )*
             _ => unreachable!("sizes checked in dense()"),
         }
     };
 }
 
-fn run(d: &Dense, smooth: bool) -> PyResult<Passes> {
-    dispatch!(d, smooth; 1, 2, 3, 4, 5, 6, 7, 8; [1, 2, 3, 4]).map_err(err)
+fn run(d: &Dense, y: &[f64], smooth: bool) -> PyResult<Passes> {
+    dispatch!(d, y, smooth; 1, 2, 3, 4, 5, 6, 7, 8; [1, 2, 3, 4]).map_err(err)
 }
 
 fn pass_arrays<'py>(py: Python<'py>, d: &Dense, p: Pass) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-    let mean = array2(py, d.samples, d.n, p.0)?.into_any();
-    let cov = array(py, p.1).reshape([d.samples, d.n, d.n])?.into_any();
+    let samples = p.0.len() / d.n;
+    let mean = array2(py, samples, d.n, p.0)?.into_any();
+    // nalgebra stores each matrix column-major: as (samples, N, N) row-major that is Pᵀ, so
+    // the array handed out is the strided view with the last two axes swapped (P itself).
+    let cov = array(py, p.1)
+        .reshape([samples, d.n, d.n])?
+        .call_method1(pyo3::intern!(py, "swapaxes"), (1, 2))?;
     Ok((mean, cov))
 }
 
@@ -226,8 +248,10 @@ pub fn kalman_filter_py<'py>(
     P0: &Bound<'py, PyAny>,
     y: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let d = dense(F, H, Q, R, x0, P0, y)?;
-    let Passes::Filter { filtered, predicted } = py.detach(|| run(&d, false))? else {
+    let d = dense(F, H, Q, R, x0, P0)?;
+    let y = Measurements::read(y, d.m)?;
+    let y = y.values(d.m)?;
+    let Passes::Filter { filtered, predicted } = py.detach(|| run(&d, &y, false))? else {
         unreachable!("run(.., false) filters")
     };
     let dict = PyDict::new(py);
@@ -255,8 +279,10 @@ pub fn rts_smoother_py<'py>(
     P0: &Bound<'py, PyAny>,
     y: &Bound<'py, PyAny>,
 ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-    let d = dense(F, H, Q, R, x0, P0, y)?;
-    let Passes::Smoother(smoothed) = py.detach(|| run(&d, true))? else {
+    let d = dense(F, H, Q, R, x0, P0)?;
+    let y = Measurements::read(y, d.m)?;
+    let y = y.values(d.m)?;
+    let Passes::Smoother(smoothed) = py.detach(|| run(&d, &y, true))? else {
         unreachable!("run(.., true) smooths")
     };
     pass_arrays(py, &d, smoothed)
@@ -493,8 +519,8 @@ impl RustEstimator {
 
     /// The estimator's name in reports.
     #[getter]
-    fn name(&self) -> String {
-        self.inner.lock().unwrap_or_else(|p| p.into_inner()).name()
+    fn name(&self) -> PyResult<String> {
+        Ok(lock(&self.inner, "Estimator")?.name())
     }
 
     /// The estimate from `measured` (`{channel: array}` sampled every `sample_time_s` s) for
@@ -519,7 +545,7 @@ impl RustEstimator {
             Some(c) => c.inner.clone(),
             None => command_from(&m),
         };
-        let mut guard = self.inner.lock().unwrap_or_else(|p| p.into_inner());
+        let mut guard = lock(&self.inner, "Estimator")?;
         let est: &mut (dyn ilc_core::Estimator + Send) = &mut **guard;
         let z = py.detach(|| est.estimate(&cmd, &m).map_err(|e| e.to_string()));
         let z = z.map_err(|e| self.raised.as_ref().and_then(|r| r.take()).unwrap_or_else(|| err(e)))?;

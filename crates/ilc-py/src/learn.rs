@@ -1,7 +1,7 @@
 //! Learning laws: P-type, model-inverse, gradient (Q/L, eq. 3), norm-optimal (lifted and
 //! Riccati), the criterion of eq. 8 as arrays, and the lifted finite-trial checks.
 
-use crate::convert::{array, dict_to_signals, err, signals_to_dict, value_error, vec_of};
+use crate::convert::{array, dict_to_signals, err, lock, signals_to_dict, value_error, vec_of};
 use crate::dsp::TransferOperator;
 use ilc_core::{LearnError, LearningFilter};
 use ilc_learn::{Criterion, NormOptimal, NormOptimalWeights, QLearning, RiccatiNormOptimal, WeightProfile};
@@ -154,8 +154,8 @@ impl RustLaw {
 
     /// The law's description in reports.
     #[getter]
-    fn name(&self) -> String {
-        self.inner.lock().unwrap_or_else(|p| p.into_inner()).name()
+    fn name(&self) -> PyResult<String> {
+        Ok(lock(&self.inner, "Law")?.name())
     }
 
     /// The next input `u_{k+1}` from `u_k` and the error `e_k` (each `{channel: array}`, sampled
@@ -177,7 +177,7 @@ impl RustLaw {
         let e = dict_to_signals(e, sample_time_s, &[], "e")?;
         u.check_finite().map_err(|x| value_error("u", x))?;
         e.check_finite().map_err(|x| value_error("e", x))?;
-        let mut guard = self.inner.lock().unwrap_or_else(|p| p.into_inner());
+        let mut guard = lock(&self.inner, "Law")?;
         let law: &mut (dyn LearningFilter + Send) = &mut **guard;
         let next = py.detach(|| law.update(&u, &e)).map_err(err)?;
         signals_to_dict(py, &next)
@@ -197,7 +197,7 @@ impl RustLaw {
         channel: usize,
     ) -> PyResult<Bound<'py, PyDict>> {
         let f = vec_of(freqs_hz, "freqs_hz")?;
-        let guard = self.inner.lock().unwrap_or_else(|p| p.into_inner());
+        let guard = lock(&self.inner, "Law")?;
         let LawImpl::Q(q) = &*guard else {
             return Err(value_error(
                 "criterion",
@@ -219,7 +219,7 @@ impl RustLaw {
         samples: usize,
         channel: usize,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let guard = self.inner.lock().unwrap_or_else(|p| p.into_inner());
+        let guard = lock(&self.inner, "Law")?;
         let LawImpl::Q(q) = &*guard else {
             return Err(value_error(
                 "lifted_check",
