@@ -95,11 +95,13 @@ def python_medians() -> dict:
     b, a = ilc.butter(2, 10.0, 250.0)
     F, H, Q, R, x0, P0, y = rts_model()
     y1 = np.ascontiguousarray(y[:1])
+    y6000 = np.ascontiguousarray(np.concatenate([y] * 4))
     out = {
         "filtfilt": median_us(lambda: ilc.filtfilt(b, a, x, padding="matlab"), 3000),
         "scipy": median_us(lambda: ss.filtfilt(b, a, x, padlen=6), 3000),
         "rts": median_us(lambda: ilc.rts_smoother(F, H, Q, R, x0, P0, y), 1000),
         "rts_1": median_us(lambda: ilc.rts_smoother(F, H, Q, R, x0, P0, y1), 3000),
+        "rts_6000": median_us(lambda: ilc.rts_smoother(F, H, Q, R, x0, P0, y6000), 300),
     }
     try:
         import filterpy.kalman as fk
@@ -160,6 +162,7 @@ def main() -> None:
                 **({"filterpy": py["filterpy"]} if "filterpy" in py else {}),
             },
             "rts_smoother, 1 sample (fixed cost)": py["rts_1"],
+            "rts_smoother, 6000 samples": py["rts_6000"],
         }
         label = setting
         for name in ("filtfilt 1500", "KF + RTS 1500"):
@@ -171,6 +174,7 @@ def main() -> None:
             )
             label = ""
         print(f"{'':<25}{'rts_smoother on 1 sample (the fixed cost):':<42}{py['rts_1']:>8.1f} µs")
+        print(f"{'':<25}{'rts_smoother on 6000 samples:':<42}{py['rts_6000']:>8.1f} µs")
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(rows, indent=2) + "\n")
     print(f"-> {args.out}")
