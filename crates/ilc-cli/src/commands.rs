@@ -40,7 +40,19 @@ pub(crate) fn dispatch(registry: &Registry, command: Command) -> Result<ExitCode
                 Some(setup) => Trials::Egm(Hardware { setup, record }),
                 None => Trials::Simulated,
             };
-            run(registry, &experiment, out, seed, options, replace, mode, trials, false).map(|_| ExitCode::SUCCESS)
+            run(
+                registry,
+                &experiment,
+                None,
+                out,
+                seed,
+                options,
+                replace,
+                mode,
+                trials,
+                false,
+            )
+            .map(|_| ExitCode::SUCCESS)
         }
         Command::Check { experiment, seed } => check(registry, &experiment, seed),
         Command::CompareEstimators {
@@ -108,8 +120,14 @@ pub(crate) fn dispatch(registry: &Registry, command: Command) -> Result<ExitCode
 }
 
 /// Reads an experiment file with the seed overridden.
-fn load_with_seed(registry: &Registry, file: &Path, seed: Option<u64>) -> Result<Loaded, Failure> {
-    let mut loaded = load(file, registry)?;
+/// The experiment `file`, or `spec` (its TOML text, `file` naming it) when given, with `seed`
+/// in place of its own.
+fn load_with_seed(registry: &Registry, file: &Path, spec: Option<&str>, seed: Option<u64>) -> Result<Loaded, Failure> {
+    let mut loaded = match spec {
+        None => load(file, registry)?,
+        // Relative paths of a program's spec are the program's: its working directory.
+        Some(text) => ilc_experiment::load_text(text, file, Path::new("."), registry)?,
+    };
     if let Some(s) = seed {
         loaded.spec.seed = s;
     }
@@ -163,6 +181,7 @@ pub(crate) enum Trials<'a> {
 pub(crate) fn run(
     registry: &Registry,
     file: &Path,
+    spec: Option<&str>,
     out: Option<PathBuf>,
     seed: Option<u64>,
     mut options: RunOptions,
@@ -176,24 +195,30 @@ pub(crate) fn run(
         Trials::Egm(h) => (Some(h), None),
         Trials::External(p) => (None, Some(p)),
     };
-    let loaded = load_with_seed(registry, file, seed)?;
+    let loaded = load_with_seed(registry, file, spec, seed)?;
     let out = out.unwrap_or(loaded.output.clone());
-    // The page shows how to start this run afresh: the same whether it was resumed or not.
-    options.command = Some(format!(
-        "ilc run {} --out {}{}{}{}",
-        file.display(),
-        out.display(),
-        seed.map_or(String::new(), |s| format!(" --seed {s}")),
-        hardware
-            .as_ref()
-            .map_or(String::new(), |h| format!(" --egm {}", h.setup.display())),
-        if options.allow_failing_design {
-            " --allow-failing-design"
-        } else {
-            ""
-        }
-    ));
-    let text = std::fs::read_to_string(file).map_err(|e| format!("{}: {e}", file.display()))?;
+    // The page shows how to start this run afresh: the same whether it was resumed or not (a
+    // spec handed over in memory has no command line).
+    options.command = spec.is_none().then(|| {
+        format!(
+            "ilc run {} --out {}{}{}{}",
+            file.display(),
+            out.display(),
+            seed.map_or(String::new(), |s| format!(" --seed {s}")),
+            hardware
+                .as_ref()
+                .map_or(String::new(), |h| format!(" --egm {}", h.setup.display())),
+            if options.allow_failing_design {
+                " --allow-failing-design"
+            } else {
+                ""
+            }
+        )
+    });
+    let text = match spec {
+        Some(t) => t.to_owned(),
+        None => std::fs::read_to_string(file).map_err(|e| format!("{}: {e}", file.display()))?,
+    };
     let parameters = loaded.robot.parameters();
     let parameters = serde_json::from_str::<serde_json::Value>(&parameters)
         .and_then(|v| serde_json::to_string_pretty(&v))
@@ -224,7 +249,11 @@ pub(crate) fn run(
         }
     };
     // One writer per folder, for the whole command.
-    let mut folder = RunFolder::open(&out, &format!("ilc run {}", file.display()))?;
+    let writer = match spec {
+        None => format!("ilc run {}", file.display()),
+        Some(_) => format!("run_experiment({})", file.display()),
+    };
+    let mut folder = RunFolder::open(&out, &writer)?;
     let has_run = ["checkpoint.json", "report.json"].iter().any(|f| out.join(f).exists());
     if options.resume && !out.join("checkpoint.json").exists() {
         return Err(format!("{}: no checkpoint.json to resume from", out.display()).into());
@@ -326,7 +355,7 @@ fn print_design(design: &Design) {
 }
 
 fn check(registry: &Registry, file: &Path, seed: Option<u64>) -> Result<ExitCode, Failure> {
-    let loaded = load_with_seed(registry, file, seed)?;
+    let loaded = load_with_seed(registry, file, None, seed)?;
     let robot = loaded.robot.as_ref();
     let (design, summary) = ilc_experiment::check(&loaded.spec, robot, &loaded.path).map_err(|e| loaded.explain(&e))?;
     say!(
@@ -385,7 +414,7 @@ fn check(registry: &Registry, file: &Path, seed: Option<u64>) -> Result<ExitCode
 }
 
 fn ident(registry: &Registry, file: &Path, seed: Option<u64>, out: &Path) -> Result<ExitCode, Failure> {
-    let loaded = load_with_seed(registry, file, seed)?;
+    let loaded = load_with_seed(registry, file, None, seed)?;
     let robot = loaded.robot.as_ref();
     let spec = &loaded.spec;
     let explain = |e: ExperimentError| loaded.explain(&e);

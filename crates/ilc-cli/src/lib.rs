@@ -246,8 +246,11 @@ pub fn run(registry: &Registry, command: Command) -> Result<ExitCode, Failure> {
 /// checks, folder rules, run and figures, without progress output.
 #[derive(Debug, Clone, Default)]
 pub struct RunRequest {
-    /// The experiment file (TOML).
+    /// The experiment file (TOML); with `spec`, the name the spec goes by in messages.
     pub experiment: PathBuf,
+    /// The experiment as TOML text instead of a file (a program's spec): its relative
+    /// `robot_config` and `path` are read from the working directory.
+    pub spec: Option<String>,
     /// Output folder (default: the file's `output`, or `out/LABEL`).
     pub out: Option<PathBuf>,
     /// Seed of the simulation (overrides the file's).
@@ -280,6 +283,7 @@ pub fn run_experiment(
     commands::run(
         registry,
         &request.experiment,
+        request.spec.as_deref(),
         request.out.clone(),
         request.seed,
         options,

@@ -8,7 +8,7 @@ use crate::{
     Registry, Robot,
 };
 use ilc_core::Signals;
-use ilc_core::config::{ConfigError, read_toml};
+use ilc_core::config::{ConfigError, parse_toml, read_toml};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -418,6 +418,18 @@ fn design_plan(o: &DesignOverrides, threshold: f64, file: &Path, nyquist: f64) -
 /// Reads and checks an experiment file against the robots of `registry`.
 pub fn load(file: &Path, registry: &Registry) -> Result<Loaded, ConfigError> {
     let exp: ExperimentFile = read_toml(file)?;
+    checked(exp, file, file.parent().unwrap_or(Path::new(".")), registry)
+}
+
+/// [`load`] of an experiment given as TOML text (a program's own, not a file): `origin` names
+/// it in errors and gives the default label, `base` is the folder its relative `robot_config`
+/// and `path` are read from.
+pub fn load_text(text: &str, origin: &Path, base: &Path, registry: &Registry) -> Result<Loaded, ConfigError> {
+    let exp: ExperimentFile = parse_toml(text, origin)?;
+    checked(exp, origin, base, registry)
+}
+
+fn checked(exp: ExperimentFile, file: &Path, dir: &Path, registry: &Registry) -> Result<Loaded, ConfigError> {
     let bad = |field: &str, reason: String| ConfigError::new(file, field, reason);
     let plugin = registry.get(&exp.robot).ok_or_else(|| {
         bad(
@@ -429,7 +441,6 @@ pub fn load(file: &Path, registry: &Registry) -> Result<Loaded, ConfigError> {
             ),
         )
     })?;
-    let dir = file.parent().unwrap_or(Path::new("."));
     let robot = plugin.load(exp.robot_config.as_ref().map(|p| dir.join(p)).as_deref())?;
     let nyquist = 0.5 / robot.sample_time_s();
     if exp.iterations == 0 || exp.iterations > 1000 {

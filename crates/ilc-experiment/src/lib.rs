@@ -29,7 +29,7 @@ mod spec;
 
 pub use compare::{Row, Summary, compare_estimators, table as compare_table};
 pub use error::ExperimentError;
-pub use file::{DesignOverrides, ExperimentFile, IdentOverrides, LawKind, LawSpec, Loaded, load};
+pub use file::{DesignOverrides, ExperimentFile, IdentOverrides, LawKind, LawSpec, Loaded, load, load_text};
 pub use pipeline::{
     Design, DesignedLaw, Identified, Plants, RunOutcome, TrialCheck, build_estimator, check, check_capability,
     claim_run_folder, complementary_candidates, design_grid, design_law, design_on_models, ekf, ident_plan, identify,

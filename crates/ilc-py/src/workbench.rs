@@ -5,6 +5,7 @@ use crate::convert::{array, err, to_python};
 use crate::engine::{Raised, python_plant};
 use ilc_cli::sweep::Sweep;
 use ilc_cli::{Registry, RunRequest};
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::{Path, PathBuf};
@@ -30,16 +31,19 @@ pub fn robots() -> Vec<(String, String)> {
 }
 
 /// Runs the experiment `file` as `ilc run` does (identification, the design check of eq. 8,
-/// the iterations, report.json, the figures and report.html) and returns the run folder. With
-/// `plant` (an object with `describe()` and `run_trial(command)`), every trial runs on it in
-/// place of the robot's simulation; an exception it raises is raised here, the finished
-/// iterations kept in the folder's checkpoint (`resume=True` continues).
+/// the iterations, report.json, the figures and report.html) and returns the run folder.
+/// `file` may also be the experiment itself as a dict of the file's keys (`{"robot": ...,
+/// "law": {...}}`): checked the same way, named `spec` in errors, its relative paths read from
+/// the working directory, its text kept in the report. With `plant` (an object with
+/// `describe()` and `run_trial(command)`), every trial runs on it in place of the robot's
+/// simulation; an exception it raises is raised here, the finished iterations kept in the
+/// folder's checkpoint (`resume=True` continues).
 #[pyfunction]
 #[pyo3(signature = (file, out = None, seed = None, resume = false, replace = false, allow_failing_design = false, plant = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn run_experiment(
     py: Python<'_>,
-    file: PathBuf,
+    file: &Bound<'_, PyAny>,
     out: Option<PathBuf>,
     seed: Option<u64>,
     resume: bool,
@@ -47,8 +51,21 @@ pub fn run_experiment(
     allow_failing_design: bool,
     plant: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<String> {
+    let (experiment, spec) = match file.cast::<PyDict>() {
+        Ok(d) => (PathBuf::from("spec"), Some(spec_text(py, d)?)),
+        Err(_) => (
+            file.extract::<PathBuf>().map_err(|_| {
+                PyTypeError::new_err(format!(
+                    "file: expected an experiment file's path or an experiment dict, got {}",
+                    file.get_type().name().map(|n| n.to_string()).unwrap_or_default()
+                ))
+            })?,
+            None,
+        ),
+    };
     let request = RunRequest {
-        experiment: file,
+        experiment,
+        spec,
         out,
         seed,
         resume,
@@ -72,6 +89,28 @@ pub fn run_experiment(
         Ok(dir) => Ok(dir.display().to_string()),
         Err(e) => Err(raised.take().unwrap_or_else(|| err(e))),
     }
+}
+
+/// An experiment dict as the TOML text of the equivalent file.
+fn spec_text(py: Python<'_>, spec: &Bound<'_, PyDict>) -> PyResult<String> {
+    let json: String = py
+        .import("json")?
+        .call_method1("dumps", (spec,))
+        .and_then(|t| t.extract())
+        .map_err(|e| {
+            PyTypeError::new_err(format!(
+                "spec: {e} (values must be numbers, strings, booleans, lists and dicts)"
+            ))
+        })?;
+    let table: toml::Table = serde_json::from_str(&json).map_err(|e| {
+        let why = if json.contains("null") {
+            " (None has no place in an experiment: leave the key out)"
+        } else {
+            ""
+        };
+        PyValueError::new_err(format!("spec: {e}{why}"))
+    })?;
+    toml::to_string(&table).map_err(|e| PyValueError::new_err(format!("spec: {e}")))
 }
 
 /// A finished (or interrupted) run folder's `report.json` as Python values.

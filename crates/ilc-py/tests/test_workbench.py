@@ -58,6 +58,62 @@ def test_run_an_experiment_and_read_its_folder(experiment, tmp_path):
     assert again.report["iterations"] == run.report["iterations"]
 
 
+SHORT_CASE2_SPEC = {
+    "robot": "gantry-tau",
+    "case": "case2",
+    "estimator": "complementary",
+    "seed": 1,
+    "iterations": 2,
+    "threshold": 0.95,
+    "label": "case2_short",
+    "law": {"kind": "model-inverse", "gamma": 0.9},
+}
+
+
+def test_an_experiment_dict_runs_as_its_file(experiment, tmp_path):
+    from_file = ilc.Run(ilc.run_experiment(experiment, out=tmp_path / "file"))
+    from_dict = ilc.Run(ilc.run_experiment(SHORT_CASE2_SPEC, out=str(tmp_path / "dict")))
+    assert from_dict.report["iterations"] == from_file.report["iterations"]
+    assert from_dict.report["case"] == from_file.report["case"] == "case2_short"
+    for c in "xy":
+        assert np.array_equal(from_dict.signals(2)["zhat"][c], from_file.signals(2)["zhat"][c])
+    # Its text is on the run's page as a file's is, and the folder resumes like any other.
+    page = (from_dict.folder / "report.html").read_text()
+    assert "kind = &quot;model-inverse&quot;" in page and "gamma = 0.9" in page
+    again = ilc.Run(ilc.run_experiment(SHORT_CASE2_SPEC, out=str(tmp_path / "dict"), resume=True))
+    assert again.report["iterations"] == from_dict.report["iterations"]
+
+
+def test_a_bad_experiment_dict_names_the_key(tmp_path):
+    bad = {**SHORT_CASE2_SPEC, "law": {"kind": "model-inverse", "gama": 0.9}}
+    with pytest.raises(ValueError) as info:
+        ilc.run_experiment(bad, out=str(tmp_path / "run"))
+    assert "spec" in str(info.value) and "gama" in str(info.value)
+    with pytest.raises(ValueError, match="iterations"):
+        ilc.run_experiment({**SHORT_CASE2_SPEC, "iterations": 0}, out=str(tmp_path / "run"))
+    with pytest.raises(ValueError, match="leave the key out"):
+        ilc.run_experiment({**SHORT_CASE2_SPEC, "label": None}, out=str(tmp_path / "run"))
+    with pytest.raises(TypeError, match="spec"):
+        ilc.run_experiment({**SHORT_CASE2_SPEC, "seed": object()}, out=str(tmp_path / "run"))
+    with pytest.raises(TypeError, match="experiment dict"):
+        ilc.run_experiment(42, out=str(tmp_path / "run"))
+    assert not (tmp_path / "run" / "report.json").exists()
+
+
+def test_the_paths_of_an_experiment_dict_are_read_from_the_working_directory(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    spec = {**SHORT_CASE2_SPEC, "path": "paths/mine.csv"}
+    with pytest.raises(ValueError, match="No such file") as info:
+        ilc.run_experiment(spec, out="run")
+    assert "spec: path: ./paths/mine.csv" in str(info.value)
+    # There it is found (and read: this one is no path).
+    (tmp_path / "paths").mkdir()
+    (tmp_path / "paths" / "mine.csv").write_text("not a path\n")
+    with pytest.raises(ValueError) as info:
+        ilc.run_experiment(spec, out="run")
+    assert "mine.csv" in str(info.value) and "No such file" not in str(info.value)
+
+
 def test_a_typo_in_the_experiment_names_the_file_and_the_field(tmp_path):
     bad = tmp_path / "typo.toml"
     bad.write_text(SHORT_CASE2.replace("gamma", "gama"))

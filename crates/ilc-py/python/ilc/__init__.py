@@ -12,7 +12,7 @@ tests run; nothing here is a second implementation):
 * identification: :func:`prbs`, :func:`arx`, :func:`output_error`, :func:`welch_response`;
 * the engine: :func:`run_engine` runs the ILC loop on a Rust :class:`LtiPlant` or on any Python
   object with ``describe()`` and ``run_trial(command)``, with Rust or Python estimators and laws;
-* the workbench: :func:`run_experiment` (an experiment file of any registered robot, as
+* the workbench: :func:`run_experiment` (an experiment file or dict of any registered robot, as
   ``ilc run``), :class:`Run` (a finished run folder), :mod:`ilc.sweep` (a grid of experiments on
   any ``concurrent.futures``-style executor, Dask included).
 

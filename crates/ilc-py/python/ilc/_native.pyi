@@ -4,6 +4,7 @@ Arrays are float64 NumPy arrays (C- or F-ordered; a contiguous input is read in 
 sequences of numbers; signals are ``{channel: 1-D array}`` dicts of one trial's length.
 """
 
+import os
 from typing import final, Any, Dict, List, Literal, Mapping, Optional, Protocol, Sequence, Tuple, Union
 
 import numpy as np
@@ -269,7 +270,7 @@ def run_engine(
 
 def robots() -> List[Tuple[str, str]]: ...
 def run_experiment(
-    file: str,
+    file: Union[str, os.PathLike[str], Dict[str, Any]],
     out: Optional[str] = None,
     seed: Optional[int] = None,
     resume: bool = False,
@@ -277,7 +278,8 @@ def run_experiment(
     allow_failing_design: bool = False,
     plant: Optional[_Plant] = None,
 ) -> str:
-    """Runs an experiment file as ``ilc run`` does; returns the run folder."""
+    """Runs an experiment file (or an experiment dict of the file's keys) as ``ilc run`` does;
+    returns the run folder."""
 
 def load_report(dir: str) -> Dict[str, Any]: ...
 def load_signals(dir: str, k: int) -> Dict[str, Any]: ...
