@@ -51,6 +51,7 @@ pub fn run_experiment(
     allow_failing_design: bool,
     plant: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<String> {
+    let from_dict = file.is_instance_of::<PyDict>();
     let (experiment, spec) = match file.cast::<PyDict>() {
         Ok(d) => (PathBuf::from("spec"), Some(spec_text(py, d)?)),
         Err(_) => (
@@ -87,8 +88,29 @@ pub fn run_experiment(
     });
     match result {
         Ok(dir) => Ok(dir.display().to_string()),
+        // A dict's TOML text is ours, not the caller's: its line numbers would point nowhere.
+        Err(e) if from_dict => Err(raised.take().unwrap_or_else(|| err(without_lines(&e)))),
         Err(e) => Err(raised.take().unwrap_or_else(|| err(e))),
     }
+}
+
+/// `message` without the " (line N)" notes of the TOML reader.
+fn without_lines(message: &str) -> String {
+    let mut out = String::with_capacity(message.len());
+    let mut rest = message;
+    while let Some(i) = rest.find(" (line ") {
+        let tail = &rest[i + " (line ".len()..];
+        let digits = tail.chars().take_while(char::is_ascii_digit).count();
+        out.push_str(&rest[..i]);
+        if digits > 0 && tail[digits..].starts_with(')') {
+            rest = &tail[digits + 1..];
+        } else {
+            out.push_str(" (line ");
+            rest = tail;
+        }
+    }
+    out.push_str(rest);
+    out
 }
 
 /// An experiment dict as the TOML text of the equivalent file.

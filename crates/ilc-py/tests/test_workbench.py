@@ -88,7 +88,7 @@ def test_a_bad_experiment_dict_names_the_key(tmp_path):
     bad = {**SHORT_CASE2_SPEC, "law": {"kind": "model-inverse", "gama": 0.9}}
     with pytest.raises(ValueError) as info:
         ilc.run_experiment(bad, out=str(tmp_path / "run"))
-    assert "spec" in str(info.value) and "gama" in str(info.value)
+    assert "spec: law.gama: unknown field" in str(info.value) and "line" not in str(info.value)
     with pytest.raises(ValueError, match="iterations"):
         ilc.run_experiment({**SHORT_CASE2_SPEC, "iterations": 0}, out=str(tmp_path / "run"))
     with pytest.raises(ValueError, match="leave the key out"):
