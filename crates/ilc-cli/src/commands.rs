@@ -119,7 +119,6 @@ pub(crate) fn dispatch(registry: &Registry, command: Command) -> Result<ExitCode
     }
 }
 
-/// Reads an experiment file with the seed overridden.
 /// The experiment `file`, or `spec` (its TOML text, `file` naming it) when given, with `seed`
 /// in place of its own.
 fn load_with_seed(registry: &Registry, file: &Path, spec: Option<&str>, seed: Option<u64>) -> Result<Loaded, Failure> {

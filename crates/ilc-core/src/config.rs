@@ -7,7 +7,7 @@ use thiserror::Error;
 
 /// A config file that cannot be used, with the file and the field.
 #[derive(Debug, Clone, PartialEq, Error)]
-#[error("{}: {field}: {reason}", file.display())]
+#[error("{}: {field}: {reason}{}", file.display(), line.map_or(String::new(), |l| format!(" (line {l})")))]
 pub struct ConfigError {
     /// The file read (or `<string>`).
     pub file: PathBuf,
@@ -16,6 +16,8 @@ pub struct ConfigError {
     pub field: String,
     /// Why it is refused.
     pub reason: String,
+    /// The line of the text where the TOML reader found it, when it did.
+    pub line: Option<usize>,
 }
 
 impl ConfigError {
@@ -25,7 +27,14 @@ impl ConfigError {
             file: file.to_owned(),
             field: field.into(),
             reason: reason.into(),
+            line: None,
         }
+    }
+
+    /// The error at `line` of the text.
+    fn at(mut self, line: Option<usize>) -> Self {
+        self.line = line;
+        self
     }
 }
 
@@ -35,14 +44,7 @@ impl ConfigError {
 pub fn parse_toml<T: DeserializeOwned>(text: &str, file: &Path) -> Result<T, ConfigError> {
     let line_of = |offset: usize| text[..offset.min(text.len())].matches('\n').count() + 1;
     let de = toml::Deserializer::parse(text).map_err(|e| {
-        let line = e
-            .span()
-            .map_or(String::new(), |s| format!(" (line {})", line_of(s.start)));
-        ConfigError::new(
-            file,
-            "(syntax)",
-            format!("{}{line}", e.message().trim().replace('\n', " ")),
-        )
+        ConfigError::new(file, "(syntax)", e.message().trim().replace('\n', " ")).at(e.span().map(|s| line_of(s.start)))
     })?;
     serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
@@ -59,10 +61,7 @@ pub fn parse_toml<T: DeserializeOwned>(text: &str, file: &Path) -> Result<T, Con
             ("." | "", None) => inner.span().map_or("(root)".into(), |s| field_at(text, s.start)),
             (p, None) => p.to_owned(),
         };
-        let line = inner
-            .span()
-            .map_or(String::new(), |s| format!(" (line {})", line_of(s.start)));
-        ConfigError::new(file, field, format!("{message}{line}"))
+        ConfigError::new(file, field, message).at(inner.span().map(|s| line_of(s.start)))
     })
 }
 
@@ -121,5 +120,39 @@ pub fn require(ok: bool, file: &Path, field: &str, reason: impl FnOnce() -> Stri
         Ok(())
     } else {
         Err(ConfigError::new(file, field, reason()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, serde::Deserialize)]
+    #[serde(deny_unknown_fields)]
+    #[allow(dead_code)]
+    struct Law {
+        gamma: f64,
+    }
+
+    #[derive(Debug, serde::Deserialize)]
+    #[serde(deny_unknown_fields)]
+    #[allow(dead_code)]
+    struct File {
+        iterations: u32,
+        law: Law,
+    }
+
+    #[test]
+    fn an_error_names_file_key_and_line() {
+        let text = "iterations = 3\n\n[law]\ngama = 0.9\n";
+        let e = parse_toml::<File>(text, Path::new("exp.toml")).unwrap_err();
+        assert_eq!((e.field.as_str(), e.line), ("law.gama", Some(4)));
+        assert!(e.reason.starts_with("unknown field `gama`"), "{}", e.reason);
+        assert_eq!(e.to_string(), format!("exp.toml: law.gama: {} (line 4)", e.reason));
+        let e = parse_toml::<File>("iterations = = 3\n", Path::new("exp.toml")).unwrap_err();
+        assert_eq!((e.field.as_str(), e.line), ("(syntax)", Some(1)));
+        // Errors of a check, not of the reader, have no line.
+        let e = ConfigError::new(Path::new("exp.toml"), "iterations", "0 must be in 1..=1000");
+        assert_eq!(e.to_string(), "exp.toml: iterations: 0 must be in 1..=1000");
     }
 }

@@ -286,9 +286,6 @@ pub fn smooth_into<const N: usize, const M: usize>(
     filtered: &FilterOutput<N>,
     out: &mut SmootherOutput<N>,
 ) -> Result<(), KalmanError> {
-    if filtered.mean.is_empty() {
-        return Err(KalmanError::Empty);
-    }
     out.mean.clone_from(&filtered.mean);
     out.cov.clone_from(&filtered.cov);
     backward(
@@ -313,9 +310,6 @@ pub fn smooth_owned<const N: usize, const M: usize>(
         predicted_mean,
         predicted_cov,
     } = filtered;
-    if mean.is_empty() {
-        return Err(KalmanError::Empty);
-    }
     backward(model, &predicted_mean, &predicted_cov, &mut mean, &mut cov)?;
     Ok(SmootherOutput { mean, cov })
 }
@@ -331,6 +325,9 @@ fn backward<const N: usize, const M: usize>(
     cov: &mut [SMatrix<f64, N, N>],
 ) -> Result<(), KalmanError> {
     let n = mean.len();
+    if n == 0 {
+        return Err(KalmanError::Empty);
+    }
     for k in (0..n - 1).rev() {
         let f = model.transition(k);
         let pp = predicted_cov[k + 1];

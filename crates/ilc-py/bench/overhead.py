@@ -175,6 +175,8 @@ def main() -> None:
             label = ""
         print(f"{'':<25}{'rts_smoother on 1 sample (the fixed cost):':<42}{py['rts_1']:>8.1f} µs")
         print(f"{'':<25}{'rts_smoother on 6000 samples:':<42}{py['rts_6000']:>8.1f} µs")
+    if args.no_cargo:
+        print("(--no-cargo: the Rust column is the last criterion run, not rerun under each allocator setting)")
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(rows, indent=2) + "\n")
     print(f"-> {args.out}")

@@ -122,10 +122,9 @@ impl Matrix<'_> {
     /// The values row-major: borrowed from a C-ordered array (no copy of a large input), read
     /// element by element from any other layout.
     pub fn values(&self) -> Cow<'_, [f64]> {
-        let view = self.array.as_array();
         match self.array.as_slice() {
             Ok(s) => Cow::Borrowed(s),
-            Err(_) => Cow::Owned(view.iter().copied().collect()),
+            Err(_) => Cow::Owned(self.array.as_array().iter().copied().collect()),
         }
     }
 }

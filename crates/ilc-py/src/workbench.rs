@@ -5,6 +5,7 @@ use crate::convert::{array, err, to_python};
 use crate::engine::{Raised, python_plant};
 use ilc_cli::sweep::Sweep;
 use ilc_cli::{Registry, RunRequest};
+use ilc_core::config::ConfigError;
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -51,7 +52,6 @@ pub fn run_experiment(
     allow_failing_design: bool,
     plant: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<String> {
-    let from_dict = file.is_instance_of::<PyDict>();
     let (experiment, spec) = match file.cast::<PyDict>() {
         Ok(d) => (PathBuf::from("spec"), Some(spec_text(py, d)?)),
         Err(_) => (
@@ -84,33 +84,20 @@ pub fn run_experiment(
             &request,
             plant.as_mut().map(|p| p as &mut dyn ilc_core::Plant),
         )
-        .map_err(|e| e.to_string())
+        .map_err(|e| match e.downcast_ref::<ConfigError>() {
+            // A dict's TOML text is ours, not the caller's: its line numbers would point nowhere.
+            Some(c) if request.spec.is_some() => ConfigError {
+                line: None,
+                ..c.clone()
+            }
+            .to_string(),
+            _ => e.to_string(),
+        })
     });
     match result {
         Ok(dir) => Ok(dir.display().to_string()),
-        // A dict's TOML text is ours, not the caller's: its line numbers would point nowhere.
-        Err(e) if from_dict => Err(raised.take().unwrap_or_else(|| err(without_lines(&e)))),
         Err(e) => Err(raised.take().unwrap_or_else(|| err(e))),
     }
-}
-
-/// `message` without the " (line N)" notes of the TOML reader.
-fn without_lines(message: &str) -> String {
-    let mut out = String::with_capacity(message.len());
-    let mut rest = message;
-    while let Some(i) = rest.find(" (line ") {
-        let tail = &rest[i + " (line ".len()..];
-        let digits = tail.chars().take_while(char::is_ascii_digit).count();
-        out.push_str(&rest[..i]);
-        if digits > 0 && tail[digits..].starts_with(')') {
-            rest = &tail[digits + 1..];
-        } else {
-            out.push_str(" (line ");
-            rest = tail;
-        }
-    }
-    out.push_str(rest);
-    out
 }
 
 /// An experiment dict as the TOML text of the equivalent file.
@@ -125,7 +112,7 @@ fn spec_text(py: Python<'_>, spec: &Bound<'_, PyDict>) -> PyResult<String> {
             ))
         })?;
     let table: toml::Table = serde_json::from_str(&json).map_err(|e| {
-        let why = if json.contains("null") {
+        let why = if e.to_string().contains("invalid type: null") {
             " (None has no place in an experiment: leave the key out)"
         } else {
             ""

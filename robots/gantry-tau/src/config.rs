@@ -170,11 +170,7 @@ impl GantryTauConfig {
 
     /// Reads and validates a TOML file.
     pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError {
-            file: path.to_owned(),
-            field: "(file)".into(),
-            reason: e.to_string(),
-        })?;
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::new(path, "(file)", e.to_string()))?;
         Self::from_toml_str(&text, path)
     }
 
@@ -188,11 +184,8 @@ impl GantryTauConfig {
     /// Checks every value (ranges, counts, reachability of `limits.home`); `file` names the
     /// source in the error.
     pub fn validate(&self, file: &Path) -> Result<(), ConfigError> {
-        self.check().map_err(|(field, reason)| ConfigError {
-            file: file.to_owned(),
-            field,
-            reason,
-        })
+        self.check()
+            .map_err(|(field, reason)| ConfigError::new(file, field, reason))
     }
 
     fn check(&self) -> Result<(), (String, String)> {
