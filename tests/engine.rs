@@ -209,6 +209,144 @@ fn resume_from_checkpoint_equals_an_uninterrupted_run() {
     assert_eq!(again, reference);
 }
 
+/// Issue 28.3: `--resume` with a larger `iterations` used to return the completed run as it
+/// was ("completed", nothing run). It goes on, to the records of a run asked for more from the
+/// start, bit for bit; a checkpoint that cannot go on is refused naming `iterations`.
+#[test]
+fn a_resume_with_more_iterations_continues_the_completed_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = |iterations| EngineConfig {
+        iterations,
+        ..EngineConfig::default()
+    };
+    let reference = Engine::new(problem(), cfg(6))
+        .unwrap()
+        .run(&mut true_plant(2e-4, 42), &mut estimator(), &mut paper_law(), &mut ())
+        .unwrap();
+    let ckpt = dir.path().join("checkpoint.json");
+    let short = Engine::new(problem(), cfg(3))
+        .unwrap()
+        .with_checkpoint(&ckpt)
+        .run(&mut true_plant(2e-4, 42), &mut estimator(), &mut paper_law(), &mut ())
+        .unwrap();
+    assert_eq!((short.records.len(), short.stop), (4, StopReason::Completed));
+    let grown = Engine::new(problem(), cfg(6))
+        .unwrap()
+        .with_checkpoint(&ckpt)
+        .resuming(true)
+        .run(&mut true_plant(2e-4, 42), &mut estimator(), &mut paper_law(), &mut ())
+        .unwrap();
+    assert_eq!(grown.records.len(), 7);
+    assert_eq!(grown, reference, "bit for bit the run of 6 iterations");
+    // Asking for fewer than were run re-reports the run as it is.
+    let again = Engine::new(problem(), cfg(2))
+        .unwrap()
+        .with_checkpoint(&ckpt)
+        .resuming(true)
+        .run(&mut true_plant(2e-4, 42), &mut estimator(), &mut paper_law(), &mut ())
+        .unwrap();
+    assert_eq!(again, reference);
+
+    // A checkpoint without the next input (an earlier version's) is refused, not re-reported.
+    let mut c = Checkpoint::load(&ckpt).unwrap();
+    c.continuation = None;
+    c.save(&ckpt).unwrap();
+    let err = Engine::new(problem(), cfg(9))
+        .unwrap()
+        .with_checkpoint(&ckpt)
+        .resuming(true)
+        .run(&mut true_plant(2e-4, 42), &mut estimator(), &mut paper_law(), &mut ())
+        .unwrap_err();
+    let text = err.to_string();
+    assert!(
+        text.contains("iterations") && text.contains("k = 6") && text.contains("no next input"),
+        "{text}"
+    );
+    // A next input the limits refused is said when more iterations are asked.
+    let refused = EngineConfig {
+        limits: InputLimits {
+            max_abs: Some(1e-9),
+            action: LimitAction::Refuse,
+            ..InputLimits::default()
+        },
+        ..cfg(0)
+    };
+    let ck2 = dir.path().join("c2.json");
+    Engine::new(problem(), refused.clone())
+        .unwrap()
+        .with_checkpoint(&ck2)
+        .run(&mut true_plant(0.0, 1), &mut estimator(), &mut paper_law(), &mut ())
+        .unwrap();
+    let err = Engine::new(
+        problem(),
+        EngineConfig {
+            iterations: 1,
+            ..refused
+        },
+    )
+    .unwrap()
+    .with_checkpoint(&ck2)
+    .resuming(true)
+    .run(&mut true_plant(0.0, 1), &mut estimator(), &mut paper_law(), &mut ())
+    .unwrap_err();
+    assert!(err.to_string().contains("next input was refused"), "{err}");
+}
+
+/// The true plant with its truth: the measured motor angles, one sample NaN at iteration 0.
+struct NanTruthAtZero(LtiPlant);
+impl Plant for NanTruthAtZero {
+    fn describe(&self) -> PlantInfo {
+        let mut info = self.0.describe();
+        info.truth = info.measured.clone();
+        info
+    }
+    fn run_trial(&mut self, cmd: &TrialCommand) -> Result<TrialData, PlantError> {
+        let mut t = self.0.run_trial(cmd)?;
+        let mut truth = t.measured.clone();
+        if cmd.iteration == 0 {
+            truth.values_mut(0)[3] = f64::NAN;
+        }
+        t.truth = Some(truth);
+        Ok(t)
+    }
+}
+
+/// Issue 28.7: one NaN in the truth at k = 0 made every later tool error read 100 %. A
+/// percentage of a baseline that is not a number is NaN (shown as missing), and so is Table 3.
+#[test]
+fn a_nan_baseline_gives_missing_percentages_not_100() {
+    let mut p = problem();
+    p.tool_reference = Some(references());
+    let cfg = EngineConfig {
+        iterations: 6,
+        ..EngineConfig::default()
+    };
+    let r = Engine::new(p, cfg)
+        .unwrap()
+        .run(
+            &mut NanTruthAtZero(true_plant(0.0, 1)),
+            &mut estimator(),
+            &mut paper_law(),
+            &mut (),
+        )
+        .unwrap();
+    assert!(r.records[0].tool_error_norm["m1"].is_nan());
+    for rec in &r.records {
+        assert!(
+            rec.tool_error_percent["m1"].is_nan(),
+            "k = {}: {}",
+            rec.k,
+            rec.tool_error_percent["m1"]
+        );
+        // The channels with a finite baseline keep their numbers.
+        let m2 = rec.tool_error_percent["m2"];
+        assert!(m2.is_finite() && m2 <= 100.0 + 1e-9, "{m2}");
+    }
+    assert!(r.records[6].tool_error_percent["m2"] < 50.0);
+    let t3 = ilc::core::report::table3(&r.records);
+    assert!(t3["m1"].is_nan() && t3["m2"].is_finite(), "{t3:?}");
+}
+
 #[test]
 fn a_checkpoint_of_another_run_is_refused() {
     let dir = tempfile::tempdir().unwrap();

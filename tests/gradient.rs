@@ -6,12 +6,12 @@ use faer::Mat;
 use ilc::core::{Channel, LearningFilter, Signals};
 use ilc::dsp::{
     Adjoint, BandType, Complex, LinearOperator, Padding, StableInverse, TransferOperator, ZeroPhase, frequency_grid,
-    lifted_operator, spectral_radius_matrix_free,
+    lifted_operator, spectral_norm_bounds, spectral_radius_matrix_free,
 };
 use ilc::learn::Criterion;
 use ilc::learn::QLearning;
 use ilc::learn::lifted::{
-    gradient_step_limit, q_learning_norm_for, q_learning_norm_matrix_free, q_learning_radius,
+    gradient_step_limit, q_learning_matrix, q_learning_norm_for, q_learning_norm_matrix_free, q_learning_radius,
     q_learning_radius_matrix_free,
 };
 
@@ -123,6 +123,53 @@ fn matrix_free_lifted_check_equals_the_lifted_one() {
         assert!(dense.converged && free.converged, "{dense:?} {free:?}");
         let rel = (dense.spectral_norm - free.spectral_norm).abs() / dense.spectral_norm;
         assert!(rel < 1e-7, "{}: {dense:?} vs {free:?}", law.name());
+    }
+}
+
+/// Issue 28.4: the matrix-free check under-reported the norm (power iteration stopped when two
+/// estimates agreed: 1.059898 against the SVD's 1.059910 at N = 400) and called a norm just
+/// above 1 monotone when the estimate fell below it. Now the estimate equals the SVD to 1e-9,
+/// the bound brackets it, and the verdict is taken on the bound.
+#[test]
+fn the_lifted_norm_equals_the_svd_and_its_bound_decides_near_1() {
+    let law = QLearning::p_type(0.5, 3, Some((2, 60.0)), FS).unwrap();
+    for n in [200, 400] {
+        let m = q_learning_matrix(&law, &gm(), n).unwrap();
+        let svd = m.singular_values().unwrap()[0];
+        let free = q_learning_norm_matrix_free(&law, 0, &gm(), n, 1e-12, 20_000).unwrap();
+        assert!(free.converged, "{free:?}");
+        let rel = (free.spectral_norm - svd).abs() / svd;
+        assert!(rel < 1e-9, "N = {n}: {} vs SVD {svd} ({rel:e})", free.spectral_norm);
+        assert!(free.spectral_norm <= svd * (1.0 + 1e-13) && svd <= free.upper_bound * (1.0 + 1e-13));
+        let dense = q_learning_norm_for(&law, 0, &gm(), n).unwrap();
+        assert!((dense.spectral_norm - svd).abs() < 1e-9 * svd, "{dense:?} vs {svd}");
+        assert!(!free.monotone() && !dense.monotone());
+
+        // The same map scaled to a norm just above and just below 1 (dense products: N = 200).
+        if n != 200 {
+            continue;
+        }
+        for (target, monotone) in [(1.0 + 1e-7, false), (1.0 + 1e-12, false), (1.0 - 1e-6, true)] {
+            let c = target / svd;
+            let apply = |x: &[f64], y: &mut [f64]| {
+                for (i, yi) in y.iter_mut().enumerate() {
+                    *yi = c * (0..n).map(|j| m[(i, j)] * x[j]).sum::<f64>();
+                }
+                Ok::<(), ()>(())
+            };
+            let apply_t = |x: &[f64], y: &mut [f64]| {
+                for (j, yj) in y.iter_mut().enumerate() {
+                    *yj = c * (0..n).map(|i| m[(i, j)] * x[i]).sum::<f64>();
+                }
+                Ok::<(), ()>(())
+            };
+            let b = spectral_norm_bounds(n, n, apply, apply_t, 1e-12, 20_000).unwrap();
+            assert_eq!(b.upper < 1.0, monotone, "norm {target}: {b:?}");
+            assert!(
+                b.estimate <= target * (1.0 + 1e-13) && target <= b.upper * (1.0 + 1e-13),
+                "{b:?}"
+            );
+        }
     }
 }
 

@@ -342,6 +342,9 @@ fn print_design(design: &Design) {
             -m.shift(),
             id.fit_percent[i]
         );
+        if let Some(note) = id.validation_note.get(i) {
+            say!("  {ch}: validation model: {note}");
+        }
     }
     let s = &design.stability;
     say!(
@@ -364,17 +367,20 @@ fn check(registry: &Registry, file: &Path, seed: Option<u64>) -> Result<ExitCode
         loaded.spec.controlled.case()
     );
     print_design(&design);
-    // The whole trial: the check is matrix-free, O(N) per power-iteration step.
+    // The whole trial: the check is matrix-free, O(N) per Lanczos step.
     let n = loaded.path.len();
     let fs = 1.0 / robot.sample_time_s();
     match ilc_experiment::lifted_check(loaded.spec.law, &design, n, fs)? {
         Some(lifted) => {
             for (ch, c) in lifted {
                 say!(
-                    "  {ch}: lifted ‖Q(I - L T)‖₂ over {n} samples = {:.3} ({})",
+                    "  {ch}: lifted ‖Q(I - L T)‖₂ over {n} samples = {:.6} (at most {:.6}: {})",
                     c.norm.spectral_norm,
+                    c.norm.upper_bound,
                     if c.norm.monotone() {
                         "monotone"
+                    } else if c.norm.spectral_norm < 1.0 {
+                        "not shown monotone: the bound reaches 1"
                     } else {
                         "not monotone from every start: a padded zero-phase Q is no contraction"
                     }

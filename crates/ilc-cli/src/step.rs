@@ -186,6 +186,7 @@ pub fn step(registry: &Registry, file: &Path, state: &Path, o: StepOptions<'_>) 
                     channels,
                     models: vec![spec.model.clone().unwrap_or_else(|| unreachable!("checked above")); n],
                     validation: Vec::new(),
+                    validation_note: Vec::new(),
                     fit_percent: Vec::new(),
                     measured: Vec::new(),
                 },

@@ -135,3 +135,144 @@ fn exports_load_in_scipy_and_numpy_to_the_bit() {
     let k = bits(&v["npz"]["k"]);
     assert_eq!(k, [0.0f64, 1.0, 2.0].map(f64::to_bits));
 }
+
+/// The Octave half: GNU Octave's own MAT reader (stricter than SciPy's: it refused the long
+/// form of a struct's field-name length that SciPy accepts). Prints one line per value:
+/// `KEY UNIT HEX,HEX,...` (num2hex: the bits of each double), and the classes of a few fields.
+const OCTAVE: &str = r#"
+s = load([argv(){1} "/run.mat"]);
+it = s.iterations;
+for i = 1:numel(it)
+  e = it(i);
+  gs = fieldnames(e.signals);
+  for gi = 1:numel(gs)
+    g = gs{gi};
+    cs = fieldnames(e.signals.(g));
+    for ci = 1:numel(cs)
+      c = cs{ci};
+      v = e.signals.(g).(c);
+      h = cellstr(num2hex(v(:)));
+      printf("%d/%s.%s %s %s\n", e.k, g, c, e.units.(g).(c), strjoin(h', ","));
+    end
+  end
+  ts = fieldnames(e.tool_error_percent);
+  for ti = 1:numel(ts)
+    printf("rec%d/tool_error_percent.%s - %s\n", e.k, ts{ti}, num2hex(e.tool_error_percent.(ts{ti})));
+  end
+end
+chs = fieldnames(s.design.channels);
+for ci = 1:numel(chs)
+  b = s.design.channels.(chs{ci}).b;
+  printf("design/%s.b - %s\n", chs{ci}, strjoin(cellstr(num2hex(b(:)))', ","));
+end
+printf("class eq8_satisfied %s %d\n", class(s.design.eq8_satisfied), s.design.eq8_satisfied);
+printf("class robot %s %s\n", class(s.run.robot), s.run.robot);
+printf("convention %s\n", s.design.model_convention);
+"#;
+
+fn octave_ok() -> bool {
+    Command::new("octave-cli")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+#[test]
+fn run_mat_loads_in_gnu_octave_to_the_bit() {
+    if !octave_ok() {
+        assert!(
+            std::env::var_os("ILC_REQUIRE_OCTAVE").is_none(),
+            "ILC_REQUIRE_OCTAVE is set but octave-cli is missing"
+        );
+        eprintln!("skipped: no octave-cli (Debian: apt-get install octave)");
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/gantry-tau/experiments/case2.toml"),
+    )
+    .unwrap()
+    .replace("iterations = 10", "iterations = 2");
+    let file = tmp.path().join("c2.toml");
+    std::fs::write(&file, text).unwrap();
+    let out = tmp.path().join("run");
+    for args in [
+        vec!["run", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"],
+        vec!["report", out.to_str().unwrap(), "--export", "mat"],
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_ilc")).args(&args).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let script = tmp.path().join("check.m");
+    std::fs::write(&script, OCTAVE).unwrap();
+    let o = Command::new("octave-cli")
+        .args(["--no-gui", "--quiet", "--norc"])
+        .arg(&script)
+        .arg(&out)
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "octave: {}\n{said}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let mut lines = std::collections::HashMap::new();
+    for l in said.lines() {
+        let mut p = l.splitn(3, ' ');
+        let (k, u, v) = (p.next().unwrap(), p.next().unwrap_or(""), p.next().unwrap_or(""));
+        lines.insert(k.to_owned(), (u.to_owned(), v.to_owned()));
+    }
+    let hex = |v: &[f64]| {
+        v.iter()
+            .map(|x| format!("{:016x}", x.to_bits()))
+            .collect::<Vec<_>>()
+            .join(",")
+    };
+    let mut compared = 0;
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    for k in 0..=2 {
+        let t = SignalTable::read(&out.join("signals").join(signal_file(k))).unwrap();
+        for (h, col) in t.header.iter().zip(&t.columns) {
+            if h == "t_s" {
+                continue;
+            }
+            let (name, unit) = h.split_once(" [").unwrap();
+            let key = format!("{k}/{name}");
+            let (u, v) = lines
+                .get(&key)
+                .unwrap_or_else(|| panic!("Octave did not list {key}:\n{said}"));
+            assert_eq!(u, unit.trim_end_matches(']'), "unit of {key}");
+            assert_eq!(v, &hex(col), "values of {key}");
+            compared += 1;
+        }
+        for (ch, want) in report["iterations"][k]["tool_error_percent"].as_object().unwrap() {
+            let key = format!("rec{k}/tool_error_percent.{ch}");
+            // Non-finite numbers are strings in JSON ("NaN", "inf", "-inf").
+            let want = want
+                .as_f64()
+                .unwrap_or_else(|| want.as_str().unwrap().replace("inf", "Infinity").parse().unwrap());
+            assert_eq!(lines[&key].1, hex(&[want]), "{key}");
+        }
+    }
+    assert!(compared >= 3 * 20, "{compared} signals compared");
+    let design: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("design.json")).unwrap()).unwrap();
+    for (i, ch) in ["x", "y"].iter().enumerate() {
+        let b: Vec<f64> = design["identified"]["models"][i]["b"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        assert_eq!(lines[&format!("design/{ch}.b")].1, hex(&b), "design.channels.{ch}.b");
+    }
+    let satisfied = design["stability"]["satisfied"].as_bool().unwrap();
+    assert!(
+        said.contains(&format!("class eq8_satisfied logical {}", u8::from(satisfied))),
+        "{said}"
+    );
+    assert!(said.contains("class robot char gantry-tau"), "{said}");
+    assert!(said.contains("shift < 0 is a delay"), "{said}");
+}

@@ -22,6 +22,15 @@ pub enum MatValue {
         /// `rows · cols` values, column by column.
         data: Vec<f64>,
     },
+    /// A `rows × cols` logical (boolean) matrix, column-major: MATLAB's `true`/`false`.
+    Logical {
+        /// Rows.
+        rows: usize,
+        /// Columns.
+        cols: usize,
+        /// `rows · cols` values, column by column.
+        data: Vec<bool>,
+    },
     /// A character row vector.
     Char(String),
     /// A `1 × n` struct array; every element has the same fields, in order.
@@ -37,6 +46,15 @@ impl MatValue {
     /// A scalar.
     pub fn scalar(v: f64) -> Self {
         Self::Double {
+            rows: 1,
+            cols: 1,
+            data: vec![v],
+        }
+    }
+
+    /// A logical scalar (`islogical` is true in MATLAB and Octave).
+    pub fn logical(v: bool) -> Self {
+        Self::Logical {
             rows: 1,
             cols: 1,
             data: vec![v],
@@ -89,6 +107,7 @@ pub fn mat_name(name: &str) -> String {
 }
 
 const MI_INT8: u32 = 1;
+const MI_UINT8: u32 = 2;
 const MI_UINT16: u32 = 4;
 const MI_INT32: u32 = 5;
 const MI_UINT32: u32 = 6;
@@ -97,26 +116,49 @@ const MI_MATRIX: u32 = 14;
 const MX_STRUCT: u32 = 2;
 const MX_CHAR: u32 = 4;
 const MX_DOUBLE: u32 = 6;
+const MX_UINT8: u32 = 9;
+/// Array flag: the array is logical (its class is uint8).
+const MF_LOGICAL: u32 = 0x0200;
 const FIELD_LEN: usize = 64;
 
+/// One data element. Up to 4 bytes go in the "small data element" form (the byte count in the
+/// tag's upper half, the data in its second word), as MATLAB writes them: MATLAB's and
+/// Octave's readers require that form for a struct's field-name length, which the long form
+/// (an 8-byte tag, then the data padded to 8) makes unreadable to them (SciPy accepts both).
 fn element(out: &mut Vec<u8>, kind: u32, data: &[u8]) {
+    if data.len() <= 4 {
+        out.extend_from_slice(&(kind | ((data.len() as u32) << 16)).to_le_bytes());
+        let mut word = [0u8; 4];
+        word[..data.len()].copy_from_slice(data);
+        out.extend_from_slice(&word);
+        return;
+    }
     out.extend_from_slice(&kind.to_le_bytes());
     out.extend_from_slice(&(data.len() as u32).to_le_bytes());
     out.extend_from_slice(data);
     out.resize(out.len().next_multiple_of(8), 0);
 }
 
+/// `rows × cols` holds `len` values, or the error naming `name`.
+fn check_dims(name: &str, rows: usize, cols: usize, len: usize) -> Result<(), ExportError> {
+    if rows.checked_mul(cols) != Some(len) {
+        return Err(ExportError(format!(
+            "`{name}`: {rows} × {cols} matrix with {len} values"
+        )));
+    }
+    Ok(())
+}
+
 fn matrix(name: &str, v: &MatValue) -> Result<Vec<u8>, ExportError> {
     let mut body = Vec::new();
     let (class, dims): (u32, [usize; 2]) = match v {
         MatValue::Double { rows, cols, data } => {
-            if rows * cols != data.len() {
-                return Err(ExportError(format!(
-                    "`{name}`: {rows} × {cols} matrix with {} values",
-                    data.len()
-                )));
-            }
+            check_dims(name, *rows, *cols, data.len())?;
             (MX_DOUBLE, [*rows, *cols])
+        }
+        MatValue::Logical { rows, cols, data } => {
+            check_dims(name, *rows, *cols, data.len())?;
+            (MX_UINT8 | MF_LOGICAL, [*rows, *cols])
         }
         MatValue::Char(s) => (MX_CHAR, [1, s.encode_utf16().count()]),
         MatValue::Struct { elements, .. } => (MX_STRUCT, [1, elements.len()]),
@@ -136,6 +178,10 @@ fn matrix(name: &str, v: &MatValue) -> Result<Vec<u8>, ExportError> {
         MatValue::Double { data, .. } => {
             let bytes: Vec<u8> = data.iter().flat_map(|x| x.to_le_bytes()).collect();
             element(&mut body, MI_DOUBLE, &bytes);
+        }
+        MatValue::Logical { data, .. } => {
+            let bytes: Vec<u8> = data.iter().map(|&b| u8::from(b)).collect();
+            element(&mut body, MI_UINT8, &bytes);
         }
         MatValue::Char(s) => {
             let bytes: Vec<u8> = s.encode_utf16().flat_map(|c| c.to_le_bytes()).collect();
@@ -316,6 +362,29 @@ mod tests {
             data: vec![1.0],
         };
         assert!(mat_file("t", &[("m".into(), bad)]).is_err());
+    }
+
+    #[test]
+    fn short_elements_use_the_small_data_element_form() {
+        // A struct's field-name length (4 bytes) is one 8-byte small element: type 5 (int32)
+        // in the low half of the tag, byte count 4 in the high half, the value 64 after it.
+        let f = mat_file(
+            "t",
+            &[("s".into(), MatValue::record(vec![("x".into(), MatValue::scalar(1.0))]))],
+        )
+        .unwrap();
+        let small = [5u8, 0, 4, 0, 64, 0, 0, 0];
+        assert!(f.windows(8).any(|w| w == small), "no small field-name-length element");
+        // A one-letter name is a small int8 element too: type 1, 1 byte, 's'.
+        assert!(f.windows(8).any(|w| w == [1, 0, 1, 0, b's', 0, 0, 0]));
+        assert_eq!((f.len() - 128) % 8, 0);
+        // A logical scalar: class uint8 (9) with the logical flag (0x0200), data as uint8.
+        let l = mat_file("t", &[("b".into(), MatValue::logical(true))]).unwrap();
+        assert!(
+            l.windows(16)
+                .any(|w| w == [6, 0, 0, 0, 8, 0, 0, 0, 9, 2, 0, 0, 0, 0, 0, 0])
+        );
+        assert!(l.windows(8).any(|w| w == [2, 0, 1, 0, 1, 0, 0, 0]));
     }
 
     #[test]

@@ -31,8 +31,8 @@ pub use error::DspError;
 pub use inverse::{StableInverse, polynomial_from_roots, polynomial_roots};
 pub use lfilter::{Recursion, lfilter, lfilter_with_state, lfilter_zi};
 pub use lifted::{
-    lifted_from_map, lifted_matrix, lifted_operator, spectral_norm, spectral_norm_matrix_free,
-    spectral_radius_matrix_free,
+    NormBound, lifted_from_map, lifted_matrix, lifted_operator, spectral_norm, spectral_norm_bounds,
+    spectral_norm_dense_bounds, spectral_norm_matrix_free, spectral_radius_matrix_free,
 };
 pub use nalgebra::Complex;
 pub use operator::{Adjoint, LinearOperator, TransferOperator, frequency_grid};

@@ -53,79 +53,172 @@ pub fn lifted_operator(op: &dyn crate::LinearOperator, n: usize) -> Mat<f64> {
     .unwrap_or_else(|e| match e {})
 }
 
-/// Largest singular value `‖M‖₂` of a matrix by power iteration on `MᵀM`, stopping when the
-/// estimate changes by less than `rel_tol` (relative) or after `max_iter` steps.
+/// `‖M‖₂` with a bound: see [`spectral_norm_bounds`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NormBound {
+    /// `√θ`, θ the largest Ritz value of `MᵀM`: never above the true norm (interlacing).
+    pub estimate: f64,
+    /// `√(θ + r)`, r the residual `‖MᵀM y − θ y‖` of its Ritz vector: an eigenvalue of `MᵀM`
+    /// lies within r of θ, so this is at least the norm (see [`spectral_norm_bounds`]).
+    pub upper: f64,
+    /// Whether `r ≤ rel_tol · θ` was reached within the budget of products.
+    pub converged: bool,
+}
+
+/// Largest singular value `‖M‖₂` of a matrix (Lanczos on `MᵀM`, [`spectral_norm_bounds`]).
 ///
-/// Returns `(estimate, converged)`. The estimate never exceeds the true norm (it is a Rayleigh
-/// quotient), so a value near 1 must be confirmed with a tighter tolerance, not trusted.
+/// Returns `(estimate, converged)`; [`spectral_norm_bounds`] also gives the upper bound.
 pub fn spectral_norm(m: faer::MatRef<'_, f64>, rel_tol: f64, max_iter: usize) -> (f64, bool) {
-    let n = m.ncols();
-    if n == 0 || m.nrows() == 0 {
-        return (0.0, true);
-    }
-    // A deterministic start with weight on every direction.
-    let mut v = Mat::<f64>::from_fn(n, 1, |i, _| 1.0 + (i as f64 * 0.618_033_988_75).fract());
-    let norm = |x: &Mat<f64>| x.norm_l2();
-    let s = norm(&v);
-    v /= faer::Scale(s);
-    let mut sigma = 0.0;
-    for _ in 0..max_iter {
-        let mv = m * &v;
-        let new_sigma = norm(&mv);
-        let mut w = m.transpose() * &mv;
-        let wn = norm(&w);
-        if wn == 0.0 {
-            return (0.0, true);
+    let b = spectral_norm_dense_bounds(m, rel_tol, max_iter);
+    (b.estimate, b.converged)
+}
+
+/// [`spectral_norm`] with its bound.
+pub fn spectral_norm_dense_bounds(m: faer::MatRef<'_, f64>, rel_tol: f64, max_products: usize) -> NormBound {
+    let (rows, cols) = (m.nrows(), m.ncols());
+    let apply = |x: &[f64], y: &mut [f64]| -> Result<(), std::convert::Infallible> {
+        y.iter_mut().for_each(|v| *v = 0.0);
+        for (j, xj) in x.iter().enumerate() {
+            for (i, yi) in y.iter_mut().enumerate() {
+                *yi += m[(i, j)] * xj;
+            }
         }
-        w /= faer::Scale(wn);
-        v = w;
-        if (new_sigma - sigma).abs() <= rel_tol * new_sigma {
-            return (new_sigma, true);
+        Ok(())
+    };
+    let apply_t = |x: &[f64], y: &mut [f64]| -> Result<(), std::convert::Infallible> {
+        for (j, yj) in y.iter_mut().enumerate() {
+            *yj = (0..x.len()).map(|i| m[(i, j)] * x[i]).sum();
         }
-        sigma = new_sigma;
+        Ok(())
+    };
+    if rows == 0 || cols == 0 {
+        return NormBound {
+            estimate: 0.0,
+            upper: 0.0,
+            converged: true,
+        };
     }
-    (sigma, false)
+    spectral_norm_bounds(cols, rows, apply, apply_t, rel_tol, max_products).unwrap_or_else(|e| match e {})
 }
 
 /// Largest singular value `‖M‖₂` of a linear map given only by its products `y = M x` and
-/// `y = Mᵀ x` over `n` samples: the matrix-free [`spectral_norm`], O(N) memory and O(cost of
-/// two products) per step, so it runs at N = 10⁵ and beyond. Same start, same stopping rule and
-/// the same guarantee (the estimate is a lower bound that converged to `rel_tol`).
+/// `y = Mᵀ x` over `n` samples, O(N · 40) memory: the matrix-free [`spectral_norm`].
 ///
 /// Returns `(estimate, converged)`, or the first error a product returned.
 pub fn spectral_norm_matrix_free<E>(
     n: usize,
-    mut apply: impl FnMut(&[f64], &mut [f64]) -> Result<(), E>,
-    mut apply_transpose: impl FnMut(&[f64], &mut [f64]) -> Result<(), E>,
+    apply: impl FnMut(&[f64], &mut [f64]) -> Result<(), E>,
+    apply_transpose: impl FnMut(&[f64], &mut [f64]) -> Result<(), E>,
     rel_tol: f64,
     max_iter: usize,
 ) -> Result<(f64, bool), E> {
-    if n == 0 {
-        return Ok((0.0, true));
+    let b = spectral_norm_bounds(n, n, apply, apply_transpose, rel_tol, max_iter)?;
+    Ok((b.estimate, b.converged))
+}
+
+/// Vectors in one Lanczos cycle before a restart from the top Ritz vector.
+const KRYLOV: usize = 40;
+
+/// `‖M‖₂` of an `m × n` map given by its products, with a bound that makes a verdict
+/// `‖M‖₂ < 1` safe.
+///
+/// Lanczos on `MᵀM` with full reorthogonalisation, restarted from the top Ritz vector every
+/// 40 vectors, from a deterministic start with weight on every direction; it stops when the
+/// top Ritz pair `(θ, y)` has residual `r = ‖MᵀM y − θ y‖ ≤ rel_tol · θ`, or after
+/// `max_products` products with `MᵀM`. Two facts bracket the norm: θ never exceeds
+/// `λ_max(MᵀM)` (Cauchy interlacing), and some eigenvalue of the symmetric `MᵀM` lies within
+/// r of θ; Lanczos converges to the extreme eigenvalue first, so that one is `λ_max` unless
+/// the start is numerically orthogonal to its eigenvectors. Hence
+/// `estimate = √θ ≤ ‖M‖₂ ≤ √(θ + r) = upper`. (Plain power iteration, used before, stops
+/// when two estimates agree, which can happen well below the norm when the top singular
+/// values cluster — as they do for the near-Toeplitz matrices of ILC — and gives no bound.)
+pub fn spectral_norm_bounds<E>(
+    n: usize,
+    m: usize,
+    mut apply: impl FnMut(&[f64], &mut [f64]) -> Result<(), E>,
+    mut apply_transpose: impl FnMut(&[f64], &mut [f64]) -> Result<(), E>,
+    rel_tol: f64,
+    max_products: usize,
+) -> Result<NormBound, E> {
+    if n == 0 || m == 0 {
+        return Ok(NormBound {
+            estimate: 0.0,
+            upper: 0.0,
+            converged: true,
+        });
     }
-    let norm = |x: &[f64]| x.iter().map(|v| v * v).sum::<f64>().sqrt();
-    let mut v: Vec<f64> = (0..n).map(|i| 1.0 + (i as f64 * 0.618_033_988_75).fract()).collect();
-    let s = norm(&v);
-    v.iter_mut().for_each(|x| *x /= s);
-    let (mut mv, mut w) = (vec![0.0; n], vec![0.0; n]);
-    let mut sigma = 0.0;
-    for _ in 0..max_iter {
-        apply(&v, &mut mv)?;
-        let new_sigma = norm(&mv);
-        apply_transpose(&mv, &mut w)?;
-        let wn = norm(&w);
-        if wn == 0.0 {
-            return Ok((0.0, true));
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let mut mx = vec![0.0; m];
+    let mut ata = |x: &[f64], y: &mut [f64]| -> Result<(), E> {
+        apply(x, &mut mx)?;
+        apply_transpose(&mx, y)
+    };
+    let mut start: Vec<f64> = (0..n).map(|i| 1.0 + (i as f64 * 0.618_033_988_75).fract()).collect();
+    let cycle = KRYLOV.min(n);
+    let mut products = 0;
+    let bound = |theta: f64, r: f64, converged: bool| NormBound {
+        estimate: theta.max(0.0).sqrt(),
+        upper: (theta.max(0.0) + r).sqrt(),
+        converged,
+    };
+    loop {
+        let s = dot(&start, &start).sqrt();
+        start.iter_mut().for_each(|x| *x /= s);
+        let mut basis: Vec<Vec<f64>> = vec![start.clone()];
+        let (mut alphas, mut betas) = (Vec::with_capacity(cycle), Vec::with_capacity(cycle));
+        let mut w = vec![0.0; n];
+        loop {
+            let j = basis.len() - 1;
+            ata(&basis[j], &mut w)?;
+            products += 1;
+            let alpha = dot(&basis[j], &w);
+            // Full reorthogonalisation, twice ("twice is enough"): the basis stays orthonormal
+            // to rounding, so no spurious copies of the top Ritz value appear.
+            for _ in 0..2 {
+                for v in &basis {
+                    let c = dot(v, &w);
+                    w.iter_mut().zip(v).for_each(|(wi, vi)| *wi -= c * vi);
+                }
+            }
+            let beta = dot(&w, &w).sqrt();
+            alphas.push(alpha);
+            let k = alphas.len();
+            let t = nalgebra::DMatrix::from_fn(k, k, |a, b| {
+                if a == b {
+                    alphas[a]
+                } else if a == b + 1 {
+                    betas[b]
+                } else if b == a + 1 {
+                    betas[a]
+                } else {
+                    0.0
+                }
+            });
+            let eig = nalgebra::SymmetricEigen::new(t);
+            let top = eig.eigenvalues.imax();
+            let theta = eig.eigenvalues[top];
+            let s = eig.eigenvectors.column(top);
+            let r = beta * s[k - 1].abs();
+            // An invariant subspace (β = 0) gives an exact Ritz value.
+            let exact = k == n || beta <= f64::EPSILON * theta.abs().max(f64::MIN_POSITIVE);
+            if r <= rel_tol * theta || exact {
+                return Ok(bound(theta, r, true));
+            }
+            if products >= max_products {
+                return Ok(bound(theta, r, false));
+            }
+            if k == cycle {
+                // Restart from the top Ritz vector y = V s.
+                start.iter_mut().for_each(|x| *x = 0.0);
+                for (v, c) in basis.iter().zip(s.iter()) {
+                    start.iter_mut().zip(v).for_each(|(y, vi)| *y += c * vi);
+                }
+                break;
+            }
+            betas.push(beta);
+            basis.push(w.iter().map(|x| x / beta).collect());
         }
-        for (vi, wi) in v.iter_mut().zip(&w) {
-            *vi = wi / wn;
-        }
-        if (new_sigma - sigma).abs() <= rel_tol * new_sigma {
-            return Ok((new_sigma, true));
-        }
-        sigma = new_sigma;
     }
-    Ok((sigma, false))
 }
 
 /// Spectral radius `ρ(M) = max |λ|` of a linear map given only by its product `y = M x` over

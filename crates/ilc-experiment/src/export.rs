@@ -52,7 +52,10 @@ pub fn export(dir: &Path, report: &Report, design: &Design, format: Format) -> R
                 ("design".to_owned(), mat_design(design)),
                 ("iterations".to_owned(), mat_iterations(&report.iterations, &tables)),
             ];
-            let what = format!("ilc run {} on {}", report.case, report.robot);
+            let what = format!(
+                "ilc run {} on {}; models q^shift*B/A, shift<0 = delay",
+                report.case, report.robot
+            );
             mat_file(&what, &vars).map_err(|e| err(dir, format, e))
         }
         Format::Npz => {
@@ -61,6 +64,10 @@ pub fn export(dir: &Path, report: &Report, design: &Design, format: Format) -> R
         }
     }
 }
+
+/// How to read a model's `b`, `a` and `shift`, in the file itself (a reader of the file alone
+/// has no rustdoc): the sign of `shift` is the one convention users get backwards.
+pub const MODEL_CONVENTION: &str = "G(q) = q^shift * B(q^-1) / A(q^-1); b and a are the coefficients of B and A in increasing powers of q^-1 (a(1) = 1); shift < 0 is a delay of -shift samples (the paper's Gm = q^-5 0.03/(1 - 0.97 q^-1) has shift = -5), shift > 0 an advance (L = gamma q^delta)";
 
 fn text(s: &str) -> MatValue {
     MatValue::Char(s.to_owned())
@@ -124,6 +131,7 @@ fn mat_design(d: &Design) -> MatValue {
         })
         .collect();
     MatValue::record(vec![
+        ("model_convention".into(), text(MODEL_CONVENTION)),
         ("learning".into(), text(&d.learning)),
         ("estimator".into(), text(&d.estimator)),
         (
@@ -133,10 +141,7 @@ fn mat_design(d: &Design) -> MatValue {
         ("eq8_max".into(), MatValue::scalar(d.stability.max_magnitude)),
         ("eq8_argmax_hz".into(), MatValue::scalar(d.stability.argmax_hz)),
         ("eq8_threshold".into(), MatValue::scalar(d.stability.threshold)),
-        (
-            "eq8_satisfied".into(),
-            MatValue::scalar(f64::from(u8::from(d.stability.satisfied))),
-        ),
+        ("eq8_satisfied".into(), MatValue::logical(d.stability.satisfied)),
         ("channels".into(), MatValue::record(channels)),
     ])
 }
@@ -222,6 +227,7 @@ fn npz_arrays(
         "table3_percent": report.table3,
         "units": units,
         "design": design,
+        "model_convention": MODEL_CONVENTION,
     });
     let mut out = vec![
         ("meta".to_owned(), NpyArray::Text(serde_json::to_string(&meta)?)),

@@ -32,8 +32,9 @@ pub use error::ExperimentError;
 pub use file::{DesignOverrides, ExperimentFile, IdentOverrides, LawKind, LawSpec, Loaded, load, load_text};
 pub use pipeline::{
     Design, DesignedLaw, Identified, Plants, RunOutcome, TrialCheck, build_estimator, check, check_capability,
-    claim_run_folder, complementary_candidates, design_grid, design_law, design_on_models, ekf, ident_plan, identify,
-    identity, learning_channels, lifted_check, problem, run, run_files, run_on, tool_kalman, tune_complementary, worst,
+    check_validation, claim_run_folder, complementary_candidates, design_grid, design_law, design_on_models, ekf,
+    ident_plan, identify, identity, learning_channels, lifted_check, problem, run, run_files, run_on, tool_kalman,
+    tune_complementary, worst,
 };
 pub use registry::Registry;
 pub use robot::{AXES, AxisSensors, EgmSimulation, MotorChannel, Robot, RobotPlugin, Sensors};

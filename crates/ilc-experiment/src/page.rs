@@ -214,6 +214,45 @@ fn summary(h: &mut String, report: &Report, design: &Design) {
             h.push_str("<p>Fewer than 11 iterations: the mean is over the iterations from 5 that ran.</p>\n");
         }
     }
+    for note in missing_notes(report) {
+        let _ = writeln!(h, "<p class=\"bad\">{}</p>", esc(&note));
+    }
+}
+
+/// Why a percentage reads "–": the baseline it is a percentage of (iteration 0's error
+/// norm) is not a positive number, or the iteration's own norm is not finite.
+fn missing_notes(report: &Report) -> Vec<String> {
+    let Some(first) = report.iterations.first() else {
+        return Vec::new();
+    };
+    let mut notes = Vec::new();
+    for (what, base) in [
+        ("tool error (eq. 18)", &first.tool_error_norm),
+        ("control error", &first.control_error_norm),
+    ] {
+        for (ch, v) in base {
+            if !v.is_finite() {
+                notes.push(format!(
+                    "– {what} of {ch}: not computable in % of iteration 0, whose {what} norm is {v} (a NaN or infinite sample in its signals)"
+                ));
+            } else if *v == 0.0 {
+                notes.push(format!(
+                    "– {what} of {ch}: not computable in % of iteration 0, whose {what} is zero"
+                ));
+            }
+        }
+    }
+    for r in &report.iterations[1..] {
+        for (ch, v) in &r.tool_error_norm {
+            if !v.is_finite() && first.tool_error_norm.get(ch).is_some_and(|b| b.is_finite()) {
+                notes.push(format!(
+                    "– tool error (eq. 18) of {ch} at k = {}: its norm is {v} (a NaN or infinite sample in the truth)",
+                    r.k
+                ));
+            }
+        }
+    }
+    notes
 }
 
 fn pct(v: f64) -> String {
@@ -244,6 +283,13 @@ fn design_section(h: &mut String, design: &Design) {
         );
     }
     h.push_str("</table>\n");
+    if !id.validation_note.is_empty() {
+        h.push_str("<ul class=\"notes\">");
+        for (ch, note) in id.channels.iter().zip(&id.validation_note) {
+            let _ = write!(h, "<li>{}: validation model: {}</li>", esc(ch), esc(note));
+        }
+        h.push_str("</ul>\n");
+    }
     let s: &Stability = &design.stability;
     let _ = writeln!(
         h,

@@ -32,6 +32,11 @@ pub struct Identified {
     pub fit_percent: Vec<f64>,
     /// Non-parametric response (Welch H1) of the validation trials, on the design grid.
     pub measured: Vec<FrequencyResponse>,
+    /// Per channel, which validation model stands in `validation` and why (the chosen
+    /// structure refitted, another order, or the design model when no refit was stable and
+    /// fitted the design trial): see [`check_validation`]. Empty in older `design.json`.
+    #[serde(default)]
+    pub validation_note: Vec<String>,
 }
 
 /// The design that ran: the law's name, its eq. 8 curve per channel, the check summary.
@@ -321,6 +326,7 @@ pub fn identify(
         channels: channels.clone(),
         models: Vec::new(),
         validation: Vec::new(),
+        validation_note: Vec::new(),
         fit_percent: Vec::new(),
         measured: Vec::new(),
     };
@@ -349,13 +355,102 @@ pub fn identify(
             nb: model.b.len(),
             nk: model.nk,
         };
-        let validation = output_error(&val_exc, &y_val, structure, 15)?;
-        out.models.push(model.operator()?);
-        out.validation.push(validation.operator()?);
+        let design_model = model.operator()?;
+        let (validation, note) = check_validation(
+            (&fit_exc, &y_fit),
+            (&val_exc, &y_val),
+            structure,
+            &plan.orders,
+            score,
+            &design_model,
+        )?;
+        out.models.push(design_model);
+        out.validation.push(validation);
+        out.validation_note.push(note);
         out.fit_percent.push(score);
         out.measured.push(welch_response(&val_exc, &y_val, 512, &grid, fs)?);
     }
     Ok(out)
+}
+
+/// The least a validation model must fit the design trial, % (simulation fit): 50 %, or 20
+/// points below the design model's own cross-validated fit when that is lower (a noisy loop
+/// whose design model fits 60 % cannot ask 50 % of a model fitted on one trial).
+fn validation_fit_floor(design_fit: f64) -> f64 {
+    (design_fit - 20.0).min(50.0)
+}
+
+/// The validation model of one channel, checked like the design model: fitted on the
+/// independent trial alone, it must be stable and fit the design trial (its own independent
+/// data) to [`validation_fit_floor`]. Tries the design's structure, then the plan's other
+/// orders; if none passes, the design model stands in (eq. 8 then reads the measured response
+/// wherever its coherence is high enough, the model only elsewhere). Returns the model and a
+/// note saying which it is and why.
+///
+/// An unchecked refit decided designs before: on a plugin robot it had a pole at |z| = 1.0011
+/// and a DC gain of −0.18, and eq. 8 failed "at 0.00 Hz" on it.
+pub fn check_validation(
+    fit_data: (&[f64], &[f64]),
+    val_data: (&[f64], &[f64]),
+    chosen: Structure,
+    orders: &[(usize, usize)],
+    design_fit: f64,
+    design_model: &TransferOperator,
+) -> Result<(TransferOperator, String), ExperimentError> {
+    let floor = validation_fit_floor(design_fit);
+    let mut candidates = vec![chosen];
+    for &(na, nb) in orders {
+        let s = Structure { na, nb, nk: chosen.nk };
+        if (s.na, s.nb) != (chosen.na, chosen.nb) {
+            candidates.push(s);
+        }
+    }
+    let mut refused = Vec::new();
+    for (i, s) in candidates.iter().enumerate() {
+        let what = format!("order ({}, {}) delay {}", s.na, s.nb, s.nk);
+        let fit = match output_error(val_data.0, val_data.1, *s, 15) {
+            Ok(f) => f,
+            Err(ilc_ident::IdentError::Data(e)) => {
+                refused.push(format!("{what}: {e}"));
+                continue;
+            }
+            Err(e) => return Err(e.into()),
+        };
+        let pole = ilc_dsp::polynomial_roots(&fit.a)
+            .iter()
+            .map(|r| r.norm())
+            .fold(0.0, f64::max);
+        if pole >= 1.0 || !pole.is_finite() {
+            refused.push(format!("{what}: unstable (pole at |z| = {pole:.4})"));
+            continue;
+        }
+        let op = fit.operator()?;
+        let score = ilc_ident::nrmse_fit(fit_data.1, &op.apply(fit_data.0));
+        if !(score >= floor) {
+            refused.push(format!(
+                "{what}: fits the design trial {score:.1} % (< {floor:.1} %; DC gain {:.3}, the design model's {:.3})",
+                op.dc_gain(),
+                design_model.dc_gain()
+            ));
+            continue;
+        }
+        let note = if i == 0 {
+            format!("{what} refitted on the independent trial: stable, fits the design trial {score:.1} %")
+        } else {
+            format!(
+                "{what} refitted on the independent trial (fits the design trial {score:.1} %), in place of {}",
+                refused.join("; ")
+            )
+        };
+        return Ok((op, note));
+    }
+    Ok((
+        design_model.clone(),
+        format!(
+            "the design model stands in: no refit on the independent trial passed ({}); eq. 8 reads the measured response where its coherence suffices, this model elsewhere",
+            refused.join("; ")
+        ),
+    ))
 }
 
 /// The worst channel's eq. 8 summary.
@@ -382,6 +477,7 @@ fn nominal(channels: Vec<String>, models: Vec<TransferOperator>, plan: &DesignPl
     Identified {
         channels,
         validation: models.clone(),
+        validation_note: vec!["the given model (no identification trial)".into(); models.len()],
         fit_percent: vec![f64::NAN; models.len()],
         measured: models
             .iter()
@@ -412,7 +508,7 @@ pub fn design_on_models(
         });
     }
     let identified = nominal(channels, models, plan, fs_hz);
-    design_law(law, &identified, samples, plan, fs_hz)
+    design_law(law, &identified, samples, plan, fs_hz, false)
 }
 
 fn q_learning(
@@ -438,13 +534,16 @@ fn q_learning(
 /// Designs the learning law on the identified models and evaluates eq. 8 on the validation
 /// data: the measured response where its coherence reaches `plan.min_coherence`, the validation
 /// model elsewhere. With no cutoff in the law, the first of `plan.q_cutoffs_hz` (below Nyquist)
-/// that passes is used.
+/// that passes is used; if none passes, the one with the lowest maximum when `allow_failing`
+/// (`--allow-failing-design`: the run then records the failing check), else
+/// [`ExperimentError::NoStableQ`].
 pub fn design_law(
     law: LawChoice,
     identified: &Identified,
     samples: usize,
     plan: &DesignPlan,
     fs: f64,
+    allow_failing: bool,
 ) -> Result<DesignedLaw, ExperimentError> {
     let grid = design_grid(plan, fs);
     let names = &identified.channels;
@@ -525,25 +624,41 @@ pub fn design_law(
                 });
             }
             let candidates: Vec<f64> = plan.q_cutoffs_hz.iter().copied().filter(|c| *c < 0.5 * fs).collect();
-            let mut best = f64::INFINITY;
+            if candidates.is_empty() {
+                return Err(ExperimentError::Unsupported {
+                    key: "design.q_cutoffs_hz",
+                    reason: format!(
+                        "no candidate below the Nyquist frequency {} Hz to choose Q from (or set law.q_cutoff_hz)",
+                        0.5 * fs
+                    ),
+                });
+            }
+            let mut best: Option<(f64, DesignedLaw)> = None;
             for &c in &candidates {
                 let l = q_learning(law, &identified.models, Some(c), fs)?;
                 let criteria = evaluate(&l);
                 let s = worst(&criteria, threshold);
+                let designed = DesignedLaw {
+                    law: Box::new(l),
+                    criteria,
+                    q_cutoff_hz: Some(c),
+                };
                 if s.satisfied {
-                    return Ok(DesignedLaw {
-                        law: Box::new(l),
-                        criteria,
-                        q_cutoff_hz: Some(c),
-                    });
+                    return Ok(designed);
                 }
-                best = best.min(s.max_magnitude);
+                // `!(>=)`: a NaN maximum never replaces a number.
+                if best.as_ref().is_none_or(|(b, _)| !(s.max_magnitude >= *b)) {
+                    best = Some((s.max_magnitude, designed));
+                }
             }
-            Err(ExperimentError::NoStableQ {
-                candidates,
-                threshold,
-                best,
-            })
+            match best {
+                Some((_, designed)) if allow_failing => Ok(designed),
+                _ => Err(ExperimentError::NoStableQ {
+                    candidates,
+                    threshold,
+                    best: best.map_or(f64::NAN, |(b, _)| b),
+                }),
+            }
         }
     }
 }
@@ -564,7 +679,9 @@ pub fn check(spec: &ExperimentSpec, robot: &dyn Robot, path: &Signals) -> Result
     let summary = robot.check_path(path, spec.controlled == Controlled::ToolMeasurement)?;
     let mut estimator = build_estimator(robot, spec.controlled, spec.seed, path)?;
     let mut plant = robot.plant(spec.seed)?;
-    let (design, _) = design(spec, robot, plant.as_mut(), estimator.as_mut(), path.len(), None)?;
+    // The best design even if it fails eq. 8: the check reports it, and fails, rather than
+    // stopping at the choice of Q.
+    let (design, _) = design(spec, robot, plant.as_mut(), estimator.as_mut(), path.len(), None, true)?;
     Ok((design, summary))
 }
 
@@ -576,6 +693,7 @@ fn design(
     estimator: &mut dyn Estimator,
     samples: usize,
     rest: Option<&Signals>,
+    allow_failing: bool,
 ) -> Result<(Design, Box<dyn LearningFilter>), ExperimentError> {
     let fs = 1.0 / robot.sample_time_s();
     let (identified, designed) = match &spec.model {
@@ -587,7 +705,7 @@ fn design(
         }
         None => {
             let identified = identify(plant, robot, spec, estimator, rest)?;
-            let d = design_law(spec.law, &identified, samples, &spec.design, fs)?;
+            let d = design_law(spec.law, &identified, samples, &spec.design, fs, allow_failing)?;
             (identified, d)
         }
     };
@@ -715,8 +833,24 @@ pub fn run_on(
     let mut estimator = build_estimator(robot, spec.controlled, spec.seed, path)?;
     let rest = options.identify_on_path.then(|| hold_first(path)).transpose()?;
     let (mut design, mut law) = match plants.identification {
-        Some(p) => design(spec, robot, p, estimator.as_mut(), path.len(), rest.as_ref())?,
-        None => design(spec, robot, plant, estimator.as_mut(), path.len(), rest.as_ref())?,
+        Some(p) => design(
+            spec,
+            robot,
+            p,
+            estimator.as_mut(),
+            path.len(),
+            rest.as_ref(),
+            options.allow_failing_design,
+        )?,
+        None => design(
+            spec,
+            robot,
+            plant,
+            estimator.as_mut(),
+            path.len(),
+            rest.as_ref(),
+            options.allow_failing_design,
+        )?,
     };
     let identity = identity(spec, robot, &design);
     design.provenance = crate::page::Provenance {
@@ -811,4 +945,57 @@ pub fn lifted_check(
         ));
     }
     Ok(Some(out))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// PRBS through `g`, with a little deterministic noise.
+    fn trial(g: &TransferOperator, seed: u64) -> (Vec<f64>, Vec<f64>) {
+        let mut u = vec![0.0; 50];
+        u.extend(ilc_ident::prbs(10, 2, 0.01, seed).unwrap());
+        u.resize(2000, 0.0);
+        let mut y = g.apply(&u);
+        for (i, v) in y.iter_mut().enumerate() {
+            *v += 1e-6 * ((i as f64 * 0.7 + seed as f64).sin());
+        }
+        (u, y)
+    }
+
+    fn gm(gain: f64, pole: f64) -> TransferOperator {
+        TransferOperator::new(&[gain * (1.0 - pole)], &[1.0, -pole], -5).unwrap()
+    }
+
+    const CHOSEN: Structure = Structure { na: 1, nb: 1, nk: 5 };
+    const ORDERS: [(usize, usize); 2] = [(1, 1), (2, 2)];
+
+    /// Issue 28.5: the validation model decided designs unchecked. A refit of the same loop
+    /// is kept; a refit with a pole outside the unit circle or the wrong sign is refused and
+    /// the design model stands in, with the reason in the note.
+    #[test]
+    fn a_validation_refit_is_checked_like_the_design_model() {
+        let g = gm(1.0, 0.97);
+        let fit = trial(&g, 3);
+        let val = trial(&g, 77);
+        let (v, note) = check_validation((&fit.0, &fit.1), (&val.0, &val.1), CHOSEN, &ORDERS, 99.0, &g).unwrap();
+        assert!((v.dc_gain() - 1.0).abs() < 1e-3, "{}", v.dc_gain());
+        assert!(note.starts_with("order (1, 1) delay 5 refitted"), "{note}");
+
+        // The independent trial of another loop: DC gain −0.18.
+        let wrong = trial(&gm(-0.18, 0.97), 77);
+        let (v, note) = check_validation((&fit.0, &fit.1), (&wrong.0, &wrong.1), CHOSEN, &ORDERS, 99.0, &g).unwrap();
+        assert_eq!(v, g, "the design model stands in");
+        assert!(
+            note.contains("the design model stands in") && note.contains("DC gain -0.180"),
+            "{note}"
+        );
+
+        // An unstable loop on the independent trial (pole at 1.0011).
+        let unstable = TransferOperator::new(&[0.001], &[1.0, -1.0011], -5).unwrap();
+        let bad = trial(&unstable, 77);
+        let (v, note) = check_validation((&fit.0, &fit.1), (&bad.0, &bad.1), CHOSEN, &ORDERS, 99.0, &g).unwrap();
+        assert_eq!(v, g);
+        assert!(note.contains("unstable (pole at |z| = 1.00"), "{note}");
+    }
 }

@@ -17,7 +17,7 @@ use crate::QLearning;
 use faer::Mat;
 use ilc_core::LearnError;
 use ilc_dsp::{
-    LinearOperator, TransferOperator, lifted_from_map, spectral_norm, spectral_norm_matrix_free,
+    LinearOperator, TransferOperator, lifted_from_map, spectral_norm_bounds, spectral_norm_dense_bounds,
     spectral_radius_matrix_free,
 };
 
@@ -62,16 +62,28 @@ fn iteration_map<'a>(
 /// Result of the lifted monotone-convergence check.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LiftedCheck {
-    /// Estimate of `‖Q(I − L T)‖₂` (power iteration: a lower bound that converged to `rel_tol`).
+    /// Estimate of `‖Q(I − L T)‖₂` (Lanczos: never above the norm).
     pub spectral_norm: f64,
-    /// Whether the power iteration converged.
+    /// An upper bound of the norm: the estimate plus what its residual leaves open
+    /// ([`ilc_dsp::spectral_norm_bounds`]).
+    pub upper_bound: f64,
+    /// Whether the estimate reached the requested tolerance.
     pub converged: bool,
 }
 
 impl LiftedCheck {
-    /// Monotone convergence in the 2-norm: the norm is below 1 and the estimate converged.
+    /// Monotone convergence in the 2-norm, decided on the side of caution: the upper bound of
+    /// the norm is below 1 (an estimate just below 1 whose bound reaches 1 is not monotone).
     pub fn monotone(&self) -> bool {
-        self.converged && self.spectral_norm < 1.0
+        self.upper_bound < 1.0
+    }
+
+    fn of(b: ilc_dsp::NormBound) -> Self {
+        Self {
+            spectral_norm: b.estimate,
+            upper_bound: b.upper,
+            converged: b.converged,
+        }
     }
 }
 
@@ -111,11 +123,7 @@ pub fn q_learning_norm_for(
     n: usize,
 ) -> Result<LiftedCheck, LearnError> {
     let m = q_learning_matrix_for(law, channel, t, n)?;
-    let (spectral_norm, converged) = spectral_norm(m.as_ref(), 1e-9, 20_000);
-    Ok(LiftedCheck {
-        spectral_norm,
-        converged,
-    })
+    Ok(LiftedCheck::of(spectral_norm_dense_bounds(m.as_ref(), 1e-9, 20_000)))
 }
 
 /// [`q_learning_norm_for`] without forming any matrix: power iteration on `MᵀM` with
@@ -132,7 +140,8 @@ pub fn q_learning_norm_matrix_free(
     let l = law.l_for(channel);
     let mut qt = law.q().cloned();
     let (mut a2, mut b2, mut scratch2) = (vec![0.0; n], vec![0.0; n], Vec::new());
-    let (spectral_norm, converged) = spectral_norm_matrix_free(
+    let bound = spectral_norm_bounds(
+        n,
         n,
         iteration_map(law, channel, t, n),
         |x, y| {
@@ -150,22 +159,21 @@ pub fn q_learning_norm_matrix_free(
         rel_tol,
         max_iter,
     )?;
-    Ok(LiftedCheck {
-        spectral_norm,
-        converged,
-    })
+    Ok(LiftedCheck::of(bound))
 }
 
 /// The largest gradient step of monotone convergence on the model over `n` samples:
 /// gradient ILC with Q = 1 contracts the error in the 2-norm iff `0 < γ < 2/‖T‖₂²`
-/// (`I − γTᵀT` has eigenvalues in (−1, 1)). `‖T‖₂` by matrix-free power iteration; it never
+/// (`I − γTᵀT` has eigenvalues in (−1, 1)). `‖T‖₂` matrix-free, by its upper bound
+/// ([`ilc_dsp::spectral_norm_bounds`]) so that the limit errs on the safe side; it never
 /// exceeds `max_ω |G|`, whose limit `2/max|G|²` holds for every trial length.
 ///
 /// Returns `(2/‖T‖₂², converged)`.
 pub fn gradient_step_limit(model: &TransferOperator, n: usize) -> Result<(f64, bool), LearnError> {
     let mut scratch = Vec::new();
     let mut scratch_t = Vec::new();
-    let (norm, converged) = spectral_norm_matrix_free(
+    let bound = spectral_norm_bounds(
+        n,
         n,
         |x, y| {
             model.apply_into(x, y, &mut scratch);
@@ -178,6 +186,7 @@ pub fn gradient_step_limit(model: &TransferOperator, n: usize) -> Result<(f64, b
         1e-10,
         100_000,
     )?;
+    let (norm, converged) = (bound.upper, bound.converged);
     if norm == 0.0 {
         return Err(LearnError::Failed(
             "the model has no gain over the trial: gradient ILC cannot learn".into(),

@@ -57,13 +57,23 @@ impl Vector<'_> {
     /// The values (borrowed from the array unless it is strided).
     pub fn as_slice(&self) -> Cow<'_, [f64]> {
         match self {
-            Vector::Array(a) => match a.as_slice() {
-                Ok(s) => Cow::Borrowed(s),
-                Err(_) => Cow::Owned(a.as_array().to_vec()),
-            },
+            Vector::Array(a) => row_major(a),
             Vector::Owned(v) => Cow::Borrowed(v),
         }
     }
+}
+
+/// An array's values in row-major (C) order of its indices, whatever its memory layout:
+/// borrowed when its memory is C-ordered, read element by element otherwise. NumPy's
+/// "contiguous" (what `as_slice` accepts) includes Fortran order, whose memory is the
+/// transpose's: only the C flag says that memory order is index order.
+pub fn row_major<'a, D: numpy::ndarray::Dimension>(a: &'a numpy::PyReadonlyArray<'_, f64, D>) -> Cow<'a, [f64]> {
+    if a.is_c_contiguous()
+        && let Ok(s) = a.as_slice()
+    {
+        return Cow::Borrowed(s);
+    }
+    Cow::Owned(a.as_array().iter().copied().collect())
 }
 
 /// Reads `obj` as a 1-D float64 vector (see [`Vector`]).
@@ -120,12 +130,9 @@ impl Matrix<'_> {
     }
 
     /// The values row-major: borrowed from a C-ordered array (no copy of a large input), read
-    /// element by element from any other layout.
+    /// element by element from any other layout (Fortran order, views, negative strides).
     pub fn values(&self) -> Cow<'_, [f64]> {
-        match self.array.as_slice() {
-            Ok(s) => Cow::Borrowed(s),
-            Err(_) => Cow::Owned(self.array.as_array().iter().copied().collect()),
-        }
+        row_major(&self.array)
     }
 }
 

@@ -65,9 +65,8 @@ impl PyKinematics {
 
 /// The numbers of a float64 array or a sequence (any shape, row-major), `len` of them if given.
 fn read(obj: &Bound<'_, PyAny>, len: Option<usize>, what: &str) -> PyResult<Vec<f64>> {
-    let v: Vec<f64> = if let Ok(a) = obj.cast::<numpy::PyArrayDyn<f64>>() {
-        a.to_vec()
-            .unwrap_or_else(|_| a.to_owned_array().iter().copied().collect())
+    let v: Vec<f64> = if let Ok(a) = obj.extract::<numpy::PyReadonlyArrayDyn<'_, f64>>() {
+        crate::convert::row_major(&a).into_owned()
     } else if obj.cast::<numpy::PyUntypedArray>().is_ok() {
         return Err(PyTypeError::new_err(format!("{what} must return float64 values")));
     } else {

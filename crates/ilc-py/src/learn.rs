@@ -209,8 +209,10 @@ impl RustLaw {
     }
 
     /// The lifted finite-trial checks of a Q/L law on `model` over `samples` samples, matrix
-    /// free: `norm` = ‖Q(I − L T)‖₂ (below 1: monotone convergence in the 2-norm), `radius` =
-    /// ρ(Q(I − L T)) (below 1: convergence), with whether each estimate converged.
+    /// free: `norm` = ‖Q(I − L T)‖₂ (Lanczos, never above the norm) and `norm_upper_bound`
+    /// (never below it), `monotone` = the bound is below 1 (monotone convergence in the 2-norm,
+    /// decided on the side of caution), `radius` = ρ(Q(I − L T)) (below 1: convergence), with
+    /// whether each estimate converged.
     #[pyo3(signature = (model, samples, channel = 0))]
     fn lifted_check<'py>(
         &self,
@@ -236,6 +238,7 @@ impl RustLaw {
             .map_err(err)?;
         let d = PyDict::new(py);
         d.set_item("norm", norm.spectral_norm)?;
+        d.set_item("norm_upper_bound", norm.upper_bound)?;
         d.set_item("norm_converged", norm.converged)?;
         d.set_item("monotone", norm.monotone())?;
         d.set_item("radius", radius.0)?;

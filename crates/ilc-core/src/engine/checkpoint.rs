@@ -36,6 +36,25 @@ pub struct Checkpoint {
     pub records: Vec<IterationRecord>,
     /// Set once the run has ended.
     pub stop: Option<StopReason>,
+    /// For a run that completed its iterations: `u` of the iteration after the last, with the
+    /// samples the limits changed, so that a resume with a larger `iterations` continues the
+    /// run exactly as if it had been asked for more from the start.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub continuation: Option<Continuation>,
+}
+
+/// What a completed run needs to go on: see [`Checkpoint::continuation`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Continuation {
+    /// The next input was computed and passed the limits.
+    Input {
+        /// `u_{next_k}`.
+        input: Signals,
+        /// Samples of it changed by the limits.
+        limited: usize,
+    },
+    /// The law or the limits refused the next input; the reason.
+    Refused(String),
 }
 
 impl Checkpoint {

@@ -8,7 +8,7 @@ mod problem;
 mod record;
 mod run;
 
-pub use checkpoint::{CHECKPOINT_FORMAT, Checkpoint, fnv1a};
+pub use checkpoint::{CHECKPOINT_FORMAT, Checkpoint, Continuation, fnv1a};
 pub use config::{EngineConfig, InputLimits, LimitAction, LimitViolation};
 pub use error::EngineError;
 pub use observer::{IterationView, Observer, ObserverError, RunStart};

@@ -1,6 +1,6 @@
 //! The iteration engine: one loop for every robot, estimator and learning law.
 
-use super::checkpoint::{CHECKPOINT_FORMAT, Checkpoint, Fnv};
+use super::checkpoint::{CHECKPOINT_FORMAT, Checkpoint, Continuation, Fnv};
 use super::{EngineError, IterationView, Observer, RunStart};
 use crate::report::Stability;
 use crate::{
@@ -144,14 +144,19 @@ impl Engine {
         }
         let fingerprint = self.fingerprint(&info.name, &estimator.name(), &learning.name());
         let mut state = self.initial_state(&fingerprint)?;
-        if let Some(stop) = state.stop {
-            let result = finish(&state, stop);
-            observer
-                .on_finish(&result)
-                .map_err(|e| EngineError::Observer(e.to_string()))?;
-            return Ok(result);
-        }
         let last_k = self.config.iterations;
+        if let Some(stop) = state.stop {
+            // A run that converged or diverged ended by its own rule, whatever `iterations` says.
+            if state.next_k > last_k || stop != StopReason::Completed {
+                let result = finish(&state, stop);
+                observer
+                    .on_finish(&result)
+                    .map_err(|e| EngineError::Observer(e.to_string()))?;
+                return Ok(result);
+            }
+            // A resume asking for more iterations than the run has: go on, or say why not.
+            continue_run(&mut state, stop, last_k)?;
+        }
         observer
             .on_start(&RunStart {
                 plant: &info,
@@ -228,7 +233,7 @@ impl Engine {
                 .map_err(|e| EngineError::Observer(e.to_string()))?;
             state.records.push(record);
 
-            if stop.is_none() {
+            let next_input = |learning: &mut dyn LearningFilter| -> Result<(Signals, usize), EngineError> {
                 let mut next = learning
                     .update(&command.input, &error)
                     .map_err(|source| EngineError::Learn { k, source })?;
@@ -240,8 +245,20 @@ impl Engine {
                         what: "learning filter changed the layout of u",
                         source,
                     })?;
-                state.next_limited = apply_limits(&mut next, &self.config.limits, k)?;
-                state.next_input = next;
+                let limited = apply_limits(&mut next, &self.config.limits, k)?;
+                Ok((next, limited))
+            };
+            match stop {
+                None => (state.next_input, state.next_limited) = next_input(learning)?,
+                // Computed now so that a resume with more iterations can go on; a refusal
+                // here only matters then, and is said then.
+                Some(StopReason::Completed) => {
+                    state.continuation = Some(match next_input(learning) {
+                        Ok((input, limited)) => Continuation::Input { input, limited },
+                        Err(e) => Continuation::Refused(e.to_string()),
+                    });
+                }
+                Some(_) => {}
             }
             state.next_k = k + 1;
             state.stop = stop;
@@ -296,6 +313,7 @@ impl Engine {
             best_k: 0,
             records: Vec::new(),
             stop: None,
+            continuation: None,
         })
     }
 
@@ -312,6 +330,30 @@ impl Engine {
         h.str(&serde_json::to_string(&self.config.limits).unwrap_or_default());
         h.str(plant).str(estimator).str(learning);
         format!("{:016x}", h.finish())
+    }
+}
+
+/// Reopens a run that completed its iterations for more, up to `last_k`, or says why it cannot.
+fn continue_run(state: &mut Checkpoint, stop: StopReason, last_k: usize) -> Result<(), EngineError> {
+    let done = state.next_k - 1;
+    let cannot = |why: String| EngineError::Config {
+        field: "iterations",
+        reason: format!(
+            "{last_k} asked, but the run in the checkpoint stopped at k = {done} ({stop}) and cannot go on: {why}"
+        ),
+    };
+    match state.continuation.take() {
+        Some(Continuation::Input { input, limited }) => {
+            state.next_input = input;
+            state.next_limited = limited;
+            state.stop = None;
+            Ok(())
+        }
+        Some(Continuation::Refused(reason)) => Err(cannot(format!("its next input was refused: {reason}"))),
+        None => Err(cannot(
+            "the checkpoint holds no next input (written by an earlier version of ilc); start a new run (--replace)"
+                .into(),
+        )),
     }
 }
 
@@ -390,14 +432,18 @@ fn measure(
         None => Vec::new(),
     };
     let first = previous.first();
+    // A percentage of a baseline that is not a positive number cannot be computed: NaN
+    // ("missing" on the page and in Table 3), never a made-up 100 %.
     let pct = |now: f64, base: Option<f64>| {
         let base = base.unwrap_or(now);
-        if base > 0.0 {
+        if !now.is_finite() || !base.is_finite() {
+            f64::NAN
+        } else if base > 0.0 {
             100.0 * now / base
         } else if now == 0.0 {
             0.0
         } else {
-            100.0
+            f64::NAN
         }
     };
     let pct_map = |now: &PerChannel, base: Option<&PerChannel>| -> PerChannel {

@@ -214,7 +214,8 @@ class Law:
         """Eq. 8: ``freq_hz``, ``magnitude`` = |Q(1 − L T)|, ``magnitude_without_q``,
         ``q_magnitude``, ``max`` and ``max_freq_hz``."""
     def lifted_check(self, model: TransferOperator, samples: int, channel: int = 0) -> Dict[str, Any]:
-        """``norm`` = ‖Q(I − L T)‖₂, ``radius`` = ρ(Q(I − L T)), matrix free."""
+        """``norm`` = ‖Q(I − L T)‖₂ with ``norm_upper_bound``, ``monotone`` (the bound below 1),
+        ``radius`` = ρ(Q(I − L T)), matrix free."""
 
 # ---- Identification --------------------------------------------------------------------------
 
