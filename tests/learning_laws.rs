@@ -315,3 +315,21 @@ fn engine_refuses_a_design_that_fails_eq8_unless_forced() {
         .unwrap();
     assert_eq!(forced.stability(), Some(bad));
 }
+
+/// Issue 28.10: a lifted design too large for the machine aborted the process (from Python a
+/// `PanicException`). It is refused before allocating, with its size and the O(N) Riccati form.
+#[test]
+fn a_lifted_design_too_large_for_the_machine_is_refused() {
+    let w = NormOptimalWeights {
+        error: 1.0,
+        input: 0.0,
+        change: 1e-3,
+    };
+    let e = NormOptimal::per_channel(&[gm()], 1_000_000, w).unwrap_err().to_string();
+    assert!(
+        e.contains("N = 1000000") && e.contains("GiB") && e.contains("Riccati"),
+        "{e}"
+    );
+    // Small designs are untouched.
+    assert!(NormOptimal::per_channel(&[gm()], 50, w).is_ok());
+}

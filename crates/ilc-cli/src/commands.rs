@@ -226,13 +226,7 @@ pub(crate) fn run(
         (file.display().to_string(), text),
         (format!("{} parameters (as loaded)", loaded.robot.name()), parameters),
     ];
-    if loaded.spec.model.is_some() {
-        return Err(format!(
-            "{}: law.model: used by `ilc step` only (`ilc run` identifies its own model)",
-            file.display()
-        )
-        .into());
-    }
+    refuse_given_model(&loaded, "run")?;
     // The controller link before the folder: a bad egm.toml, a robot without an adapter or a
     // recording that exists leave no folder behind.
     let mut adapter = match &hardware {
@@ -356,8 +350,22 @@ fn print_design(design: &Design) {
     );
 }
 
+/// `law.model` is the file workflow's design model: a command that identifies its own would
+/// silently ignore it (and `ilc check` used to report "identified order 1, fit NaN %" for it).
+fn refuse_given_model(loaded: &Loaded, command: &str) -> Result<(), Failure> {
+    if loaded.spec.model.is_some() {
+        return Err(format!(
+            "{}: law.model: used by `ilc step` only (`ilc {command}` identifies its own model)",
+            loaded.file.display()
+        )
+        .into());
+    }
+    Ok(())
+}
+
 fn check(registry: &Registry, file: &Path, seed: Option<u64>) -> Result<ExitCode, Failure> {
     let loaded = load_with_seed(registry, file, None, seed)?;
+    refuse_given_model(&loaded, "check")?;
     let robot = loaded.robot.as_ref();
     let (design, summary) = ilc_experiment::check(&loaded.spec, robot, &loaded.path).map_err(|e| loaded.explain(&e))?;
     say!(
@@ -420,6 +428,7 @@ fn check(registry: &Registry, file: &Path, seed: Option<u64>) -> Result<ExitCode
 
 fn ident(registry: &Registry, file: &Path, seed: Option<u64>, out: &Path) -> Result<ExitCode, Failure> {
     let loaded = load_with_seed(registry, file, None, seed)?;
+    refuse_given_model(&loaded, "ident")?;
     let robot = loaded.robot.as_ref();
     let spec = &loaded.spec;
     let explain = |e: ExperimentError| loaded.explain(&e);

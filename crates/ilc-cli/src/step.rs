@@ -35,6 +35,21 @@ pub fn step(registry: &Registry, file: &Path, state: &Path, o: StepOptions<'_>) 
         )
         .into());
     }
+    // Keys a step cannot use are refused, not range-checked and dropped.
+    if spec.identification.is_some() {
+        return Err(format!(
+            "{}: identification: `ilc step` runs no identification trials (law.model is the design model); remove the [identification] table",
+            file.display()
+        )
+        .into());
+    }
+    if given_key(file, "design", "min_coherence") {
+        return Err(format!(
+            "{}: design.min_coherence: `ilc step` has no measured response to weigh (eq. 8 is checked on law.model); remove the key",
+            file.display()
+        )
+        .into());
+    }
     if let Controlled::Estimate {
         estimator: EstimatorChoice::Complementary { cutoff_hz: None },
     } = spec.controlled
@@ -226,4 +241,14 @@ pub fn step(registry: &Registry, file: &Path, state: &Path, o: StepOptions<'_>) 
         folder.discard_stage();
     }
     result
+}
+
+/// Whether the experiment file sets `table.key` (the spec holds the defaults filled in, so
+/// whether a key was written is read from the file itself).
+fn given_key(file: &Path, table: &str, key: &str) -> bool {
+    std::fs::read_to_string(file)
+        .ok()
+        .and_then(|t| t.parse::<toml::Table>().ok())
+        .and_then(|t| t.get(table).and_then(|v| v.as_table()).map(|t| t.contains_key(key)))
+        .unwrap_or(false)
 }

@@ -212,6 +212,112 @@ fn bad_experiment_files_fail_with_one_line_naming_file_and_key() {
         "--allow-failing-design",
     ]);
     assert!(forced.status.success(), "{}", stderr(&forced));
+
+    // Issue 28.6: with Q chosen from candidates and none passing, the refusal said
+    // "--allow-failing-design runs it anyway" but the flag was refused too. It runs the
+    // candidate with the lowest maximum and records the failing check.
+    let f = write(
+        d,
+        "no_q.toml",
+        &format!(
+            "{HEAD}iterations = 1\n[law]\nkind = \"p-type\"\ngamma = 0.9\n[design]\nq_cutoffs_hz = [40.0, 30.0]\n"
+        ),
+    );
+    let out = d.join("out_no_q");
+    let o = run(&["run", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    assert_clean_failure(&o, "no_q.toml", "no Q cutoff");
+    assert!(
+        stderr(&o).contains("--allow-failing-design runs it anyway"),
+        "{}",
+        stderr(&o)
+    );
+    let forced = run(&[
+        "run",
+        f.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--allow-failing-design",
+    ]);
+    assert!(forced.status.success(), "{}", stderr(&forced));
+    let design: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("design.json")).unwrap()).unwrap();
+    assert_eq!(design["stability"]["satisfied"], false);
+    assert!(
+        [30.0, 40.0].contains(&design["q_cutoff_hz"].as_f64().unwrap()),
+        "{}",
+        design["q_cutoff_hz"]
+    );
+    // `ilc check` shows that best failing design and exits 1.
+    let c = run(&["check", f.to_str().unwrap()]);
+    assert!(
+        !c.status.success() && String::from_utf8_lossy(&c.stdout).contains("eq. 8"),
+        "{}",
+        stderr(&c)
+    );
+    // An empty candidate list names its key.
+    let f = write(
+        d,
+        "empty_q.toml",
+        &format!("{HEAD}iterations = 1\n{LAW}[design]\nq_cutoffs_hz = []\n"),
+    );
+    let o = run(&["check", f.to_str().unwrap()]);
+    assert_clean_failure(&o, "empty_q.toml", "design.q_cutoffs_hz");
+}
+
+/// Issue 28.3: `--resume` with a larger `iterations` exited 0 with the old records,
+/// "completed". It continues the run: the report equals a run asked for more from the start.
+#[test]
+fn a_resume_with_more_iterations_grows_the_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let text = std::fs::read_to_string(experiments().join("case2.toml")).unwrap();
+    let short = write(d, "c2.toml", &text.replace("iterations = 10", "iterations = 2"));
+    let out = d.join("grown");
+    let o = run(&[
+        "run",
+        short.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let long = write(d, "c2.toml", &text.replace("iterations = 10", "iterations = 4"));
+    let o = run(&[
+        "run",
+        long.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--resume",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let whole = d.join("whole");
+    let o = run(&[
+        "run",
+        long.to_str().unwrap(),
+        "--out",
+        whole.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let records = |dir: &Path| -> serde_json::Value {
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+        assert_eq!(r["stop"], "completed");
+        r["iterations"].clone()
+    };
+    let grown = records(&out);
+    assert_eq!(grown.as_array().unwrap().len(), 5);
+    assert_eq!(grown, records(&whole));
+    for k in 0..=4 {
+        let f = format!("signals/iter_{k}.csv");
+        assert_eq!(
+            std::fs::read(out.join(&f)).unwrap(),
+            std::fs::read(whole.join(&f)).unwrap(),
+            "{f}"
+        );
+    }
 }
 
 #[test]

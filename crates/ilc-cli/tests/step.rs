@@ -361,3 +361,37 @@ fn a_restart_removes_only_the_runs_files() {
     assert!(stderr(&o).contains("not written by this run"), "{}", stderr(&o));
     assert_eq!(std::fs::read_to_string(other.join("command_0.csv")).unwrap(), "mine");
 }
+
+/// Issue 28.8: `[identification]` and `design.min_coherence` in a step file were range-checked
+/// and dropped (a step runs no identification trial and has no measured response); they are
+/// refused, naming the key, and the state folder is not created.
+#[test]
+fn keys_a_step_cannot_use_are_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let base = std::fs::read_to_string(lab_experiment(tmp.path(), 2)).unwrap();
+    for (extra, key) in [
+        ("\n[identification]\namplitude = 0.5\n", "identification"),
+        ("\n[design]\nmin_coherence = 0.3\n", "design.min_coherence"),
+    ] {
+        let exp = tmp.path().join("bad.toml");
+        std::fs::write(&exp, format!("{base}{extra}")).unwrap();
+        let state = tmp.path().join("state_bad");
+        let o = step(&exp, &state, None);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !o.status.success() && err.contains("bad.toml") && err.contains(key),
+            "{err}"
+        );
+        assert!(!state.exists(), "nothing written");
+    }
+    // `ilc check` and `ilc ident` refuse law.model like `ilc run` (they identify their own).
+    let exp = lab_experiment(tmp.path(), 2);
+    for cmd in ["check", "ident", "run"] {
+        let o = ilc(&[cmd, exp.to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !o.status.success() && err.contains("law.model") && err.contains("ilc step"),
+            "{cmd}: {err}"
+        );
+    }
+}

@@ -43,6 +43,7 @@ pub mod folder;
 mod kinematics;
 mod learning;
 mod lti_plant;
+pub mod memory;
 pub mod nonfinite;
 mod plant;
 pub mod report;

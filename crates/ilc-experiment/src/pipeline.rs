@@ -426,7 +426,8 @@ pub fn check_validation(
         }
         let op = fit.operator()?;
         let score = ilc_ident::nrmse_fit(fit_data.1, &op.apply(fit_data.0));
-        if !(score >= floor) {
+        // A NaN fit is no fit.
+        if score.is_nan() || score < floor {
             refused.push(format!(
                 "{what}: fits the design trial {score:.1} % (< {floor:.1} %; DC gain {:.3}, the design model's {:.3})",
                 op.dc_gain(),
@@ -646,8 +647,8 @@ pub fn design_law(
                 if s.satisfied {
                     return Ok(designed);
                 }
-                // `!(>=)`: a NaN maximum never replaces a number.
-                if best.as_ref().is_none_or(|(b, _)| !(s.max_magnitude >= *b)) {
+                // A NaN maximum never replaces a number.
+                if best.as_ref().is_none_or(|(b, _)| b.is_nan() || s.max_magnitude < *b) {
                     best = Some((s.max_magnitude, designed));
                 }
             }

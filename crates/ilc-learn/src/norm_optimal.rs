@@ -59,6 +59,12 @@ impl NormOptimal {
         weights: NormOptimalWeights,
     ) -> Result<Self, LearnError> {
         check_weights(&weights)?;
+        let distinct = models
+            .iter()
+            .enumerate()
+            .filter(|(i, m)| !models[..*i].contains(m))
+            .count();
+        check_memory(samples, distinct)?;
         let mut groups: Vec<Group> = Vec::with_capacity(models.len());
         for (i, m) in models.iter().enumerate() {
             let shared = models[..i]
@@ -100,6 +106,7 @@ impl NormOptimal {
             )));
         }
         let samples = t.nrows() / channels;
+        check_memory(t.nrows(), 1)?;
         Ok(Self {
             groups: vec![Group {
                 channels: (0..channels).collect(),
@@ -181,6 +188,19 @@ pub fn toeplitz_gram(t: &Mat<f64>) -> Mat<f64> {
         }
     }
     g
+}
+
+/// Refuses a lifted design whose matrices would not fit: per distinct model the lifted `T`
+/// and its Cholesky factor stay (2 N×N), and the Gram matrix and faer's workspace are built
+/// beside them (2 more at the peak).
+fn check_memory(n: usize, distinct_models: usize) -> Result<(), LearnError> {
+    let bytes = (2 * distinct_models as u128 + 2) * (n as u128).pow(2) * 8;
+    ilc_core::memory::check(
+        &format!("the lifted norm-optimal design over N = {n} samples ({distinct_models} model(s), N×N matrices of f64)"),
+        bytes,
+        "use the Riccati form (RiccatiNormOptimal; Law.riccati from Python; the workbench's `norm-optimal`), O(N) memory and equal to the lifted solve to 1e-9",
+    )
+    .map_err(LearnError::Failed)
 }
 
 fn factor(t: Mat<f64>, gram: Option<Mat<f64>>, w: &NormOptimalWeights) -> Result<Factored, LearnError> {

@@ -2,14 +2,16 @@
 
 use ilc_core::{Channel, Signals};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
+use pyo3::BoundObject;
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 use std::borrow::Cow;
 use std::sync::{Mutex, MutexGuard, TryLockError};
 
+// Module `ilc`: an error pickled on a worker process (Dask) comes back as `ilc.IlcError`.
 pyo3::create_exception!(
-    _native,
+    ilc,
     IlcError,
     PyValueError,
     "An error of the framework (bad value, failed check, refused run): a ValueError with the Rust error's message."
@@ -249,4 +251,51 @@ pub fn channel_specs(obj: Option<Bound<'_, PyAny>>, what: &str) -> PyResult<Vec<
 pub fn to_python<'py, T: serde::Serialize>(py: Python<'py>, v: &T) -> PyResult<Bound<'py, PyAny>> {
     let text = serde_json::to_string(v).map_err(err)?;
     py.import("json")?.call_method1("loads", (text,))
+}
+
+/// How one of our objects is made again when unpickled: `ilc._rebuild.call(maker, method,
+/// args)`, i.e. `maker(*args)` or `maker.method(*args)`, with the arguments it was made from
+/// (the Rust state behind it is rebuilt from them; every constructor is deterministic).
+pub struct Recipe {
+    maker: Option<Py<PyAny>>,
+    method: Option<&'static str>,
+    args: Py<PyTuple>,
+}
+
+impl Recipe {
+    /// `Class.method(*args)` (`method` None: `Class(*args)`), the class being the object's own.
+    pub fn new<'py, A>(py: Python<'py>, method: Option<&'static str>, args: A) -> PyResult<Self>
+    where
+        A: pyo3::IntoPyObject<'py, Target = PyTuple>,
+        PyErr: From<A::Error>,
+    {
+        Ok(Self {
+            maker: None,
+            method,
+            args: args.into_pyobject(py)?.into_bound().unbind(),
+        })
+    }
+
+    /// `maker.method(*args)` for an object made by another one's method.
+    pub fn from_method<'py, A>(py: Python<'py>, maker: Py<PyAny>, method: &'static str, args: A) -> PyResult<Self>
+    where
+        A: pyo3::IntoPyObject<'py, Target = PyTuple>,
+        PyErr: From<A::Error>,
+    {
+        Ok(Self {
+            maker: Some(maker),
+            ..Self::new(py, Some(method), args)?
+        })
+    }
+
+    /// The `__reduce__` value of `obj`.
+    pub fn reduce<'py>(&self, obj: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyTuple>> {
+        let py = obj.py();
+        let call = py.import("ilc._rebuild")?.getattr("call")?;
+        let maker = match &self.maker {
+            Some(m) => m.bind(py).clone(),
+            None => obj.get_type().into_any(),
+        };
+        (call, (maker, self.method, self.args.bind(py).clone())).into_pyobject(py)
+    }
 }

@@ -1,10 +1,11 @@
 //! Signal processing: Butterworth design, `lfilter`, zero-phase `filtfilt`, transfer operators
 //! with their frequency responses and stable inverses.
 
-use crate::convert::{Array1, array, err, finite, value_error, vec_of, vector};
+use crate::convert::{Array1, Recipe, array, err, finite, value_error, vec_of, vector};
 use ilc_dsp::{BandType, LinearOperator, Padding, StableInverse};
 use numpy::{Complex64, PyArray1};
 use pyo3::prelude::*;
+use pyo3::types::PyTuple;
 
 fn band(btype: &str) -> PyResult<BandType> {
     match btype {
@@ -186,10 +187,19 @@ impl TransferOperator {
     }
 
     /// The stable inverse of this operator (non-minimum-phase zeros inverted anti-causally).
-    fn stable_inverse(&self) -> PyResult<StableInverseOp> {
+    fn stable_inverse(slf: &Bound<'_, Self>) -> PyResult<StableInverseOp> {
         Ok(StableInverseOp {
-            inner: StableInverse::new(&self.inner).map_err(err)?,
+            inner: StableInverse::new(&slf.get().inner).map_err(err)?,
+            recipe: Recipe::from_method(slf.py(), slf.clone().into_any().unbind(), "stable_inverse", ())?,
         })
+    }
+
+    /// Pickles as `TransferOperator(b, a, shift)`.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
+        let py = slf.py();
+        let op = &slf.get().inner;
+        let recipe = Recipe::new(py, None, (op.b().to_vec(), op.a().to_vec(), op.shift()))?;
+        recipe.reduce(slf.as_any())
     }
 
     fn __repr__(&self) -> String {
@@ -207,10 +217,16 @@ impl TransferOperator {
 #[pyclass(module = "ilc", frozen, name = "StableInverse")]
 pub struct StableInverseOp {
     inner: StableInverse,
+    recipe: Recipe,
 }
 
 #[pymethods]
 impl StableInverseOp {
+    /// Pickles as the operator's `stable_inverse()`.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
+        slf.get().recipe.reduce(slf.as_any())
+    }
+
     /// `y = G⁻¹ x` over one trial.
     fn apply<'py>(&self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let xv = vector(x, "x")?;

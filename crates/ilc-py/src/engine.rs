@@ -7,7 +7,7 @@
 //! finished iterations, as for any failure) and the caller gets the exception itself, with its
 //! traceback.
 
-use crate::convert::{channel_specs, dict_to_signals, err, lock, signals_to_dict, to_python, value_error};
+use crate::convert::{Recipe, channel_specs, dict_to_signals, err, lock, signals_to_dict, to_python, value_error};
 use crate::estimate::RustEstimator;
 use crate::learn::RustLaw;
 use ilc_core::{
@@ -367,6 +367,7 @@ impl LearningFilter for PyLaw {
 #[pyclass(module = "ilc", name = "LtiPlant")]
 pub struct LtiPlantPy {
     inner: Mutex<ilc_core::LtiPlant>,
+    recipe: Recipe,
 }
 
 #[pymethods]
@@ -376,12 +377,15 @@ impl LtiPlantPy {
     #[new]
     #[pyo3(signature = (operators, channels, sample_time_s, noise_std = 0.0, seed = 0))]
     fn new(
+        py: Python<'_>,
         operators: Vec<PyRef<'_, crate::dsp::TransferOperator>>,
         channels: Vec<String>,
         sample_time_s: f64,
         noise_std: f64,
         seed: u64,
     ) -> PyResult<Self> {
+        let ops = crate::learn::model_list(&operators)?;
+        let recipe = Recipe::new(py, None, (ops, channels.clone(), sample_time_s, noise_std, seed))?;
         if operators.len() != channels.len() {
             return Err(value_error(
                 "operators",
@@ -401,7 +405,14 @@ impl LtiPlantPy {
         let ops = operators.iter().map(|o| o.inner.clone()).collect();
         Ok(Self {
             inner: Mutex::new(ilc_core::LtiPlant::new(ops, layout, sample_time_s, noise_std, seed)),
+            recipe,
         })
+    }
+
+    /// Pickles as the constructor call it was made by (its noise depends only on the seed and
+    /// the trial's iteration, so the copy plays the same trials).
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        slf.borrow().recipe.reduce(slf.as_any())
     }
 
     /// The plant's description (as a Python plant's `describe()`).
@@ -457,6 +468,28 @@ impl Observer for Collect {
             error: v.error.clone(),
         });
         Ok(())
+    }
+}
+
+/// A plant that looks for Python's signals (Ctrl-C) before each trial: a run on a Rust plant
+/// never returns to Python until it ends, so without this KeyboardInterrupt waited for the
+/// whole run. An interrupt stops the run between trials, the finished iterations in the
+/// checkpoint, and comes out of `run_engine` as the KeyboardInterrupt it was.
+struct Interruptible<'a> {
+    plant: &'a mut (dyn Plant + Send),
+    raised: Raised,
+}
+
+impl Plant for Interruptible<'_> {
+    fn describe(&self) -> PlantInfo {
+        self.plant.describe()
+    }
+
+    fn run_trial(&mut self, cmd: &TrialCommand) -> Result<TrialData, PlantError> {
+        if let Err(e) = Python::attach(|py| py.check_signals()) {
+            return Err(PlantError::Failed(self.raised.keep(e)));
+        }
+        self.plant.run_trial(cmd)
     }
 }
 
@@ -566,14 +599,17 @@ pub fn run_engine<'py>(
             ..InputLimits::default()
         },
     };
-    let plant = any_plant.as_plant();
+    let mut plant = Interruptible {
+        plant: any_plant.as_plant(),
+        raised: raised.clone(),
+    };
     let outcome = py.detach(move || {
         let mut engine = ilc_core::Engine::new(problem, config)?;
         if let Some(c) = checkpoint {
             engine = engine.with_checkpoint(c).resuming(resume);
         }
         let mut collect = Collect::default();
-        let result = engine.run(plant, estimator, law, &mut collect)?;
+        let result = engine.run(&mut plant, estimator, law, &mut collect)?;
         Ok::<_, ilc_core::EngineError>((result, collect))
     });
     let (result, collect) = match outcome {

@@ -2,7 +2,7 @@
 //! the tool Kalman model, and the Rust estimators as objects the engine takes.
 
 use crate::convert::{
-    Matrix, Vector, array, array2, dict_to_signals, err, finite, lock, matrix, matrix_view, signals_to_dict,
+    Matrix, Recipe, Vector, array, array2, dict_to_signals, err, finite, lock, matrix, matrix_view, signals_to_dict,
     value_error, vec_of, vector,
 };
 use crate::engine::{TrialCommandPy, command_from};
@@ -385,13 +385,15 @@ pub struct RustEstimator {
     pub(crate) inner: Mutex<Box<dyn ilc_core::Estimator + Send>>,
     /// Where Python callbacks inside the estimator (EKF kinematics) keep their exception.
     pub(crate) raised: Option<crate::engine::Raised>,
+    recipe: Recipe,
 }
 
 impl RustEstimator {
-    fn of(e: impl ilc_core::Estimator + Send + 'static) -> Self {
+    fn of(e: impl ilc_core::Estimator + Send + 'static, recipe: Recipe) -> Self {
         Self {
             inner: Mutex::new(Box::new(e)),
             raised: None,
+            recipe,
         }
     }
 }
@@ -406,9 +408,16 @@ impl RustEstimator {
     /// names, `G` a zero-phase Butterworth of `order` at `cutoff_hz` (Hz), sample rate `fs_hz`.
     #[staticmethod]
     #[pyo3(signature = (axes, cutoff_hz, fs_hz, order = 2))]
-    fn complementary(axes: Vec<(String, String, String)>, cutoff_hz: f64, fs_hz: f64, order: usize) -> PyResult<Self> {
+    fn complementary(
+        py: Python<'_>,
+        axes: Vec<(String, String, String)>,
+        cutoff_hz: f64,
+        fs_hz: f64,
+        order: usize,
+    ) -> PyResult<Self> {
+        let recipe = Recipe::new(py, Some("complementary"), (axes.clone(), cutoff_hz, fs_hz, order))?;
         let cf = ilc_estimate::ComplementaryFilter::new(axes_of(axes), order, cutoff_hz, fs_hz).map_err(err)?;
-        Ok(Self::of(cf))
+        Ok(Self::of(cf, recipe))
     }
 
     /// The tool Kalman model per axis `(output, position, acceleration)`: rigid motion driven
@@ -416,7 +425,9 @@ impl RustEstimator {
     /// `(frequency_hz, damping, coupling)`; filtered, then RTS-smoothed when `smooth`.
     #[staticmethod]
     #[pyo3(signature = (axes, modes = None, jerk_psd = 50.0, bias_walk = 1e-6, position_std_m = 1e-4, accel_std = 0.07, smooth = true))]
+    #[allow(clippy::too_many_arguments)]
     fn tool_kalman(
+        py: Python<'_>,
         axes: Vec<(String, String, String)>,
         modes: Option<Vec<Option<(f64, f64, f64)>>>,
         jerk_psd: f64,
@@ -425,6 +436,19 @@ impl RustEstimator {
         accel_std: f64,
         smooth: bool,
     ) -> PyResult<Self> {
+        let recipe = Recipe::new(
+            py,
+            Some("tool_kalman"),
+            (
+                axes.clone(),
+                modes.clone(),
+                jerk_psd,
+                bias_walk,
+                position_std_m,
+                accel_std,
+                smooth,
+            ),
+        )?;
         let channels = axes_of(axes);
         let modes = modes.unwrap_or_else(|| vec![None; channels.len()]);
         if modes.len() != channels.len() {
@@ -452,14 +476,18 @@ impl RustEstimator {
             accel_std,
             smooth,
         };
-        Ok(Self::of(ilc_estimate::ToolKalman::new(axes, params).map_err(err)?))
+        Ok(Self::of(
+            ilc_estimate::ToolKalman::new(axes, params).map_err(err)?,
+            recipe,
+        ))
     }
 
     /// The measured channels as the estimate: `{output: measured channel}` (the paper's case 1
     /// learns on the motor angles).
     #[staticmethod]
-    fn measured(channels: Vec<(String, String)>) -> Self {
-        Self::of(ilc_core::MeasuredChannels::new(channels))
+    fn measured(py: Python<'_>, channels: Vec<(String, String)>) -> PyResult<Self> {
+        let recipe = Recipe::new(py, Some("measured"), (channels.clone(),))?;
+        Ok(Self::of(ilc_core::MeasuredChannels::new(channels), recipe))
     }
 
     /// The extended Kalman filter/smoother of the tool position through any robot's
@@ -485,6 +513,24 @@ impl RustEstimator {
         smooth: bool,
         home: [f64; 3],
     ) -> PyResult<Self> {
+        let recipe = Recipe::new(
+            kinematics.py(),
+            Some("ekf"),
+            (
+                kinematics.clone(),
+                joints.clone(),
+                accel.clone(),
+                outputs.clone(),
+                modes,
+                jerk_psd,
+                bias_walk,
+                accel_std,
+                joint_std,
+                constraint_std_m,
+                smooth,
+                home,
+            ),
+        )?;
         let kin = crate::kinematics::PyKinematics::new(kinematics, home)?;
         let raised = kin.raised.clone();
         let modes = modes.unwrap_or([None; 3]).map(|m| {
@@ -514,7 +560,14 @@ impl RustEstimator {
         Ok(Self {
             inner: Mutex::new(Box::new(ekf)),
             raised: Some(raised),
+            recipe,
         })
+    }
+
+    /// Pickles as the constructor call it was made by (a fresh estimator of the same
+    /// parameters; an EKF's kinematics object is pickled with it).
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        slf.borrow().recipe.reduce(slf.as_any())
     }
 
     /// The estimator's name in reports.

@@ -4,7 +4,7 @@
 use crate::engine::Raised;
 use ilc_core::{Kinematics, KinematicsError};
 use nalgebra::{DMatrix, DVector, Vector3};
-use numpy::{PyArray1, PyArrayMethods};
+use numpy::PyArray1;
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 

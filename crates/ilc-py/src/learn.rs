@@ -1,7 +1,7 @@
 //! Learning laws: P-type, model-inverse, gradient (Q/L, eq. 3), norm-optimal (lifted and
 //! Riccati), the criterion of eq. 8 as arrays, and the lifted finite-trial checks.
 
-use crate::convert::{array, dict_to_signals, err, lock, signals_to_dict, value_error, vec_of};
+use crate::convert::{Recipe, array, dict_to_signals, err, lock, signals_to_dict, value_error, vec_of};
 use crate::dsp::TransferOperator;
 use ilc_core::{LearnError, LearningFilter};
 use ilc_learn::{Criterion, NormOptimal, NormOptimalWeights, QLearning, RiccatiNormOptimal, WeightProfile};
@@ -39,6 +39,7 @@ impl std::ops::DerefMut for LawImpl {
 #[pyclass(module = "ilc", name = "Law")]
 pub struct RustLaw {
     pub(crate) inner: Mutex<LawImpl>,
+    recipe: Recipe,
 }
 
 fn q_of(q_cutoff_hz: Option<f64>, q_order: usize) -> Option<(usize, f64)> {
@@ -53,17 +54,27 @@ fn models(ms: &[PyRef<'_, TransferOperator>]) -> PyResult<Vec<ilc_dsp::TransferO
 }
 
 impl RustLaw {
-    fn q(q: Result<QLearning, LearnError>) -> PyResult<Self> {
+    fn q(q: Result<QLearning, LearnError>, recipe: PyResult<Recipe>) -> PyResult<Self> {
         Ok(Self {
             inner: Mutex::new(LawImpl::Q(q.map_err(err)?)),
+            recipe: recipe?,
         })
     }
 
-    fn other(law: Result<impl LearningFilter + Send + 'static, LearnError>) -> PyResult<Self> {
+    fn other(
+        law: Result<impl LearningFilter + Send + 'static, LearnError>,
+        recipe: PyResult<Recipe>,
+    ) -> PyResult<Self> {
         Ok(Self {
             inner: Mutex::new(LawImpl::Other(Box::new(law.map_err(err)?))),
+            recipe: recipe?,
         })
     }
+}
+
+/// The models as Python objects (equal copies), for a recipe.
+pub(crate) fn model_list(ms: &[PyRef<'_, TransferOperator>]) -> PyResult<Vec<Py<TransferOperator>>> {
+    ms.iter().map(|m| Py::new(m.py(), (**m).clone())).collect()
 }
 
 fn weights(error: f64, input: f64, change: f64) -> NormOptimalWeights {
@@ -76,45 +87,63 @@ impl RustLaw {
     /// `q_order` at `q_cutoff_hz` (Hz; None: Q = 1) at sample rate `fs_hz`.
     #[staticmethod]
     #[pyo3(signature = (gamma, fs_hz, delta = 0, q_cutoff_hz = None, q_order = 2))]
-    fn p_type(gamma: f64, fs_hz: f64, delta: i64, q_cutoff_hz: Option<f64>, q_order: usize) -> PyResult<Self> {
-        Self::q(QLearning::p_type(gamma, delta, q_of(q_cutoff_hz, q_order), fs_hz))
+    fn p_type(
+        py: Python<'_>,
+        gamma: f64,
+        fs_hz: f64,
+        delta: i64,
+        q_cutoff_hz: Option<f64>,
+        q_order: usize,
+    ) -> PyResult<Self> {
+        Self::q(
+            QLearning::p_type(gamma, delta, q_of(q_cutoff_hz, q_order), fs_hz),
+            Recipe::new(py, Some("p_type"), (gamma, fs_hz, delta, q_cutoff_hz, q_order)),
+        )
     }
 
     /// Model-inverse ILC `u+ = Q(u + γ G_i⁻¹ e)` per channel (stable inverse of each model).
     #[staticmethod]
     #[pyo3(signature = (models, gamma, fs_hz, q_cutoff_hz = None, q_order = 2))]
     fn model_inverse(
+        py: Python<'_>,
         models: Vec<PyRef<'_, TransferOperator>>,
         gamma: f64,
         fs_hz: f64,
         q_cutoff_hz: Option<f64>,
         q_order: usize,
     ) -> PyResult<Self> {
+        let recipe = Recipe::new(
+            py,
+            Some("model_inverse"),
+            (model_list(&models)?, gamma, fs_hz, q_cutoff_hz, q_order),
+        );
         let models = self::models(&models)?;
-        Self::q(QLearning::model_inverse_per_channel(
-            &models,
-            gamma,
-            q_of(q_cutoff_hz, q_order),
-            fs_hz,
-        ))
+        Self::q(
+            QLearning::model_inverse_per_channel(&models, gamma, q_of(q_cutoff_hz, q_order), fs_hz),
+            recipe,
+        )
     }
 
     /// Gradient ILC `u+ = Q(u + γ G_iᵀ e)` per channel.
     #[staticmethod]
     #[pyo3(signature = (models, gamma, fs_hz, q_cutoff_hz = None, q_order = 2))]
     fn gradient(
+        py: Python<'_>,
         models: Vec<PyRef<'_, TransferOperator>>,
         gamma: f64,
         fs_hz: f64,
         q_cutoff_hz: Option<f64>,
         q_order: usize,
     ) -> PyResult<Self> {
-        Self::q(QLearning::gradient(
-            &self::models(&models)?,
-            gamma,
-            q_of(q_cutoff_hz, q_order),
-            fs_hz,
-        ))
+        let recipe = Recipe::new(
+            py,
+            Some("gradient"),
+            (model_list(&models)?, gamma, fs_hz, q_cutoff_hz, q_order),
+        );
+        Self::q(
+            QLearning::gradient(&self::models(&models)?, gamma, q_of(q_cutoff_hz, q_order), fs_hz),
+            recipe,
+        )
     }
 
     /// Norm-optimal ILC on the lifted models over `samples` samples: minimises
@@ -123,17 +152,23 @@ impl RustLaw {
     #[staticmethod]
     #[pyo3(signature = (models, samples, error = 1.0, input = 0.0, change = 1e-3))]
     fn norm_optimal(
+        py: Python<'_>,
         models: Vec<PyRef<'_, TransferOperator>>,
         samples: usize,
         error: f64,
         input: f64,
         change: f64,
     ) -> PyResult<Self> {
-        Self::other(NormOptimal::per_channel(
-            &self::models(&models)?,
-            samples,
-            weights(error, input, change),
-        ))
+        let recipe = Recipe::new(
+            py,
+            Some("norm_optimal"),
+            (model_list(&models)?, samples, error, input, change),
+        );
+        let ms = self::models(&models)?;
+        // The Cholesky factorisation is O(N³): without the GIL, and refused up front when its
+        // matrices would not fit (ilc_learn's memory check).
+        let law = py.detach(|| NormOptimal::per_channel(&ms, samples, weights(error, input, change)));
+        Self::other(law, recipe)
     }
 
     /// The same norm-optimal update by a Riccati recursion: O(N) time and memory, any trial
@@ -141,15 +176,26 @@ impl RustLaw {
     #[staticmethod]
     #[pyo3(signature = (models, samples, error = 1.0, input = 0.0, change = 1e-3))]
     fn riccati(
+        py: Python<'_>,
         models: Vec<PyRef<'_, TransferOperator>>,
         samples: usize,
         error: f64,
         input: f64,
         change: f64,
     ) -> PyResult<Self> {
+        let recipe = Recipe::new(
+            py,
+            Some("riccati"),
+            (model_list(&models)?, samples, error, input, change),
+        );
         let ms = self::models(&models)?;
         let profile = WeightProfile::uniform(weights(error, input, change), ms.len(), samples).map_err(err)?;
-        Self::other(RiccatiNormOptimal::per_channel(&ms, &profile))
+        Self::other(RiccatiNormOptimal::per_channel(&ms, &profile), recipe)
+    }
+
+    /// Pickles as the constructor call it was made by (for Dask and multiprocessing).
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        slf.borrow().recipe.reduce(slf.as_any())
     }
 
     /// The law's description in reports.

@@ -75,6 +75,8 @@ def same(a, b):
     elif isinstance(a, np.ndarray):
         assert a.shape == b.shape and a.dtype == b.dtype
         assert a.tobytes() == b.tobytes()
+    elif isinstance(a, ilc.TransferOperator):
+        same((a.b, a.a, a.shift), (b.b, b.a, b.shift))
     else:
         assert a == b or (a != a and b != b)
 
@@ -262,6 +264,6 @@ def test_engine_reference_any_layout(seed, lays):
         plant = ilc.LtiPlant([g], ["x"], 0.004)
         law = ilc.Law.model_inverse([g], 0.9, 250.0, q_cutoff_hz=30.0)
         out = ilc.run_engine(plant, {"x": r}, law, iterations=3)
-        return [rec["control_error_rms"] for rec in out["records"]]
+        return [rec["control_error_norm"]["x"] for rec in out["records"]]
 
     agree(run, [r], lays)

@@ -92,7 +92,8 @@ class Run:
     """A finished (or checkpointed) run folder of ``ilc run`` / :func:`run_experiment`.
 
     ``report`` is report.json as Python objects (the design, the per-iteration records with
-    the errors in % of the reference's RMS, Table 3 of the paper, the stop reason);
+    the errors as norms and in % of iteration 0's error, eqs. 17/18; Table 3 of the paper; the
+    stop reason);
     :meth:`signals` reads iteration ``k``'s signals as arrays.
     """
 
@@ -102,8 +103,8 @@ class Run:
 
     @property
     def iterations(self) -> List[Dict[str, Any]]:
-        """The per-iteration records of report.json (``k``, errors in m and in % of the
-        reference's RMS, the estimate's error, the input's RMS)."""
+        """The per-iteration records of report.json (``k``, error norms and the errors in % of
+        iteration 0's, eqs. 17/18, the estimate's RMS error, the input's RMS)."""
         records: List[Dict[str, Any]] = self.report["iterations"]
         return records
 

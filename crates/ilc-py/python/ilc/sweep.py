@@ -15,11 +15,25 @@ from __future__ import annotations
 from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Union
+from typing import Any, Dict, List, Optional, Tuple, Union
 
 from . import _native
 
-__all__ = ["PreparedRun", "prepare", "run", "run_one", "summarize"]
+__all__ = ["PreparedRun", "SweepError", "prepare", "run", "run_one", "summarize"]
+
+
+class SweepError(RuntimeError):
+    """Some runs of a sweep failed; the others ran and the summary was written.
+
+    ``failures`` holds ``(PreparedRun, exception)`` in grid order, ``rows`` the summary rows
+    (the failed runs as their folders left them). The first failure is the ``__cause__``.
+    """
+
+    def __init__(self, failures: List[Tuple["PreparedRun", BaseException]], total: int, rows: List[Dict[str, Any]]):
+        first, error = failures[0]
+        super().__init__(f"{len(failures)} of {total} runs failed; first: {first.name}: {error}")
+        self.failures = failures
+        self.rows = rows
 
 
 @dataclass(frozen=True)
@@ -56,22 +70,28 @@ def summarize(file: Union[str, Path]) -> List[Dict[str, Any]]:
 def run(file: Union[str, Path], executor: Optional[Executor] = None) -> List[Dict[str, Any]]:
     """Runs the sweep ``file`` on ``executor`` (anything with ``submit(fn, *args)`` returning
     futures, e.g. a ``concurrent.futures`` pool or a Dask ``Client.get_executor()``; None: one
-    after the other in this process) and returns the summary rows. A failing run does not stop
-    the others: once all have ended, the first failure (in grid order) is raised; rerunning
-    resumes every unfinished run from its checkpoint."""
+    after the other in this process) and returns the summary rows.
+
+    The same on both paths: a failing run does not stop the others; once all have ended the
+    summary is written and, if any failed, :class:`SweepError` is raised (its ``failures`` in
+    grid order, the first as its cause). Rerunning resumes every unfinished run from its
+    checkpoint."""
     runs = prepare(file)
+    failures: List[Tuple[PreparedRun, BaseException]] = []
     if executor is None:
         for r in runs:
-            run_one(r.experiment, r.folder)
+            try:
+                run_one(r.experiment, r.folder)
+            except Exception as e:  # noqa: BLE001 - every run's outcome is collected first
+                failures.append((r, e))
     else:
         futures = [executor.submit(run_one, r.experiment, r.folder) for r in runs]
-        failures: List[tuple[PreparedRun, BaseException]] = []
         for r, fut in zip(runs, futures):
             try:
                 fut.result()
             except Exception as e:  # noqa: BLE001 - every run's outcome is collected first
                 failures.append((r, e))
-        if failures:
-            first, error = failures[0]
-            raise RuntimeError(f"{len(failures)} of {len(runs)} runs failed; first: {first.name}: {error}") from error
-    return summarize(file)
+    rows = summarize(file)
+    if failures:
+        raise SweepError(failures, len(runs), rows) from failures[0][1]
+    return rows
