@@ -382,7 +382,7 @@ fn validation_fit_floor(design_fit: f64) -> f64 {
 
 /// The validation model of one channel, checked like the design model: fitted on the
 /// independent trial alone, it must be stable and fit the design trial (its own independent
-/// data) to [`validation_fit_floor`]. Tries the design's structure, then the plan's other
+/// data) to 50 % (20 points below the design model's own fit when that is lower). Tries the design's structure, then the plan's other
 /// orders; if none passes, the design model stands in (eq. 8 then reads the measured response
 /// wherever its coherence is high enough, the model only elsewhere). Returns the model and a
 /// note saying which it is and why.
