@@ -52,6 +52,19 @@ pub enum FolderError {
         /// The file.
         path: PathBuf,
     },
+    /// A path read from the folder (its manifest or a staged commit list) does not stay
+    /// inside it: the folder is refused before anything is moved or deleted.
+    #[error("{}: {list} names {entry:?}, {reason}; refusing the folder (nothing was changed)", dir.display())]
+    Unsafe {
+        /// The folder.
+        dir: PathBuf,
+        /// The list that names it (`.ilc/manifest.json`, `.ilc/stage/COMMIT`).
+        list: &'static str,
+        /// The entry, as written.
+        entry: String,
+        /// Why it is refused.
+        reason: String,
+    },
     /// The file system refused.
     #[error("{}: {reason}", path.display())]
     Io {
@@ -181,6 +194,18 @@ impl RunFolder {
     /// the manifest, and finishes or drops a commit that an earlier command left half done.
     pub fn open(dir: &Path, command: &str) -> Result<Self, FolderError> {
         let meta = dir.join(META);
+        // The folder's own bookkeeping must be in it: a `.ilc` or `.ilc/stage` that is a link
+        // would put the lock, the manifest and the staged moves wherever it points.
+        for part in [META.to_owned(), format!("{META}/{STAGE}")] {
+            if let Some(reason) = linked_component(dir, &part) {
+                return Err(FolderError::Unsafe {
+                    dir: dir.to_owned(),
+                    list: "the folder",
+                    entry: part,
+                    reason,
+                });
+            }
+        }
         std::fs::create_dir_all(&meta).map_err(|e| FolderError::io(&meta, e))?;
         let lock_path = meta.join("lock");
         let mut lock = std::fs::OpenOptions::new()
@@ -213,7 +238,7 @@ impl RunFolder {
         lock.set_len(0).map_err(|e| FolderError::io(&lock_path, e))?;
         lock.write_all(holder.as_bytes())
             .map_err(|e| FolderError::io(&lock_path, e))?;
-        let owned = read_manifest(&meta.join(MANIFEST))?;
+        let owned = read_manifest(dir)?;
         let mut folder = Self {
             dir: dir.to_owned(),
             owned,
@@ -279,6 +304,8 @@ impl RunFolder {
     pub fn remove_owned(&mut self) -> Result<usize, FolderError> {
         let mut removed = 0;
         let mut dirs = BTreeSet::new();
+        // Checked again now, not only when read: a link may have appeared since.
+        check_entries(&self.dir, ".ilc/manifest.json", &self.owned)?;
         for rel in &self.owned {
             let path = self.dir.join(rel);
             match std::fs::remove_file(&path) {
@@ -403,12 +430,16 @@ impl RunFolder {
         }
         let stage = self.dir.join(META).join(STAGE);
         let commit = stage.join(COMMIT);
-        match std::fs::read(&commit) {
+        match read_list(&commit) {
             Ok(bytes) => {
                 let files: Vec<String> =
                     serde_json::from_slice(&bytes).map_err(|e| FolderError::io(&commit, format!("corrupt: {e}")))?;
+                // Every move stays inside the folder: source under the stage, target under
+                // the folder, no `..`, no absolute path, no link on either way.
+                check_entries(&self.dir, ".ilc/stage/COMMIT", &files)?;
+                check_entries(&stage, ".ilc/stage/COMMIT", &files)?;
                 self.finish_commit(&files)?;
-                self.owned = read_manifest(&self.dir.join(META).join(MANIFEST))?;
+                self.owned = read_manifest(&self.dir)?;
                 Ok(())
             }
             Err(_) if stage.exists() => std::fs::remove_dir_all(&stage).map_err(|e| FolderError::io(&stage, e)),
@@ -435,12 +466,95 @@ fn utc(secs: u64) -> String {
     format!("{year:04}-{month:02}-{day:02} {h:02}:{m:02}:{s:02} UTC")
 }
 
-fn read_manifest(path: &Path) -> Result<BTreeSet<String>, FolderError> {
-    match std::fs::read_to_string(path) {
-        Ok(text) => serde_json::from_str(&text).map_err(|e| FolderError::io(path, format!("corrupt: {e}"))),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(BTreeSet::new()),
-        Err(e) => Err(FolderError::io(path, e)),
+/// The most bytes a manifest or commit list may have: 64 MiB holds a million entries of 60
+/// characters, far past any run; a larger one is refused unread.
+const MAX_LIST_BYTES: u64 = 64 << 20;
+
+/// Reads a folder's own list of paths (manifest or commit list), refusing an oversized one.
+fn read_list(path: &Path) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let f = File::open(path)?;
+    let mut bytes = Vec::new();
+    f.take(MAX_LIST_BYTES + 1).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > MAX_LIST_BYTES {
+        return Err(std::io::Error::other(format!("larger than {MAX_LIST_BYTES} bytes")));
     }
+    Ok(bytes)
+}
+
+/// Why `rel`, a path read from a folder, is not a normalised relative path inside it, if it
+/// is not: empty, absolute, `.` or `..` components, a backslash or NUL, more than 4096 bytes.
+pub fn unsafe_path(rel: &str) -> Option<String> {
+    use std::path::Component;
+    if rel.is_empty() {
+        return Some("an empty path".into());
+    }
+    if rel.len() > 4096 {
+        return Some("a path of more than 4096 bytes".into());
+    }
+    if rel.contains(['\\', '\0']) {
+        return Some("a path with a backslash or NUL".into());
+    }
+    if rel.split('/').any(str::is_empty) {
+        return Some("not a normalised path (an empty component)".into());
+    }
+    for c in Path::new(rel).components() {
+        match c {
+            Component::Normal(_) => {}
+            Component::ParentDir => return Some("a path that climbs out with `..`".into()),
+            Component::CurDir => return Some("not a normalised path (a `.` component)".into()),
+            Component::RootDir | Component::Prefix(_) => return Some("an absolute path".into()),
+        }
+    }
+    None
+}
+
+/// Why `dir/rel` could reach outside `dir` through a symbolic link, if it could: any
+/// component below `dir` that exists and is a link (checked on the link itself, never
+/// followed).
+fn linked_component(dir: &Path, rel: &str) -> Option<String> {
+    let mut p = dir.to_owned();
+    for part in rel.split('/') {
+        p.push(part);
+        match std::fs::symlink_metadata(&p) {
+            Ok(m) if m.file_type().is_symlink() => {
+                return Some(format!("whose component {} is a symbolic link", p.display()));
+            }
+            Ok(_) => {}
+            Err(_) => return None,
+        }
+    }
+    None
+}
+
+/// Checks every entry of a list read from `dir`.
+fn check_entries<'a>(
+    dir: &Path,
+    list: &'static str,
+    entries: impl IntoIterator<Item = &'a String>,
+) -> Result<(), FolderError> {
+    for e in entries {
+        if let Some(reason) = unsafe_path(e).or_else(|| linked_component(dir, e)) {
+            return Err(FolderError::Unsafe {
+                dir: dir.to_owned(),
+                list,
+                entry: e.clone(),
+                reason,
+            });
+        }
+    }
+    Ok(())
+}
+
+fn read_manifest(dir: &Path) -> Result<BTreeSet<String>, FolderError> {
+    let path = dir.join(META).join(MANIFEST);
+    let owned: BTreeSet<String> = match read_list(&path) {
+        Ok(bytes) => serde_json::from_slice(&bytes).map_err(|e| FolderError::io(&path, format!("corrupt: {e}")))?,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(BTreeSet::new()),
+        Err(e) => return Err(FolderError::io(&path, e)),
+    };
+    check_entries(dir, ".ilc/manifest.json", &owned)?;
+    Ok(owned)
 }
 
 /// Every file under `dir` (relative to the stage, `/`-separated) but the commit list.
@@ -460,6 +574,83 @@ fn collect(dir: &Path, rel: &Path, out: &mut Vec<String>) -> std::io::Result<()>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Issue 29.1: a staged commit list from someone else moved a planted file two levels up.
+    #[test]
+    fn a_commit_list_that_leaves_the_folder_is_refused_and_nothing_moves() {
+        let top = tempfile::tempdir().unwrap();
+        let run = top.path().join("a").join("run");
+        let stage = run.join(META).join(STAGE);
+        std::fs::create_dir_all(&stage).unwrap();
+        for evil in ["../../.bashrc", "/tmp/ilc-evil-target", "signals/../../x", "./a"] {
+            std::fs::write(run.join(".bashrc"), "planted").unwrap();
+            std::fs::write(stage.join(COMMIT), serde_json::to_vec(&[evil]).unwrap()).unwrap();
+            let e = RunFolder::open(&run, "t").unwrap_err();
+            let text = e.to_string();
+            assert!(
+                matches!(e, FolderError::Unsafe { .. }) && text.contains(".ilc/stage/COMMIT"),
+                "{text}"
+            );
+            assert!(text.contains(evil), "{text}");
+            assert!(!top.path().join(".bashrc").exists() && !Path::new("/tmp/ilc-evil-target").exists());
+        }
+    }
+
+    /// Issue 29.2: `--replace` deleted whatever the manifest named.
+    #[test]
+    fn a_manifest_naming_paths_outside_is_refused_and_nothing_is_deleted() {
+        let top = tempfile::tempdir().unwrap();
+        let victim = top.path().join("victim");
+        std::fs::create_dir_all(&victim).unwrap();
+        std::fs::write(victim.join("thesis.txt"), "mine").unwrap();
+        let run = top.path().join("run");
+        std::fs::create_dir_all(run.join(META)).unwrap();
+        let abs = victim.join("thesis.txt").display().to_string();
+        for evil in ["../victim/thesis.txt".to_owned(), abs] {
+            std::fs::write(run.join(META).join(MANIFEST), serde_json::to_vec(&[&evil]).unwrap()).unwrap();
+            let e = RunFolder::open(&run, "t").unwrap_err();
+            assert!(e.to_string().contains(".ilc/manifest.json"), "{e}");
+            assert!(victim.join("thesis.txt").exists());
+        }
+        // A link inside the folder that points out: its files are not the run's to delete.
+        std::fs::write(run.join(META).join(MANIFEST), br#"["signals/thesis.txt"]"#).unwrap();
+        std::os::unix::fs::symlink(&victim, run.join("signals")).unwrap();
+        let e = RunFolder::open(&run, "t").unwrap_err();
+        assert!(e.to_string().contains("symbolic link"), "{e}");
+        assert!(victim.join("thesis.txt").exists());
+        // A `.ilc` that is a link is refused before anything is written through it.
+        let other = top.path().join("other");
+        std::fs::create_dir_all(&other).unwrap();
+        let run2 = top.path().join("run2");
+        std::fs::create_dir_all(&run2).unwrap();
+        std::os::unix::fs::symlink(&other, run2.join(META)).unwrap();
+        assert!(RunFolder::open(&run2, "t").is_err());
+        assert!(
+            std::fs::read_dir(&other).unwrap().next().is_none(),
+            "nothing written through the link"
+        );
+    }
+
+    #[test]
+    fn paths_from_a_folder_must_be_normalised_and_relative() {
+        for ok in ["checkpoint.json", "signals/iter_0.csv", ".ilc/manifest.json"] {
+            assert_eq!(unsafe_path(ok), None, "{ok}");
+        }
+        for bad in [
+            "",
+            "..",
+            "../x",
+            "a/../b",
+            "/etc/passwd",
+            "./a",
+            "a//b",
+            "a\\b",
+            "a/",
+            "a\0b",
+        ] {
+            assert!(unsafe_path(bad).is_some(), "{bad:?}");
+        }
+    }
 
     #[test]
     fn utc_dates_match_known_instants() {

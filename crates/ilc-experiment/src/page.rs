@@ -513,28 +513,66 @@ pub struct IndexEntry {
     pub report: Report,
 }
 
+/// How deep [`find_runs`] looks below its root, and how many folders it visits at most: a
+/// sweep's runs are two levels down; a tree past these is no folder of runs.
+const MAX_DEPTH: usize = 8;
+const MAX_FOLDERS: usize = 100_000;
+
 /// The runs under `root` (its sub-folders, recursively, that hold a `report.json`), sorted by
-/// path; a `report.json` that does not parse is an error naming it.
+/// path; a `report.json` that does not parse is an error naming it. Symbolic links are not
+/// followed (two links to `.` made the walk endless), and the walk stops with an error past
+/// [`MAX_DEPTH`] levels or [`MAX_FOLDERS`] folders.
 pub fn find_runs(root: &Path) -> Result<Vec<IndexEntry>, ExperimentError> {
     let mut out = Vec::new();
-    let mut stack = vec![root.to_owned()];
-    while let Some(d) = stack.pop() {
+    let mut stack = vec![(root.to_owned(), 0usize)];
+    let mut visited = 0usize;
+    while let Some((d, depth)) = stack.pop() {
+        visited += 1;
+        if visited > MAX_FOLDERS {
+            return Err(ReportError::at(
+                root,
+                format!("more than {MAX_FOLDERS} folders below it: no folder of runs"),
+            )
+            .into());
+        }
         let entries = std::fs::read_dir(&d).map_err(|e| ReportError::at(&d, e))?;
         for e in entries {
             let e = e.map_err(|e| ReportError::at(&d, e))?;
             let p = e.path();
-            if p.is_dir() && e.file_name() != ".ilc" && e.file_name() != "signals" {
+            // The entry's own type: a link is not followed.
+            let is_dir = e.file_type().is_ok_and(|t| t.is_dir());
+            if is_dir && depth < MAX_DEPTH && e.file_name() != ".ilc" && e.file_name() != "signals" {
                 if p.join("report.json").is_file() {
                     let report = Report::load(&p.join("report.json"))?;
                     let rel = p.strip_prefix(root).unwrap_or(&p).to_string_lossy().replace('\\', "/");
                     out.push(IndexEntry { rel, report });
                 }
-                stack.push(p);
+                stack.push((p, depth + 1));
             }
         }
     }
     out.sort_by(|a, b| a.rel.cmp(&b.rel));
     Ok(out)
+}
+
+/// A link to `file` inside the folder `rel` (relative, `/`-separated) that a browser can only
+/// read as a relative path: `./` first and every byte of the segments but the unreserved ones
+/// percent-encoded, so a folder named `javascript:…` or `https://…` is no scheme and a `"` or
+/// `<` cannot leave the attribute.
+pub fn relative_href(rel: &str, file: &str) -> String {
+    let mut out = String::from("./");
+    for seg in rel.split('/').filter(|s| !s.is_empty()).chain([file]) {
+        for b in seg.bytes() {
+            if b.is_ascii_alphanumeric() || b"-._~".contains(&b) {
+                out.push(b as char);
+            } else {
+                out.push_str(&format!("%{b:02X}"));
+            }
+        }
+        out.push('/');
+    }
+    out.pop();
+    out
 }
 
 /// The HTML of `index.html` over `runs`: a row per run with its Table 3 and a link to its page.
@@ -560,8 +598,8 @@ pub fn render_index(title: &str, runs: &[IndexEntry]) -> String {
         let rep = &r.report;
         let _ = write!(
             h,
-            "<tr><td class=\"l\"><a href=\"{}/{PAGE_FILE}\">{}</a></td><td class=\"l\">{}</td><td class=\"l\">{}</td><td class=\"l\">{}</td><td class=\"l\">{}</td><td>{}</td><td>{}</td><td class=\"l\">{}</td>",
-            esc(&r.rel),
+            "<tr><td class=\"l\"><a href=\"{}\">{}</a></td><td class=\"l\">{}</td><td class=\"l\">{}</td><td class=\"l\">{}</td><td class=\"l\">{}</td><td>{}</td><td>{}</td><td class=\"l\">{}</td>",
+            esc(&relative_href(&r.rel, PAGE_FILE)),
             esc(&r.rel),
             esc(&rep.robot),
             esc(&rep.case),
@@ -578,4 +616,29 @@ pub fn render_index(title: &str, runs: &[IndexEntry]) -> String {
     }
     h.push_str("</table></body></html>\n");
     h
+}
+
+#[cfg(test)]
+mod tests {
+    /// Issue 29.10: two links to `.` made `ilc report` walk forever.
+    #[test]
+    fn the_walk_over_runs_follows_no_link() {
+        let tmp = tempfile::tempdir().unwrap();
+        std::os::unix::fs::symlink(".", tmp.path().join("loop1")).unwrap();
+        std::os::unix::fs::symlink(".", tmp.path().join("loop2")).unwrap();
+        std::fs::create_dir_all(tmp.path().join("a/b")).unwrap();
+        assert!(super::find_runs(tmp.path()).unwrap().is_empty());
+    }
+
+    #[test]
+    fn index_links_are_relative_and_encoded() {
+        use super::relative_href;
+        assert_eq!(
+            relative_href("runs/001_seed-1", "report.html"),
+            "./runs/001_seed-1/report.html"
+        );
+        let evil = relative_href("javascript:alert(1)", "report.html");
+        assert_eq!(evil, "./javascript%3Aalert%281%29/report.html");
+        assert!(!relative_href("a\"><script>", "report.html").contains(['"', '<', '>']));
+    }
 }
