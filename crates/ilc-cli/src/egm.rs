@@ -103,7 +103,14 @@ fn listen(setup: &EgmSetup, seconds: f64) -> Result<ExitCode, Failure> {
         "listening on {} for {seconds} s, not answering (nothing moves)...",
         setup.bind
     );
-    let end = Instant::now() + Duration::from_secs_f64(seconds);
+    if !(seconds.is_finite() && seconds > 0.0 && seconds <= ilc_egm::timing::MAX_WAIT_S) {
+        return Err(format!(
+            "--seconds: {seconds} must be positive and at most {} s",
+            ilc_egm::timing::MAX_WAIT_S
+        )
+        .into());
+    }
+    let end = Instant::now() + ilc_egm::timing::secs(seconds);
     let mut buf = vec![0u8; 65_536];
     let (mut valid, mut foreign, mut rejected) = (0usize, 0usize, 0usize);
     let mut arrivals: Vec<Instant> = Vec::new();

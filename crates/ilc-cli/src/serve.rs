@@ -119,6 +119,9 @@ pub(crate) fn serve(registry: &Registry, s: Serve) -> Result<ExitCode, Failure> 
     cfg.allow_remote = s.allow_remote;
     cfg.sensor_stream = s.sensor_stream;
     cfg.max_sessions = s.sessions;
+    if !(s.delay_ms.is_finite() && (0.0..=60_000.0).contains(&s.delay_ms)) {
+        return Err(format!("--delay-ms: {} must be between 0 and 60000 ms", s.delay_ms).into());
+    }
     cfg.faults = Faults {
         loss: s.loss,
         delay_ms: s.delay_ms,

@@ -122,6 +122,13 @@ fn a_bad_setup_file_names_the_file_and_the_field() {
         ),
         ("tool = \"tool0\"", "tool = \"my tool\"", "rapid.tool"),
         ("bind = \"0.0.0.0:6510\"", "bind = \"0.0.0.0\"", "bind"),
+        // Issue 29.9: 1e300 s passed validation and panicked converting to a Duration.
+        ("pause_s = 2.0", "pause_s = 1e300", "rapid.pause_s"),
+        (
+            "[loop]",
+            "[link]\nstart_timeout_s = 1e300\n[loop]",
+            "link.start_timeout_s",
+        ),
     ] {
         let file = dir.path().join("egm.toml");
         std::fs::write(&file, shipped.replace(from, to)).unwrap();
@@ -133,6 +140,19 @@ fn a_bad_setup_file_names_the_file_and_the_field() {
             "{to}: {err}"
         );
         assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+    // Command-line waits out of range are one-line errors, not panics.
+    let file = dir.path().join("egm.toml");
+    std::fs::write(&file, &shipped).unwrap();
+    for args in [
+        vec!["egm", "listen", "--setup", file.to_str().unwrap(), "--seconds", "1e300"],
+        vec!["serve", "--egm", "--delay-ms", "1e300"],
+    ] {
+        let o = run(&args);
+        let err = text(&o.stderr);
+        assert!(!o.status.success() && err.starts_with("error: "), "{args:?}: {err}");
+        assert!(err.contains("--seconds") || err.contains("--delay-ms"), "{err}");
         assert!(!err.contains("panicked"), "{err}");
     }
 }

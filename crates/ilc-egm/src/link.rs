@@ -127,7 +127,7 @@ impl Transport for Udp {
                 }
                 // A zero timeout means "block forever" to std: keep at least a microsecond.
                 self.egm
-                    .set_read_timeout(Some((deadline - now).max(Duration::from_micros(1))))?;
+                    .set_read_timeout(Some(deadline.saturating_sub(now).max(Duration::from_micros(1))))?;
             }
             let r = self.egm.recv_from(buf);
             if queued_only {
@@ -364,9 +364,19 @@ pub(crate) fn read_recording(path: &Path) -> Result<Vec<(Duration, Event)>, Stri
     }
     let mut events = Vec::new();
     let mut at = MAGIC.len();
+    let mut last_t = 0u64;
     while data.len() - at >= 13 {
         let kind = data[at];
         let t = u64::from_le_bytes(data[at + 1..at + 9].try_into().unwrap_or([0; 8]));
+        // A recording is written in time order; one that goes back was edited or damaged.
+        if t < last_t {
+            return Err(format!(
+                "{}: event {} at byte {at}: its time stamp ({t} ns) is before the previous one ({last_t} ns): a corrupt recording",
+                path.display(),
+                events.len() + 1
+            ));
+        }
+        last_t = t;
         let len = u32::from_le_bytes(data[at + 9..at + 13].try_into().unwrap_or([0; 4])) as usize;
         if data.len() - at - 13 < len {
             break;

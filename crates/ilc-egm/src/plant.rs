@@ -126,8 +126,11 @@ impl EgmConfig {
             ("start_timeout_s", self.start_timeout_s),
             ("link_timeout_s", self.link_timeout_s),
         ] {
-            if !(v.is_finite() && v > 0.0) {
-                return bad(format!("{name} must be positive, is {v}"));
+            if !(v.is_finite() && v > 0.0 && v <= crate::timing::MAX_WAIT_S) {
+                return bad(format!(
+                    "{name} must be positive and at most {} s, is {v}",
+                    crate::timing::MAX_WAIT_S
+                ));
             }
         }
         if self.joints.is_empty() {
@@ -638,7 +641,7 @@ impl EgmPlant {
     /// Waits for a session start: a message with seqno 0, or a little later if its first
     /// messages were lost. Messages of a session already under way are skipped.
     fn await_start(&mut self) -> Result<Msg, PlantError> {
-        let deadline = self.link.transport.now() + Duration::from_secs_f64(self.cfg.start_timeout_s);
+        let deadline = self.link.transport.now() + crate::timing::secs(self.cfg.start_timeout_s);
         loop {
             match self.link.recv(How::Wait, deadline).map_err(io_failed)? {
                 Some(m) if (m.view.seq() as usize) <= self.cfg.max_consecutive_lost => return Ok(m),
@@ -828,7 +831,7 @@ impl EgmPlant {
         let mut any_sent = false;
         let mut row = vec![0.0; width];
         let mut behind_before = false;
-        let link_timeout = Duration::from_secs_f64(self.cfg.link_timeout_s);
+        let link_timeout = crate::timing::secs(self.cfg.link_timeout_s);
         let outcome: Result<(), PlantError> = loop {
             let msg = match message.take() {
                 Some(msg) => msg,
@@ -952,7 +955,7 @@ impl EgmPlant {
             if let Some((j, t)) = log.previous_arrival
                 && j + 1 == i
             {
-                log.periods.push((msg.at - t).as_secs_f64());
+                log.periods.push(msg.at.saturating_sub(t).as_secs_f64());
             }
             log.previous_arrival = Some((i, msg.at));
             log.last = Some(i);
@@ -998,7 +1001,7 @@ impl EgmPlant {
                 Ok(t) => t,
                 Err(e) => break Err(io_failed(e)),
             };
-            log.replies.push((sent_at - msg.at).as_secs_f64());
+            log.replies.push(sent_at.saturating_sub(msg.at).as_secs_f64());
             if let Err(e) = self.drain_sensor(&mut log.sensor, &mut sensor_scratch) {
                 break Err(e);
             }
@@ -1019,7 +1022,7 @@ impl EgmPlant {
         // The sensor stream lags the feedback by up to a cycle or two: collect its tail over
         // three cycles (a fixed number of waits, so a replay makes the same reads).
         for _ in 0..6 {
-            self.link.transport.sleep(Duration::from_secs_f64(ts / 2.0));
+            self.link.transport.sleep(crate::timing::secs(ts / 2.0));
             self.drain_sensor(&mut log.sensor, &mut sensor_scratch)?;
         }
         let rejected = self.link.rejected - rejected_before;

@@ -329,7 +329,7 @@ impl<P: StreamingPlant + Send + 'static> SimController<P> {
     pub fn serve(mut self, stop: &AtomicBool, truth: &Mutex<Vec<TrialTruth>>) -> Result<(), PlantError> {
         let mut session = 0;
         while !stop.load(Ordering::SeqCst) && self.cfg.max_sessions.is_none_or(|m| session < m) {
-            sleep_checked(Duration::from_secs_f64(self.cfg.between_sessions_s), stop);
+            sleep_checked(crate::timing::secs(self.cfg.between_sessions_s), stop);
             if stop.load(Ordering::SeqCst) {
                 break;
             }
@@ -349,7 +349,7 @@ impl<P: StreamingPlant + Send + 'static> SimController<P> {
                 });
             }
             if let SessionEnd::Disconnected(seconds) = end {
-                sleep_checked(Duration::from_secs_f64(seconds), stop);
+                sleep_checked(crate::timing::secs(seconds), stop);
             }
             session += 1;
         }
@@ -358,7 +358,7 @@ impl<P: StreamingPlant + Send + 'static> SimController<P> {
 
     fn session(&mut self, session: usize, stop: &AtomicBool) -> Result<SessionRun, PlantError> {
         let cfg = self.cfg.clone();
-        let cycle = Duration::from_secs_f64(cfg.cycle_s);
+        let cycle = crate::timing::secs(cfg.cycle_s);
         let scale = self.model.wire_scale(cfg.injection);
         let mut this_answered = None;
         let mut fb = self.model.begin(session, cfg.injection, &cfg.start, cfg.cycles)?;
@@ -520,10 +520,10 @@ impl<P: StreamingPlant + Send + 'static> SimController<P> {
         if self.rng.random::<f64>() < loss {
             return time;
         }
-        let mut at = Instant::now() + Duration::from_secs_f64(delay * 1e-3);
+        let mut at = Instant::now() + crate::timing::secs(delay * 1e-3);
         if self.rng.random::<f64>() < reorder {
             // Overtaken by the next message.
-            at += Duration::from_secs_f64(self.cfg.cycle_s * 1.5);
+            at += crate::timing::secs(self.cfg.cycle_s * 1.5);
         }
         let copies = if self.rng.random::<f64>() < dup { 2 } else { 1 };
         for _ in 0..copies {

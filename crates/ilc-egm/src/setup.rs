@@ -156,6 +156,18 @@ impl EgmSetup {
             );
         }
         for (field, v) in [
+            ("rapid.pause_s", self.rapid.pause_s),
+            ("rapid.ramp_in_s", self.rapid.ramp_in_s),
+        ]
+        .into_iter()
+        .chain(self.link.start_timeout_s.map(|v| ("link.start_timeout_s", v)))
+        .chain(self.link.link_timeout_s.map(|v| ("link.link_timeout_s", v)))
+        {
+            if v > crate::timing::MAX_WAIT_S {
+                return bad(field, format!("{v} s is more than {} s", crate::timing::MAX_WAIT_S));
+            }
+        }
+        for (field, v) in [
             ("loop.gain_per_s", self.loop_law.gain_per_s),
             ("loop.lowpass_hz", self.loop_law.lowpass_hz),
             ("rapid.pause_s", self.rapid.pause_s),

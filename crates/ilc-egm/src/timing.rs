@@ -1,5 +1,19 @@
 //! Cycle timing statistics: what the report says about keeping the 4 ms pace.
 
+use std::time::Duration;
+
+/// The longest wait any setting may ask for: one hour. A controller that has not started, a
+/// pause between sessions or a listen longer than that is a typo, and a value such as 1e300
+/// would not even be a `Duration` (the conversion panics).
+pub const MAX_WAIT_S: f64 = 3600.0;
+
+/// `s` seconds as a `Duration`, never panicking: NaN and negatives are zero, and anything past
+/// a day is a day (settings are refused past [`MAX_WAIT_S`] before they get here; this is the
+/// backstop for values from recordings and arithmetic).
+pub fn secs(s: f64) -> Duration {
+    Duration::try_from_secs_f64(s.clamp(0.0, 86_400.0)).unwrap_or(Duration::ZERO)
+}
+
 /// The `q`-quantile (0–1) of `values` by nearest rank; NaN when empty.
 pub fn quantile(values: &[f64], q: f64) -> f64 {
     if values.is_empty() {
