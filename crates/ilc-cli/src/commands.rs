@@ -475,7 +475,11 @@ fn compare(
 ) -> Result<ExitCode, Failure> {
     let robot = plugin(registry, robot)?.load(config)?;
     let path = robot.default_path();
-    let seeds: Vec<u64> = (0..seeds.max(1)).map(|i| seed + i).collect();
+    // Each seed is a set of simulated trials per estimator: a thousand is a study, 10⁸ a typo.
+    if seeds > 1000 {
+        return Err(format!("--seeds: {seeds} is more than 1000").into());
+    }
+    let seeds: Vec<u64> = (0..seeds.max(1)).map(|i| seed.saturating_add(i)).collect();
     let summary = compare_estimators(robot.as_ref(), &path, &seeds, out)?;
     say_raw!("{}", compare_table(&summary));
     for axis in robot.sensors().learned_axes {

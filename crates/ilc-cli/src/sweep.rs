@@ -196,10 +196,16 @@ impl Sweep {
             Some(Value::String(l)) => l.clone(),
             _ => base_path.file_stem().unwrap_or_default().to_string_lossy().into_owned(),
         };
-        let total: usize = grid.iter().map(|(_, v)| v.len()).product();
-        if total > 100_000 {
-            return Err(bad(file, "grid", format!("{total} runs; at most 100000")));
-        }
+        // Checked: a grid of many long lists overflows usize ("7766279631452241920 runs").
+        let total = grid.iter().try_fold(1usize, |n, (_, v)| n.checked_mul(v.len()));
+        let Some(total) = total.filter(|t| *t <= 100_000) else {
+            let shown = grid
+                .iter()
+                .map(|(_, v)| v.len().to_string())
+                .collect::<Vec<_>>()
+                .join(" × ");
+            return Err(bad(file, "grid", format!("{shown} runs; at most 100000")));
+        };
         let width = total.saturating_sub(1).to_string().len().max(3);
         let mut runs = Vec::with_capacity(total);
         for i in 0..total {

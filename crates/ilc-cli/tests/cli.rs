@@ -635,3 +635,42 @@ fn a_resume_of_a_different_run_is_refused() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
 }
+
+/// Issue 29.10 and 29.12: sizes that aborted the process or ran without bound, and values that
+/// gave an error naming no key, are one-line errors naming the file and the key.
+#[test]
+fn sizes_and_values_past_their_bounds_name_the_key() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let cases = [
+        ("[identification]\nprbs_hold = 1000000000\n", "identification.prbs_hold"),
+        ("[identification]\nsamples = 10000000\n", "identification.samples"),
+        ("[identification]\nmax_delay = 2000\n", "identification.max_delay"),
+        ("[identification]\nseeds = [1, 2, 3]\n", "identification.seeds"),
+        ("[design]\ngrid_points = 1000000000\n", "design.grid_points"),
+        ("[design]\nq_cutoffs_hz = []\n", "design.q_cutoffs_hz"),
+        ("[design]\nq_cutoffs_hz = [1e-300]\n", "design.q_cutoffs_hz"),
+    ];
+    for (i, (extra, key)) in cases.iter().enumerate() {
+        let name = format!("bound{i}.toml");
+        let f = write(d, &name, &format!("{HEAD}iterations = 1\n{LAW}{extra}"));
+        let o = run(&["check", f.to_str().unwrap()]);
+        assert_clean_failure(&o, &name, key);
+    }
+    let f = write(d, "cut.toml", &format!("{HEAD}{LAW}q_cutoff_hz = 1e-300\n"));
+    let o = run(&["check", f.to_str().unwrap()]);
+    assert_clean_failure(&o, "cut.toml", "law.q_cutoff_hz");
+    assert!(stderr(&o).contains("1e-300"), "{}", stderr(&o));
+    // A device as the path: refused, not read forever.
+    let f = write(d, "dev.toml", &format!("path = \"/dev/zero\"\n{HEAD}{LAW}"));
+    let o = run(&["check", f.to_str().unwrap()]);
+    assert_clean_failure(&o, "dev.toml", "not a regular file");
+    let o = run(&[
+        "compare-estimators",
+        "--seeds",
+        "100000000",
+        "--out",
+        d.join("c").to_str().unwrap(),
+    ]);
+    assert!(!o.status.success() && stderr(&o).contains("--seeds"), "{}", stderr(&o));
+}

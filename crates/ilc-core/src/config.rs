@@ -65,9 +65,42 @@ pub fn parse_toml<T: DeserializeOwned>(text: &str, file: &Path) -> Result<T, Con
     })
 }
 
-/// Reads and parses a TOML file; an unreadable file is a [`ConfigError`] too.
+/// The largest configuration or experiment file read: 16 MiB (the shipped ones are a few KiB).
+pub const MAX_CONFIG_BYTES: u64 = 16 << 20;
+
+/// The bytes of `file`, refused when it is no regular file (a device such as `/dev/zero`, a
+/// FIFO: they never end or block) or longer than `max_bytes`. The reason is a sentence; the
+/// caller names the file.
+pub fn read_limited(file: &Path, max_bytes: u64) -> Result<Vec<u8>, String> {
+    use std::io::Read;
+    let meta = std::fs::metadata(file).map_err(|e| e.to_string())?;
+    if !meta.is_file() {
+        return Err("not a regular file".into());
+    }
+    if meta.len() > max_bytes {
+        return Err(format!(
+            "{} bytes, more than the {max_bytes} this file may have",
+            meta.len()
+        ));
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    // The limit holds even if the file grows while it is read.
+    std::fs::File::open(file)
+        .map_err(|e| e.to_string())?
+        .take(max_bytes + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| e.to_string())?;
+    if bytes.len() as u64 > max_bytes {
+        return Err(format!("more than the {max_bytes} bytes this file may have"));
+    }
+    Ok(bytes)
+}
+
+/// Reads and parses a TOML file; an unreadable, non-regular or oversized file
+/// ([`MAX_CONFIG_BYTES`]) is a [`ConfigError`] too.
 pub fn read_toml<T: DeserializeOwned>(file: &Path) -> Result<T, ConfigError> {
-    let text = std::fs::read_to_string(file).map_err(|e| ConfigError::new(file, "(file)", e.to_string()))?;
+    let bytes = read_limited(file, MAX_CONFIG_BYTES).map_err(|e| ConfigError::new(file, "(file)", e))?;
+    let text = String::from_utf8(bytes).map_err(|e| ConfigError::new(file, "(file)", format!("not UTF-8: {e}")))?;
     parse_toml(&text, file)
 }
 

@@ -75,7 +75,7 @@ pub struct IdentOverrides {
     /// Largest delay searched, samples.
     pub max_delay: Option<usize>,
     /// PRBS seeds of the design and validation trials.
-    pub seeds: Option<[u64; 2]>,
+    pub seeds: Option<Vec<u64>>,
 }
 
 /// `[design]`: any subset of [`DesignPlan`]'s keys except the threshold (top level).
@@ -199,12 +199,15 @@ fn law_choice(law: &LawSpec, file: &Path, nyquist: f64) -> Result<LawChoice, Con
         }
     };
     if let Some(c) = law.q_cutoff_hz
-        && !(c.is_finite() && c > 0.0 && c < nyquist)
+        && !(c.is_finite() && c >= MIN_CUTOFF_FRACTION * nyquist && c < nyquist)
     {
         return Err(ConfigError::new(
             file,
             "law.q_cutoff_hz",
-            format!("{c} must lie in (0, {nyquist}) Hz, the robot's Nyquist band"),
+            format!(
+                "{c:?} must lie in [{}, {nyquist}) Hz: the robot's Nyquist band, from 1e-4 of it (lower, a Butterworth filter has its poles at z = 1 to rounding)",
+                MIN_CUTOFF_FRACTION * nyquist
+            ),
         ));
     }
     let gamma = |v: Option<f64>| -> Result<f64, ConfigError> {
@@ -351,6 +354,14 @@ fn controlled(exp: &ExperimentFile, file: &Path) -> Result<Controlled, ConfigErr
     })
 }
 
+/// The most samples an identification trial may have.
+pub const MAX_IDENT_SAMPLES: usize = 1_000_000;
+/// The most frequencies of the design grid: eq. 8 and the Welch estimate on 10⁵ points are
+/// already finer than any response; 10⁸ took minutes and gigabytes.
+pub const MAX_GRID_POINTS: usize = 100_000;
+/// The lowest Q cutoff, as a fraction of the Nyquist frequency.
+pub const MIN_CUTOFF_FRACTION: f64 = 1e-4;
+
 fn ident_plan(base: IdentPlan, o: &IdentOverrides, file: &Path) -> Result<IdentPlan, ConfigError> {
     let p = IdentPlan {
         samples: o.samples.unwrap_or(base.samples),
@@ -360,11 +371,27 @@ fn ident_plan(base: IdentPlan, o: &IdentOverrides, file: &Path) -> Result<IdentP
         prbs_hold: o.prbs_hold.unwrap_or(base.prbs_hold),
         orders: o.orders.clone().unwrap_or(base.orders),
         max_delay: o.max_delay.unwrap_or(base.max_delay),
-        seeds: o.seeds.unwrap_or(base.seeds),
+        seeds: match o.seeds.as_deref() {
+            None => base.seeds,
+            Some(&[a, b]) => [a, b],
+            // TOML's reader fills a two-element array from a longer one without a word.
+            Some(other) => {
+                return Err(ConfigError::new(
+                    file,
+                    "identification.seeds",
+                    format!(
+                        "{} seeds given; two are used (the design trial's and the validation trial's)",
+                        other.len()
+                    ),
+                ));
+            }
+        },
     };
     let bad = |k: &str, r: String| Err(ConfigError::new(file, format!("identification.{k}"), r));
-    if p.samples < 64 || p.samples > 10_000_000 {
-        return bad("samples", format!("{} must be in 64..=10000000", p.samples));
+    // 10⁶ samples (over an hour at 4 ms): the identification's regressions take ≈ 600 bytes a
+    // sample, so the ten million allowed before took more than 5.7 GB.
+    if p.samples < 64 || p.samples > MAX_IDENT_SAMPLES {
+        return bad("samples", format!("{} must be in 64..={MAX_IDENT_SAMPLES}", p.samples));
     }
     if p.lead_in >= p.samples {
         return bad("lead_in", format!("{} leaves no sample to excite", p.lead_in));
@@ -375,8 +402,39 @@ fn ident_plan(base: IdentPlan, o: &IdentOverrides, file: &Path) -> Result<IdentP
     if p.orders.is_empty() || p.orders.iter().any(|(a, b)| *a == 0 || *b == 0 || *a > 20 || *b > 20) {
         return bad("orders", "each [na, nb] must be in 1..=20, at least one".into());
     }
-    if p.prbs_hold == 0 {
-        return bad("prbs_hold", "must be at least 1".into());
+    if p.prbs_hold == 0 || p.prbs_hold > p.samples {
+        return bad(
+            "prbs_hold",
+            format!(
+                "{} must be in 1..={} (the samples of the trial)",
+                p.prbs_hold, p.samples
+            ),
+        );
+    }
+    if !(2..=16).contains(&p.prbs_bits) {
+        return bad("prbs_bits", format!("{} must be in 2..=16", p.prbs_bits));
+    }
+    // The PRBS period beyond the trial is cut off anyway; past 16 trials it is a mistake (and
+    // its allocation was what hold = 10⁹ made abort).
+    let period = ((1usize << p.prbs_bits) - 1).saturating_mul(p.prbs_hold);
+    if period > 16 * p.samples {
+        return bad(
+            "prbs_hold",
+            format!(
+                "a PRBS period of (2^{} − 1) × {} = {period} samples is more than 16 trials of {}",
+                p.prbs_bits, p.prbs_hold, p.samples
+            ),
+        );
+    }
+    let max_delay = (p.samples / 10).min(1000);
+    if p.max_delay > max_delay {
+        return bad(
+            "max_delay",
+            format!(
+                "{} samples is more than {max_delay} (a tenth of the trial, at most 1000): the delay regression would have too few rows",
+                p.max_delay
+            ),
+        );
     }
     Ok(p)
 }
@@ -403,8 +461,20 @@ fn design_plan(o: &DesignOverrides, threshold: f64, file: &Path, nyquist: f64) -
             format!("{c} must lie in (0, {nyquist}) Hz, the robot's Nyquist band"),
         );
     }
-    if p.grid_points < 16 {
-        return bad("design.grid_points", format!("{} must be at least 16", p.grid_points));
+    if p.grid_points < 16 || p.grid_points > MAX_GRID_POINTS {
+        return bad(
+            "design.grid_points",
+            format!("{} must be in 16..={MAX_GRID_POINTS}", p.grid_points),
+        );
+    }
+    if let Some(c) = p.q_cutoffs_hz.iter().find(|c| **c < MIN_CUTOFF_FRACTION * nyquist) {
+        return bad(
+            "design.q_cutoffs_hz",
+            format!(
+                "{c:?} Hz is below {} Hz (1e-4 of Nyquist): a Butterworth filter there has its poles at z = 1 to rounding",
+                MIN_CUTOFF_FRACTION * nyquist
+            ),
+        );
     }
     if !(0.0..=1.0).contains(&p.min_coherence) {
         return bad(

@@ -257,7 +257,9 @@ pub fn from_csv(file: &Path, sample_time_s: f64) -> Result<Signals, PathError> {
         line,
         reason,
     };
-    let mut rdr = csv::Reader::from_path(file).map_err(|e| err(0, e.to_string()))?;
+    // 256 MiB: ten million samples of three columns; a device or a larger file is refused.
+    let bytes = ilc_core::config::read_limited(file, 256 << 20).map_err(|e| err(0, e))?;
+    let mut rdr = csv::Reader::from_reader(bytes.as_slice());
     let header = rdr.headers().map_err(|e| err(1, e.to_string()))?.clone();
     let col = |h: &str| header.iter().position(|c| c.trim() == h);
     let (Some(ix), Some(iy), Some(iz)) = (col("x"), col("y"), col("z")) else {
