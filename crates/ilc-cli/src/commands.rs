@@ -92,7 +92,8 @@ pub(crate) fn dispatch(registry: &Registry, command: Command) -> Result<ExitCode
         } => {
             let plan = crate::sweep::Sweep::read(&sweep)?;
             if dry_run {
-                plan.prepare(registry)?;
+                // Writes nothing: the checks only, scratch files outside the output folder.
+                plan.check(registry)?;
                 for r in &plan.runs {
                     say!("{}  {}", r.name, plan.describe(r));
                 }

@@ -268,11 +268,77 @@ impl Sweep {
         })
     }
 
-    /// Writes every run's experiment (and robot parameter) file into the sweep's folder, after
-    /// loading each as `ilc run` would: a bad value is refused naming its run and key before
-    /// anything is written. A run whose file changed since its run started is refused.
-    pub fn prepare(&self, registry: &Registry) -> Result<(), Failure> {
-        let mut folder = RunFolder::open(&self.output, &format!("ilc sweep {}", self.file.display()))?;
+    /// Opens the sweep's folder for this sweep: its lock is held as long as the value lives
+    /// (`ilc sweep` holds it from the preparation to the summary, so a second sweep into the
+    /// same folder is refused instead of rewriting the experiments under the first one).
+    pub fn open(&self) -> Result<RunFolder, Failure> {
+        Ok(RunFolder::open(
+            &self.output,
+            &format!("ilc sweep {}", self.file.display()),
+        )?)
+    }
+
+    /// Loads every run's experiment as `ilc run` would and checks that no run already started
+    /// from another version of the sweep, writing nothing into the sweep's folder (the
+    /// scratch copies go to the system's temporary folder): what `--dry-run` does.
+    pub fn check(&self, registry: &Registry) -> Result<(), Failure> {
+        for r in &self.runs {
+            if !r.out.join("checkpoint.json").exists() {
+                continue;
+            }
+            let config = format!("configs/{}.toml", r.name);
+            let changed = [
+                (r.experiment.clone(), Some(r.text.as_str())),
+                (self.output.join(&config), r.robot_config.as_deref()),
+            ]
+            .into_iter()
+            .find(|(path, new)| match new {
+                Some(new) => std::fs::read_to_string(path).is_ok_and(|t| t != *new),
+                None => false,
+            });
+            if let Some((path, _)) = changed {
+                return Err(format!(
+                    "{}: run {} was started from another version of this sweep ({} differs): \
+                     give the sweep a new output folder (nothing was written)",
+                    self.file.display(),
+                    r.name,
+                    path.display()
+                )
+                .into());
+            }
+        }
+        // Check every run first (a temporary copy of each file, loaded as `ilc run` would).
+        let scratch = tempfile_dir()?;
+        let result = self.check_in(registry, &scratch);
+        let _ = std::fs::remove_dir_all(&scratch);
+        result
+    }
+
+    fn check_in(&self, registry: &Registry, scratch: &Path) -> Result<(), Failure> {
+        for r in &self.runs {
+            let exp = scratch.join(format!("{}.toml", r.name));
+            let mut text = r.text.clone();
+            if let Some(cfg) = &r.robot_config {
+                let c = scratch.join(format!("{}.config.toml", r.name));
+                std::fs::write(&c, cfg).map_err(|e| format!("{}: {e}", c.display()))?;
+                let mut t: Table = text.parse().map_err(|e| format!("{}: {e}", exp.display()))?;
+                t.insert("robot_config".into(), Value::String(c.display().to_string()));
+                text = toml::to_string(&t).map_err(|e| format!("{}: {e}", exp.display()))?;
+            }
+            std::fs::write(&exp, &text).map_err(|e| format!("{}: {e}", exp.display()))?;
+            if let Err(e) = ilc_experiment::load(&exp, registry) {
+                return Err(format!("{}: run {} ({}): {e}", self.file.display(), r.name, self.describe(r)).into());
+            }
+            let _ = std::fs::remove_file(&exp);
+        }
+        Ok(())
+    }
+
+    /// Checks the sweep ([`Sweep::check`]) and writes every run's experiment (and robot
+    /// parameter) file into its folder: a bad value or a changed run is refused before
+    /// anything is written. The files are claimed in one manifest write (O(runs), not one
+    /// rewrite of the manifest per file).
+    pub fn prepare(&self, registry: &Registry, folder: &mut RunFolder) -> Result<(), Failure> {
         let rel = |p: &Path| {
             p.strip_prefix(&self.output)
                 .map(|r| r.display().to_string())
@@ -287,39 +353,8 @@ impl Sweep {
         }
         files.extend(["summary.csv".to_string(), "summary.json".to_string()]);
         folder.check_claim(&files)?;
-        for r in &self.runs {
-            if r.out.join("checkpoint.json").exists()
-                && std::fs::read_to_string(&r.experiment).is_ok_and(|t| t != r.text)
-            {
-                return Err(format!(
-                    "{}: run {} was started from another version of this sweep ({} differs): \
-                     give the sweep a new output folder",
-                    self.file.display(),
-                    r.name,
-                    r.experiment.display()
-                )
-                .into());
-            }
-        }
-        // Check every run first (a temporary copy of each file, loaded as `ilc run` would).
-        let scratch = tempfile_dir(&self.output)?;
-        for r in &self.runs {
-            let exp = scratch.join(format!("{}.toml", r.name));
-            let mut text = r.text.clone();
-            if let Some(cfg) = &r.robot_config {
-                let c = scratch.join(format!("{}.config.toml", r.name));
-                std::fs::write(&c, cfg).map_err(|e| format!("{}: {e}", c.display()))?;
-                let mut t: Table = text.parse().map_err(|e| format!("{}: {e}", exp.display()))?;
-                t.insert("robot_config".into(), Value::String(c.display().to_string()));
-                text = toml::to_string(&t).map_err(|e| format!("{}: {e}", exp.display()))?;
-            }
-            std::fs::write(&exp, &text).map_err(|e| format!("{}: {e}", exp.display()))?;
-            if let Err(e) = ilc_experiment::load(&exp, registry) {
-                let _ = std::fs::remove_dir_all(&scratch);
-                return Err(format!("{}: run {} ({}): {e}", self.file.display(), r.name, self.describe(r)).into());
-            }
-        }
-        let _ = std::fs::remove_dir_all(&scratch);
+        self.check(registry)?;
+        folder.claim(&files)?;
         std::fs::create_dir_all(self.output.join("experiments"))
             .map_err(|e| format!("{}: {e}", self.output.display()))?;
         if self.runs.iter().any(|r| r.robot_config.is_some()) {
@@ -349,14 +384,13 @@ impl Sweep {
 
     /// Writes `summary.csv` and `summary.json` from the runs' reports (a run without one is a
     /// row with its status `not run`), in grid order; returns the rows.
-    pub fn summarize(&self) -> Result<Vec<SummaryRow>, Failure> {
+    pub fn summarize(&self, folder: &mut RunFolder) -> Result<Vec<SummaryRow>, Failure> {
         let mut rows = Vec::with_capacity(self.runs.len());
         for r in &self.runs {
             let report_path = r.out.join("report.json");
             let report = report_path.exists().then(|| Report::load(&report_path)).transpose()?;
             rows.push(SummaryRow::new(self, r, report.as_ref()));
         }
-        let mut folder = RunFolder::open(&self.output, &format!("ilc sweep {}", self.file.display()))?;
         let json = serde_json::to_string_pretty(&rows).map_err(|e| e.to_string())?;
         folder.write("summary.json", json.as_bytes())?;
         folder.write("summary.csv", csv_table(self, &rows).as_bytes())?;
@@ -364,10 +398,12 @@ impl Sweep {
     }
 }
 
-/// A fresh scratch folder inside the sweep's folder's `.ilc/` (the folder's metadata, never a
-/// file of the user's).
-fn tempfile_dir(output: &Path) -> Result<PathBuf, Failure> {
-    let dir = output.join(".ilc").join(format!("sweep-check-{}", std::process::id()));
+/// A fresh scratch folder in the system's temporary folder (never in the sweep's: a dry run
+/// writes nothing there).
+fn tempfile_dir() -> Result<PathBuf, Failure> {
+    static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!("ilc-sweep-check-{}-{n}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     Ok(dir)
@@ -483,7 +519,9 @@ pub fn run_one(registry: &Registry, run: &SweepRun) -> Result<PathBuf, Failure> 
 /// the order they finish in does not matter), and writes the summary. A failed run is reported
 /// and the others go on; the command then fails naming them.
 pub fn run_local(registry: &Registry, sweep: &Sweep, jobs: usize, quiet: bool) -> Result<Vec<SummaryRow>, Failure> {
-    sweep.prepare(registry)?;
+    // Held for the whole sweep: preparation, every run, the summary.
+    let mut folder = sweep.open()?;
+    sweep.prepare(registry, &mut folder)?;
     let next = std::sync::atomic::AtomicUsize::new(0);
     let failures = std::sync::Mutex::new(Vec::new());
     let total = sweep.runs.len();
@@ -508,11 +546,11 @@ pub fn run_local(registry: &Registry, sweep: &Sweep, jobs: usize, quiet: bool) -
             });
         }
     });
-    let rows = sweep.summarize()?;
+    let rows = sweep.summarize(&mut folder)?;
     let failures = failures.into_inner().unwrap_or_else(|p| p.into_inner());
     if !failures.is_empty() {
         return Err(format!(
-            "{} of {total} runs failed ({}); the summary lists them as not run, and `ilc sweep` again resumes them",
+            "{} of {total} runs failed ({}); the summary gives each run's state as its folder holds it, and `ilc sweep` again resumes them",
             failures.len(),
             failures.join(", ")
         )

@@ -143,3 +143,55 @@ fn a_folder_of_the_users_is_not_taken_over() {
         "my own table\n"
     );
 }
+
+/// Issue 29.11 and 29.4: a dry run wrote files into the output folder, and a second sweep into
+/// a folder in use rewrote the first one's experiments (the lock was held only while preparing
+/// and summarising). A dry run writes nothing; the lock is held for the sweep's whole life.
+#[test]
+fn a_dry_run_writes_nothing_and_a_sweep_holds_its_folder_to_the_end() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = sweep(tmp.path(), "dry", GRID);
+    let dry = ilc(&["sweep", file.to_str().unwrap(), "--dry-run"]);
+    assert!(dry.status.success(), "{}", stderr(&dry));
+    assert!(
+        !tmp.path().join("dry").exists(),
+        "the dry run created the output folder"
+    );
+
+    // Sweep A runs (8 runs of 2 iterations on one job: seconds); sweep B into the same folder
+    // is refused while A lives, and A's experiments stay A's.
+    let a = sweep(tmp.path(), "shared", "seed = [1, 2, 3, 4, 5, 6, 7, 8]\n");
+    let b = tmp.path().join("b.toml");
+    std::fs::write(
+        &b,
+        format!(
+            "experiment = \"short.toml\"\noutput = \"{}\"\n\n[grid]\nseed = [11, 12]\n",
+            tmp.path().join("shared").display()
+        ),
+    )
+    .unwrap();
+    let mut first = Command::new(env!("CARGO_BIN_EXE_ilc"))
+        .args(["sweep", a.to_str().unwrap(), "--jobs", "1", "--quiet"])
+        .spawn()
+        .unwrap();
+    let lock = tmp.path().join("shared/.ilc/lock");
+    let started = std::time::Instant::now();
+    while !std::fs::read_to_string(&lock).is_ok_and(|t| t.contains("ilc sweep")) {
+        assert!(started.elapsed().as_secs() < 60, "sweep A never took its folder");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let second = ilc(&["sweep", b.to_str().unwrap(), "--quiet"]);
+    let still_running = first.try_wait().unwrap().is_none();
+    assert!(first.wait().unwrap().success());
+    if still_running {
+        assert!(!second.status.success(), "sweep B ran into A's folder");
+        assert!(
+            stderr(&second).contains("in use by another ilc command"),
+            "{}",
+            stderr(&second)
+        );
+    }
+    let summary = std::fs::read_to_string(tmp.path().join("shared/summary.csv")).unwrap();
+    assert_eq!(summary.lines().count(), 9, "A's 8 runs only:\n{summary}");
+    assert!(!summary.contains("seed-11"), "{summary}");
+}

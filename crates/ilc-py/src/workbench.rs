@@ -163,7 +163,8 @@ pub fn sweep_prepare(py: Python<'_>, file: PathBuf) -> PyResult<Vec<PreparedRun>
     let sweep = py
         .detach(|| {
             let s = Sweep::read(&file).map_err(|e| e.to_string())?;
-            s.prepare(registry()).map_err(|e| e.to_string())?;
+            let mut folder = s.open().map_err(|e| e.to_string())?;
+            s.prepare(registry(), &mut folder).map_err(|e| e.to_string())?;
             Ok::<_, String>(s)
         })
         .map_err(err)?;
@@ -203,7 +204,7 @@ pub fn sweep_summarize<'py>(py: Python<'py>, file: PathBuf) -> PyResult<Bound<'p
     let rows = py
         .detach(|| {
             Sweep::read(&file)
-                .and_then(|s| s.summarize())
+                .and_then(|s| s.open().and_then(|mut folder| s.summarize(&mut folder)))
                 .map_err(|e| e.to_string())
         })
         .map_err(err)?;
