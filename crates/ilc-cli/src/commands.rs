@@ -147,7 +147,8 @@ struct Takeover<'a> {
 impl Observer for Takeover<'_> {
     fn on_start(&mut self, s: &RunStart<'_>) -> Result<(), ObserverError> {
         if std::mem::take(&mut self.replace) {
-            self.folder.remove_owned().map_err(|e| e.to_string())?;
+            // Aside, not deleted: the old run comes back if the new one fails.
+            self.folder.set_aside_owned().map_err(|e| e.to_string())?;
         }
         self.folder.claim(&self.files).map_err(|e| e.to_string())?;
         self.inner.on_start(s)
@@ -307,9 +308,22 @@ pub(crate) fn run(
             options,
             &mut takeover,
         ),
-    }
-    .map_err(explain)?;
+    };
+    let run = match run {
+        Ok(run) => run,
+        Err(e) => {
+            let mut msg = explain(e);
+            // A `--replace` whose new run failed: the run it replaced goes back in place.
+            match folder.restore_replaced() {
+                Ok(true) => msg.push_str("; the run that was in the folder is back in place"),
+                Ok(false) => {}
+                Err(re) => msg.push_str(&format!("; the replaced run is kept in .ilc/replaced ({re})")),
+            }
+            return Err(msg.into());
+        }
+    };
     png::render_all(&plots::write_plots(&run, &out)?)?;
+    folder.drop_replaced()?;
     // A caller of `run_experiment` has the folder in its hands and wants no output.
     if mode != progress::Mode::Json && !silent {
         if mode == progress::Mode::Bar {
@@ -541,7 +555,18 @@ fn report(dir: &Path, export: &[crate::ExportFormat]) -> Result<ExitCode, Failur
         report_run(dir, export)?;
     }
     if !runs.is_empty() {
-        let mut folder = RunFolder::open(dir, &format!("ilc report {}", dir.display()))?;
+        let mut folder = match RunFolder::open(dir, &format!("ilc report {}", dir.display())) {
+            Ok(f) => f,
+            Err(ilc_core::folder::FolderError::ReadOnly { reason, .. }) => {
+                say!(
+                    "{}: read-only ({reason}): no index written ({} runs below)",
+                    dir.display(),
+                    runs.len()
+                );
+                return Ok(ExitCode::SUCCESS);
+            }
+            Err(e) => return Err(e.into()),
+        };
         let mut entries = runs;
         if is_run {
             let report = Report::load(&dir.join("report.json"))?;
@@ -561,6 +586,25 @@ fn report(dir: &Path, export: &[crate::ExportFormat]) -> Result<ExitCode, Failur
     Ok(ExitCode::SUCCESS)
 }
 
+/// The run's summary lines of `ilc report`.
+fn say_summary(report: &Report) {
+    say!(
+        "{} ({}): {} iterations, stop {}, best k = {}",
+        report.case,
+        report.robot,
+        report.iterations.len(),
+        report.stop,
+        report.best_k
+    );
+    say!("estimator: {}\nlearning:  {}", report.estimator, report.learning);
+    let t3: Vec<String> = report
+        .table3
+        .iter()
+        .map(|(a, v)| format!("{} {v:.2} %", a.to_uppercase()))
+        .collect();
+    say!("Table 3 (mean of eq. 18 over iterations 5-10): {}", t3.join(", "));
+}
+
 fn report_run(dir: &Path, export: &[crate::ExportFormat]) -> Result<(), Failure> {
     use ilc_experiment::export::Format;
     let formats: Vec<Format> = export
@@ -570,7 +614,21 @@ fn report_run(dir: &Path, export: &[crate::ExportFormat]) -> Result<(), Failure>
             crate::ExportFormat::Npz => Format::Npz,
         })
         .collect();
-    let mut folder = RunFolder::open(dir, &format!("ilc report {}", dir.display()))?;
+    let mut folder = match RunFolder::open(dir, &format!("ilc report {}", dir.display())) {
+        Ok(f) => f,
+        // An archived run on a read-only disk is read, checked and summarised as it is.
+        Err(ilc_core::folder::FolderError::ReadOnly { reason, .. }) if formats.is_empty() => {
+            let report = Report::load(&dir.join("report.json"))?;
+            verify(dir, &report)?;
+            say_summary(&report);
+            say!(
+                "{}: read-only ({reason}): its figures and page are as they were written; copy the folder to redraw them",
+                dir.display()
+            );
+            return Ok(());
+        }
+        Err(e) => return Err(e.into()),
+    };
     let figures = plots::PLOT_FILES
         .iter()
         .flat_map(|f| [f.to_string(), f.replace(".svg", ".png")])
@@ -594,21 +652,7 @@ fn report_run(dir: &Path, export: &[crate::ExportFormat]) -> Result<(), Failure>
         let path = folder.write(f.file_name(), &bytes)?;
         say!("export: {} ({} kB)", path.display(), bytes.len() / 1000);
     }
-    say!(
-        "{} ({}): {} iterations, stop {}, best k = {}",
-        report.case,
-        report.robot,
-        report.iterations.len(),
-        report.stop,
-        report.best_k
-    );
-    say!("estimator: {}\nlearning:  {}", report.estimator, report.learning);
-    let t3: Vec<String> = report
-        .table3
-        .iter()
-        .map(|(a, v)| format!("{} {v:.2} %", a.to_uppercase()))
-        .collect();
-    say!("Table 3 (mean of eq. 18 over iterations 5-10): {}", t3.join(", "));
+    say_summary(&report);
     say!("figures: {} SVG + PNG in {}", files.len(), dir.display());
     say!("page: {}", page.display());
     Ok(())

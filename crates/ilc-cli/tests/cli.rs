@@ -674,3 +674,86 @@ fn sizes_and_values_past_their_bounds_name_the_key() {
     ]);
     assert!(!o.status.success() && stderr(&o).contains("--seeds"), "{}", stderr(&o));
 }
+
+/// Issue 29.8: `ilc report` on a read-only archived run failed on `.ilc/lock: Permission
+/// denied`. Reading a folder needs no write access: the run is checked and summarised, and the
+/// folder is left as it is. (CI runs as root, whom permissions do not stop: the command then
+/// runs as `nobody` through `setpriv`.)
+#[test]
+fn a_read_only_run_is_reported_without_writing() {
+    use std::os::unix::fs::PermissionsExt;
+    let tmp = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(experiments().join("case2.toml")).unwrap();
+    let f = write(
+        tmp.path(),
+        "c2.toml",
+        &text.replace("iterations = 10", "iterations = 1"),
+    );
+    let out = tmp.path().join("archived");
+    let o = run(&["run", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let as_root = std::fs::read_to_string("/proc/self/status").is_ok_and(|s| {
+        s.lines()
+            .any(|l| l.starts_with("Uid:") && l.split_whitespace().nth(1) == Some("0"))
+    });
+    let setpriv = Path::new("/usr/bin/setpriv");
+    if as_root && !setpriv.exists() {
+        eprintln!("skipped: root without setpriv cannot make a folder read-only to itself");
+        return;
+    }
+    // Read-only for everyone: every folder of the run, recursively.
+    let mut dirs = vec![out.clone()];
+    let mut all = Vec::new();
+    while let Some(d) = dirs.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                dirs.push(p.clone());
+            }
+            all.push(p);
+        }
+        all.push(d);
+    }
+    let mode = |p: &Path, m: u32| std::fs::set_permissions(p, std::fs::Permissions::from_mode(m)).unwrap();
+    for p in &all {
+        mode(p, if p.is_dir() { 0o555 } else { 0o444 });
+    }
+    mode(tmp.path(), 0o755);
+    let before: Vec<_> = all
+        .iter()
+        .map(|p| (p.clone(), std::fs::metadata(p).unwrap().modified().unwrap()))
+        .collect();
+    let o = if as_root {
+        Command::new(setpriv)
+            .args([
+                "--reuid=65534",
+                "--regid=65534",
+                "--clear-groups",
+                env!("CARGO_BIN_EXE_ilc"),
+            ])
+            .args(["report", out.to_str().unwrap()])
+            .output()
+            .unwrap()
+    } else {
+        run(&["report", out.to_str().unwrap()])
+    };
+    let said = String::from_utf8_lossy(&o.stdout);
+    for p in &all {
+        mode(p, if p.is_dir() { 0o755 } else { 0o644 });
+    }
+    if as_root && stderr(&o).starts_with("setpriv:") {
+        // The build folder is not reachable for `nobody` on this machine.
+        eprintln!("skipped: {}", stderr(&o));
+        return;
+    }
+    assert!(o.status.success(), "{}{said}", stderr(&o));
+    assert!(said.contains("read-only") && said.contains("Table 3"), "{said}");
+    for (p, t) in before {
+        assert_eq!(
+            std::fs::metadata(&p).unwrap().modified().unwrap(),
+            t,
+            "{} changed",
+            p.display()
+        );
+    }
+}

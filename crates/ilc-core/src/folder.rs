@@ -65,6 +65,15 @@ pub enum FolderError {
         /// Why it is refused.
         reason: String,
     },
+    /// The folder cannot be written (permissions, a read-only file system): reading it
+    /// needs no [`RunFolder`].
+    #[error("{}: read-only ({reason}): nothing can be written there", dir.display())]
+    ReadOnly {
+        /// The folder.
+        dir: PathBuf,
+        /// What the file system said.
+        reason: String,
+    },
     /// The file system refused.
     #[error("{}: {reason}", path.display())]
     Io {
@@ -177,6 +186,11 @@ const META: &str = ".ilc";
 const MANIFEST: &str = "manifest.json";
 const STAGE: &str = "stage";
 const COMMIT: &str = "COMMIT";
+/// Where `--replace` puts the run it replaces until the new one has finished.
+const REPLACED: &str = "replaced";
+/// Present while the replaced run's files are being moved aside: the next command moves them
+/// back (a crash in the middle leaves the old run, never half of it).
+const SETTING_ASIDE: &str = "replaced.pending";
 /// Committed last: the file whose rename ends a step.
 const LAST: &str = "checkpoint.json";
 
@@ -187,6 +201,10 @@ pub struct RunFolder {
     owned: BTreeSet<String>,
     // Held for the command's lifetime; the lock goes with the file.
     _lock: File,
+    /// Tests: the file whose move aside fails, as a read-only folder would make it (root, who
+    /// runs CI, is not stopped by permissions).
+    #[cfg(test)]
+    fail_move: Option<&'static str>,
 }
 
 impl RunFolder {
@@ -206,7 +224,14 @@ impl RunFolder {
                 });
             }
         }
-        std::fs::create_dir_all(&meta).map_err(|e| FolderError::io(&meta, e))?;
+        let read_only = |path: &Path, e: std::io::Error| match e.kind() {
+            std::io::ErrorKind::PermissionDenied | std::io::ErrorKind::ReadOnlyFilesystem => FolderError::ReadOnly {
+                dir: dir.to_owned(),
+                reason: e.to_string(),
+            },
+            _ => FolderError::io(path, e),
+        };
+        std::fs::create_dir_all(&meta).map_err(|e| read_only(&meta, e))?;
         let lock_path = meta.join("lock");
         let mut lock = std::fs::OpenOptions::new()
             .read(true)
@@ -214,7 +239,7 @@ impl RunFolder {
             .create(true)
             .truncate(false)
             .open(&lock_path)
-            .map_err(|e| FolderError::io(&lock_path, e))?;
+            .map_err(|e| read_only(&lock_path, e))?;
         match lock.try_lock() {
             Ok(()) => {}
             Err(std::fs::TryLockError::WouldBlock) => {
@@ -243,6 +268,8 @@ impl RunFolder {
             dir: dir.to_owned(),
             owned,
             _lock: lock,
+            #[cfg(test)]
+            fail_move: None,
         };
         folder.recover()?;
         Ok(folder)
@@ -303,7 +330,6 @@ impl RunFolder {
     /// else; returns how many files it removed.
     pub fn remove_owned(&mut self) -> Result<usize, FolderError> {
         let mut removed = 0;
-        let mut dirs = BTreeSet::new();
         // Checked again now, not only when read: a link may have appeared since.
         check_entries(&self.dir, ".ilc/manifest.json", &self.owned)?;
         for rel in &self.owned {
@@ -313,20 +339,106 @@ impl RunFolder {
                 Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
                 Err(e) => return Err(FolderError::io(&path, e)),
             }
-            let mut p = Path::new(rel).parent();
-            while let Some(d) = p.filter(|d| !d.as_os_str().is_empty()) {
-                dirs.insert(d.to_owned());
-                p = d.parent();
-            }
         }
-        // Deepest first; a folder that holds anything else stays.
-        for d in dirs.iter().rev() {
-            let _ = std::fs::remove_dir(self.dir.join(d));
-        }
+        remove_empty_parents(&self.dir, self.owned.iter());
         self.owned.clear();
         self.save_manifest()?;
         sync_dir(&self.dir)?;
         Ok(removed)
+    }
+
+    /// Moves the run's files aside into `.ilc/replaced/` (the start of `--replace`) and
+    /// clears the manifest, all or nothing: if a file cannot be moved (a read-only folder, say),
+    /// those already moved go back and the folder is as it was. A crash during the moves is
+    /// undone by the next command; after them the old run waits aside until
+    /// [`RunFolder::drop_replaced`] (the new run finished) or [`RunFolder::restore_replaced`]
+    /// (it failed). Returns how many files were moved.
+    pub fn set_aside_owned(&mut self) -> Result<usize, FolderError> {
+        check_entries(&self.dir, ".ilc/manifest.json", &self.owned)?;
+        let aside = self.dir.join(META).join(REPLACED);
+        if aside.exists() {
+            // An earlier replacement that never finished: its old run was already given up.
+            std::fs::remove_dir_all(&aside).map_err(|e| FolderError::io(&aside, e))?;
+        }
+        let marker = self.dir.join(META).join(SETTING_ASIDE);
+        write_durable(&marker, b"", ".ilc/replaced.pending")?;
+        let mut moved: Vec<&String> = Vec::new();
+        let mut failure = None;
+        for rel in self.owned.iter().filter(|r| !r.starts_with(".ilc/")) {
+            let (from, to) = (self.dir.join(rel), aside.join(rel));
+            if std::fs::symlink_metadata(&from).is_err() {
+                continue;
+            }
+            let done = to.parent().map_or(Ok(()), std::fs::create_dir_all).and_then(|()| {
+                #[cfg(test)]
+                if self.fail_move == Some(rel.as_str()) {
+                    return Err(std::io::Error::from(std::io::ErrorKind::PermissionDenied));
+                }
+                std::fs::rename(&from, &to)
+            });
+            if let Err(e) = done {
+                failure = Some(FolderError::io(
+                    &from,
+                    format!("{e}; nothing was replaced, the run in the folder is as it was"),
+                ));
+                break;
+            }
+            moved.push(rel);
+        }
+        if let Some(e) = failure {
+            for rel in moved.iter().rev() {
+                let _ = std::fs::rename(aside.join(rel), self.dir.join(rel));
+            }
+            let _ = std::fs::remove_dir_all(&aside);
+            let _ = std::fs::remove_file(&marker);
+            return Err(e);
+        }
+        let n = moved.len();
+        remove_empty_parents(&self.dir, self.owned.iter());
+        self.owned.clear();
+        self.save_manifest()?;
+        sync_dir(&self.dir)?;
+        std::fs::remove_file(&marker).map_err(|e| FolderError::io(&marker, e))?;
+        Ok(n)
+    }
+
+    /// Deletes the run that `--replace` set aside (the new run has finished).
+    pub fn drop_replaced(&self) -> Result<(), FolderError> {
+        let aside = self.dir.join(META).join(REPLACED);
+        match std::fs::remove_dir_all(&aside) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(FolderError::io(&aside, e)),
+            _ => Ok(()),
+        }
+    }
+
+    /// Puts the run that `--replace` set aside back in place of the new run's files (the new
+    /// run failed); `false` when nothing was set aside.
+    pub fn restore_replaced(&mut self) -> Result<bool, FolderError> {
+        let aside = self.dir.join(META).join(REPLACED);
+        if !aside.exists() {
+            return Ok(false);
+        }
+        self.remove_owned()?;
+        self.move_back(&aside)?;
+        Ok(true)
+    }
+
+    /// Moves every file under `aside` back into the folder and makes them the run's.
+    fn move_back(&mut self, aside: &Path) -> Result<(), FolderError> {
+        let mut files = Vec::new();
+        collect(aside, Path::new(""), &mut files).map_err(|e| FolderError::io(aside, e))?;
+        check_entries(&self.dir, ".ilc/replaced", &files)?;
+        for f in &files {
+            let to = self.dir.join(f);
+            if let Some(parent) = to.parent() {
+                std::fs::create_dir_all(parent).map_err(|e| FolderError::io(parent, e))?;
+            }
+            std::fs::rename(aside.join(f), &to).map_err(|e| FolderError::io(&to, e))?;
+        }
+        self.owned.extend(files);
+        self.save_manifest()?;
+        std::fs::remove_dir_all(aside).map_err(|e| FolderError::io(aside, e))?;
+        sync_dir(&self.dir)
     }
 
     /// An empty stage: files written under it become the run's in one [`RunFolder::commit`].
@@ -427,6 +539,15 @@ impl RunFolder {
                     let _ = std::fs::remove_file(e.path());
                 }
             }
+        }
+        // A `--replace` cut short while it moved the old run aside: the old run goes back.
+        let marker = self.dir.join(META).join(SETTING_ASIDE);
+        if marker.exists() {
+            let aside = self.dir.join(META).join(REPLACED);
+            if aside.exists() {
+                self.move_back(&aside)?;
+            }
+            std::fs::remove_file(&marker).map_err(|e| FolderError::io(&marker, e))?;
         }
         let stage = self.dir.join(META).join(STAGE);
         let commit = stage.join(COMMIT);
@@ -546,6 +667,22 @@ fn check_entries<'a>(
     Ok(())
 }
 
+/// Removes the folders below `dir` that held `rels` and are now empty, deepest first; a
+/// folder that holds anything else stays.
+fn remove_empty_parents<'a>(dir: &Path, rels: impl Iterator<Item = &'a String>) {
+    let mut dirs = BTreeSet::new();
+    for rel in rels {
+        let mut p = Path::new(rel).parent();
+        while let Some(d) = p.filter(|d| !d.as_os_str().is_empty()) {
+            dirs.insert(d.to_owned());
+            p = d.parent();
+        }
+    }
+    for d in dirs.iter().rev() {
+        let _ = std::fs::remove_dir(dir.join(d));
+    }
+}
+
 fn read_manifest(dir: &Path) -> Result<BTreeSet<String>, FolderError> {
     let path = dir.join(META).join(MANIFEST);
     let owned: BTreeSet<String> = match read_list(&path) {
@@ -650,6 +787,70 @@ mod tests {
         ] {
             assert!(unsafe_path(bad).is_some(), "{bad:?}");
         }
+    }
+
+    /// Issue 29.7: a failed `--replace` (a read-only `signals/`) left the old run half deleted.
+    /// Setting aside is all or nothing, a failed new run gets the old one back, and a crash in
+    /// the middle of the moves is undone by the next open.
+    #[test]
+    fn a_replace_is_all_or_nothing() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path();
+        let mut f = RunFolder::open(dir, "t").unwrap();
+        for rel in ["a.csv", "signals/iter_0.csv", "signals/iter_1.csv", "z.json"] {
+            f.write(rel, rel.as_bytes()).unwrap();
+        }
+        let before = snapshot(dir);
+        // The third file cannot be moved (permission denied): the two moved go back.
+        f.fail_move = Some("signals/iter_1.csv");
+        let e = f.set_aside_owned().unwrap_err();
+        assert!(e.to_string().contains("nothing was replaced"), "{e}");
+        assert_eq!(snapshot(dir), before, "the old run is whole");
+        assert!(!dir.join(".ilc/replaced").exists() && f.owns("a.csv"));
+        f.fail_move = None;
+        // Set aside, a new run starts, fails: the old run is back, the new files gone.
+        assert_eq!(f.set_aside_owned().unwrap(), 4);
+        assert!(!dir.join("a.csv").exists() && dir.join(".ilc/replaced/signals/iter_1.csv").exists());
+        f.write("new.csv", b"new").unwrap();
+        assert!(f.restore_replaced().unwrap());
+        assert_eq!(snapshot(dir), before);
+        assert!(f.owns("signals/iter_0.csv") && !f.owns("new.csv"));
+        // Set aside, the new run finishes: the old run is deleted.
+        f.set_aside_owned().unwrap();
+        f.write("new.csv", b"new").unwrap();
+        f.drop_replaced().unwrap();
+        assert!(!dir.join(".ilc/replaced").exists() && !dir.join("a.csv").exists());
+        drop(f);
+        // A crash half-way through the moves: the next open moves them back.
+        let mut f = RunFolder::open(dir, "t").unwrap();
+        f.remove_owned().unwrap();
+        for rel in ["a.csv", "signals/iter_0.csv"] {
+            f.write(rel, rel.as_bytes()).unwrap();
+        }
+        let before = snapshot(dir);
+        drop(f);
+        std::fs::create_dir_all(dir.join(".ilc/replaced")).unwrap();
+        std::fs::write(dir.join(".ilc/replaced.pending"), "").unwrap();
+        std::fs::rename(dir.join("a.csv"), dir.join(".ilc/replaced/a.csv")).unwrap();
+        let f = RunFolder::open(dir, "t").unwrap();
+        assert_eq!(snapshot(dir), before);
+        assert!(f.owns("a.csv") && f.owns("signals/iter_0.csv"));
+    }
+
+    /// The files outside `.ilc/`, with their contents.
+    fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
+        let mut files = Vec::new();
+        collect(dir, Path::new(""), &mut files).unwrap();
+        let mut v: Vec<_> = files
+            .into_iter()
+            .filter(|f| !f.starts_with(".ilc/"))
+            .map(|f| {
+                let b = std::fs::read(dir.join(&f)).unwrap();
+                (f, b)
+            })
+            .collect();
+        v.sort();
+        v
     }
 
     #[test]
