@@ -146,6 +146,8 @@ struct Takeover<'a> {
 
 impl Observer for Takeover<'_> {
     fn on_start(&mut self, s: &RunStart<'_>) -> Result<(), ObserverError> {
+        // The run's files change from here on: unverified until the run seals them.
+        self.folder.unseal().map_err(|e| e.to_string())?;
         if std::mem::take(&mut self.replace) {
             // Aside, not deleted: the old run comes back if the new one fails.
             self.folder.set_aside_owned().map_err(|e| e.to_string())?;
@@ -323,6 +325,7 @@ pub(crate) fn run(
         }
     };
     png::render_all(&plots::write_plots(&run, &out)?)?;
+    folder.seal()?;
     folder.drop_replaced()?;
     // A caller of `run_experiment` has the folder in its hands and wants no output.
     if mode != progress::Mode::Json && !silent {
@@ -507,6 +510,8 @@ fn compare(
 /// What the report counts is what the checkpoint committed, and every iteration's signals are
 /// there: a report never draws a mix of two states of a folder.
 fn verify(dir: &Path, report: &Report) -> Result<(), Failure> {
+    // Every data file as ilc wrote it (digests recorded when the run finished).
+    ilc_core::folder::verify_digests(dir)?;
     let checkpoint = dir.join("checkpoint.json");
     if checkpoint.exists() {
         let c = ilc_core::Checkpoint::load(&checkpoint)?;

@@ -757,3 +757,51 @@ fn a_read_only_run_is_reported_without_writing() {
         );
     }
 }
+
+/// Issue 29.5: `ilc report` drew and exported edited data (a signal file replaced by a word,
+/// a row deleted, numbers in report.json changed) with rc 0. Each is refused naming the file.
+#[test]
+fn ilc_report_refuses_data_that_is_not_what_ilc_wrote() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(experiments().join("case2.toml")).unwrap();
+    let f = write(
+        tmp.path(),
+        "c2.toml",
+        &text.replace("iterations = 10", "iterations = 2"),
+    );
+    let out = tmp.path().join("run");
+    let o = run(&["run", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run(&["report", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let edits: [(&str, fn(String) -> String); 3] = [
+        ("signals/iter_2.csv", |_| "garbage\n".into()),
+        ("signals/iter_1.csv", |t| {
+            let mut l: Vec<&str> = t.lines().collect();
+            l.remove(5);
+            l.join("\n") + "\n"
+        }),
+        ("report.json", |t| {
+            t.replacen("\"k\": 1", "\"k\": 7", 1).replacen("0.", "9.", 1)
+        }),
+    ];
+    for (file, edit) in edits {
+        let path = out.join(file);
+        let original = std::fs::read_to_string(&path).unwrap();
+        std::fs::write(&path, edit(original.clone())).unwrap();
+        for args in [
+            vec!["report", out.to_str().unwrap()],
+            vec!["report", out.to_str().unwrap(), "--export", "mat"],
+        ] {
+            let o = run(&args);
+            let err = stderr(&o);
+            assert!(!o.status.success(), "{file}: accepted");
+            assert!(
+                err.contains(file) && err.contains("not what ilc wrote"),
+                "{file}: {err}"
+            );
+        }
+        std::fs::write(&path, original).unwrap();
+    }
+    assert!(run(&["report", out.to_str().unwrap()]).status.success());
+}

@@ -74,6 +74,14 @@ pub enum FolderError {
         /// What the file system said.
         reason: String,
     },
+    /// A data file differs from what `ilc` wrote (edited, replaced, cut short or missing).
+    #[error("{}: {reason}; it is not what ilc wrote, so nothing is drawn or exported from it (restore it, or run again)", path.display())]
+    Edited {
+        /// The file.
+        path: PathBuf,
+        /// How it differs.
+        reason: String,
+    },
     /// The file system refused.
     #[error("{}: {reason}", path.display())]
     Io {
@@ -186,6 +194,10 @@ const META: &str = ".ilc";
 const MANIFEST: &str = "manifest.json";
 const STAGE: &str = "stage";
 const COMMIT: &str = "COMMIT";
+/// Digests of the run's data files, written when a run or step has finished.
+const DIGESTS: &str = "digests.json";
+/// The largest data file whose digest is checked: 4 GiB (a trial of 10⁷ samples).
+const MAX_DATA_BYTES: u64 = 4 << 30;
 /// Where `--replace` puts the run it replaces until the new one has finished.
 const REPLACED: &str = "replaced";
 /// Present while the replaced run's files are being moved aside: the next command moves them
@@ -400,6 +412,35 @@ impl RunFolder {
         sync_dir(&self.dir)?;
         std::fs::remove_file(&marker).map_err(|e| FolderError::io(&marker, e))?;
         Ok(n)
+    }
+
+    /// Records the digest of every data file of the run (reports, design, records, checkpoint,
+    /// signals, logs, commands): what [`verify_digests`] checks. Called once a run or a step
+    /// has finished; [`RunFolder::unseal`] before it writes again.
+    pub fn seal(&self) -> Result<(), FolderError> {
+        let mut digests = std::collections::BTreeMap::new();
+        for rel in self.owned.iter().filter(|r| is_data(r)) {
+            let path = self.dir.join(rel);
+            match crate::config::read_limited(&path, MAX_DATA_BYTES) {
+                Ok(bytes) => {
+                    digests.insert(rel.clone(), format!("{:016x}", crate::fnv1a(&bytes)));
+                }
+                Err(_) if std::fs::symlink_metadata(&path).is_err() => {}
+                Err(e) => return Err(FolderError::io(&path, e)),
+            }
+        }
+        let json = serde_json::to_vec_pretty(&digests).map_err(|e| FolderError::io(&self.dir, e))?;
+        write_durable(&self.dir.join(META).join(DIGESTS), &json, ".ilc/digests.json")
+    }
+
+    /// Drops the digests before the run's files change (a run or step in progress is
+    /// unverified until it seals again).
+    pub fn unseal(&self) -> Result<(), FolderError> {
+        let path = self.dir.join(META).join(DIGESTS);
+        match std::fs::remove_file(&path) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(FolderError::io(&path, e)),
+            _ => sync_dir(&self.dir.join(META)),
+        }
     }
 
     /// Deletes the run that `--replace` set aside (the new run has finished).
@@ -667,6 +708,48 @@ fn check_entries<'a>(
     Ok(())
 }
 
+/// A file the report is drawn from (not a figure or page, which `ilc report` redraws).
+fn is_data(rel: &str) -> bool {
+    matches!(
+        rel,
+        "report.json" | "design.json" | "iterations.csv" | "checkpoint.json"
+    ) || rel.starts_with("signals/")
+        || rel.starts_with("logs/")
+        || (rel.starts_with("command_") && rel.ends_with(".csv"))
+}
+
+/// Checks the data files of the run in `dir` against the digests recorded when it finished
+/// ([`RunFolder::seal`]); reads only (a read-only folder is checked too). A folder without
+/// digests (a run in progress, an older version's) passes: there is nothing to check against.
+/// The digest is FNV-1a: it catches edits, cuts and replaced files, not a forger who rewrites
+/// the digests too (see the README's trust model).
+pub fn verify_digests(dir: &Path) -> Result<(), FolderError> {
+    let path = dir.join(META).join(DIGESTS);
+    let bytes = match read_list(&path) {
+        Ok(b) => b,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(FolderError::io(&path, e)),
+    };
+    let digests: std::collections::BTreeMap<String, String> =
+        serde_json::from_slice(&bytes).map_err(|e| FolderError::io(&path, format!("corrupt: {e}")))?;
+    check_entries(dir, ".ilc/digests.json", digests.keys())?;
+    for (rel, want) in &digests {
+        let file = dir.join(rel);
+        let got = crate::config::read_limited(&file, MAX_DATA_BYTES).map_err(|e| FolderError::Edited {
+            path: file.clone(),
+            reason: e,
+        })?;
+        let got = format!("{:016x}", crate::fnv1a(&got));
+        if got != *want {
+            return Err(FolderError::Edited {
+                path: file,
+                reason: format!("its digest is {got}, ilc wrote {want}"),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Removes the folders below `dir` that held `rels` and are now empty, deepest first; a
 /// folder that holds anything else stays.
 fn remove_empty_parents<'a>(dir: &Path, rels: impl Iterator<Item = &'a String>) {
@@ -851,6 +934,30 @@ mod tests {
             .collect();
         v.sort();
         v
+    }
+
+    /// Issue 29.5: edited data files were drawn and exported without a word.
+    #[test]
+    fn a_sealed_run_names_the_file_that_differs() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path();
+        let mut f = RunFolder::open(dir, "t").unwrap();
+        f.write("report.json", b"{}").unwrap();
+        f.write("signals/iter_0.csv", b"t_s\n0\n").unwrap();
+        f.write("report.html", b"<p>").unwrap();
+        f.seal().unwrap();
+        verify_digests(dir).unwrap();
+        // A redrawn page is no data.
+        std::fs::write(dir.join("report.html"), "<p>new").unwrap();
+        verify_digests(dir).unwrap();
+        std::fs::write(dir.join("signals/iter_0.csv"), "garbage").unwrap();
+        let e = verify_digests(dir).unwrap_err().to_string();
+        assert!(e.contains("iter_0.csv") && e.contains("not what ilc wrote"), "{e}");
+        std::fs::remove_file(dir.join("signals/iter_0.csv")).unwrap();
+        assert!(verify_digests(dir).unwrap_err().to_string().contains("iter_0.csv"));
+        // Unsealed (a run in progress): nothing to check against.
+        f.unseal().unwrap();
+        verify_digests(dir).unwrap();
     }
 
     #[test]
