@@ -219,12 +219,11 @@ pub fn step(registry: &Registry, file: &Path, state: &Path, o: StepOptions<'_>) 
             recorded = result.records.last().cloned();
         }
         // Every check has passed: only now does a restart remove the old run's files.
-        folder.unseal()?;
         if o.restart {
             folder.remove_owned()?;
         }
+        // The commit carries the step's digests.
         folder.commit()?;
-        folder.seal()?;
         if let Some(r) = recorded {
             let errors: Vec<String> = r
                 .tool_error_percent

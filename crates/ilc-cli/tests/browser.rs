@@ -233,6 +233,6 @@ fn the_report_page_renders_in_chromium() {
         &format!("/session/{id}/execute/sync"),
         Some(json!({"script": SCRIPT, "args": []})),
     );
-    assert_eq!(index["links"], json!(["case2/report.html"]), "{index}");
+    assert_eq!(index["links"], json!(["./case2/report.html"]), "{index}");
     d.ok("DELETE", &format!("/session/{id}"), None);
 }

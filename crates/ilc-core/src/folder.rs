@@ -418,18 +418,7 @@ impl RunFolder {
     /// signals, logs, commands): what [`verify_digests`] checks. Called once a run or a step
     /// has finished; [`RunFolder::unseal`] before it writes again.
     pub fn seal(&self) -> Result<(), FolderError> {
-        let mut digests = std::collections::BTreeMap::new();
-        for rel in self.owned.iter().filter(|r| is_data(r)) {
-            let path = self.dir.join(rel);
-            match crate::config::read_limited(&path, MAX_DATA_BYTES) {
-                Ok(bytes) => {
-                    digests.insert(rel.clone(), format!("{:016x}", crate::fnv1a(&bytes)));
-                }
-                Err(_) if std::fs::symlink_metadata(&path).is_err() => {}
-                Err(e) => return Err(FolderError::io(&path, e)),
-            }
-        }
-        let json = serde_json::to_vec_pretty(&digests).map_err(|e| FolderError::io(&self.dir, e))?;
+        let json = digests_json(&self.owned, |rel| self.dir.join(rel))?;
         write_durable(&self.dir.join(META).join(DIGESTS), &json, ".ilc/digests.json")
     }
 
@@ -507,6 +496,19 @@ impl RunFolder {
         let json = serde_json::to_vec_pretty(&owned).map_err(|e| FolderError::io(&self.dir, e))?;
         write_durable(&stage.join(&manifest), &json, &manifest)?;
         files.push(manifest.clone());
+        // The digests of the step's result travel with it: the new files from the stage, the
+        // others from the folder.
+        let digests = format!("{META}/{DIGESTS}");
+        let staged: BTreeSet<&String> = files.iter().collect();
+        let json = digests_json(&owned, |rel| {
+            if staged.contains(&rel.to_string()) {
+                stage.join(rel)
+            } else {
+                self.dir.join(rel)
+            }
+        })?;
+        write_durable(&stage.join(&digests), &json, &digests)?;
+        files.push(digests);
         files.sort_by_key(|f| (*f != manifest, f == LAST, f.clone()));
         for f in &files {
             // Durable before the commit point names it.
@@ -708,6 +710,22 @@ fn check_entries<'a>(
     Ok(())
 }
 
+/// The digests of the data files among `owned`, read from where `at` says each is now.
+fn digests_json(owned: &BTreeSet<String>, at: impl Fn(&str) -> PathBuf) -> Result<Vec<u8>, FolderError> {
+    let mut digests = std::collections::BTreeMap::new();
+    for rel in owned.iter().filter(|r| is_data(r)) {
+        let path = at(rel);
+        match crate::config::read_limited(&path, MAX_DATA_BYTES) {
+            Ok(bytes) => {
+                digests.insert(rel.clone(), format!("{:016x}", crate::fnv1a(&bytes)));
+            }
+            Err(_) if std::fs::symlink_metadata(&path).is_err() => {}
+            Err(e) => return Err(FolderError::io(&path, e)),
+        }
+    }
+    serde_json::to_vec_pretty(&digests).map_err(|e| FolderError::io(Path::new(DIGESTS), e))
+}
+
 /// A file the report is drawn from (not a figure or page, which `ilc report` redraws).
 fn is_data(rel: &str) -> bool {
     matches!(
@@ -735,6 +753,12 @@ pub fn verify_digests(dir: &Path) -> Result<(), FolderError> {
     check_entries(dir, ".ilc/digests.json", digests.keys())?;
     for (rel, want) in &digests {
         let file = dir.join(rel);
+        if std::fs::symlink_metadata(&file).is_err() {
+            return Err(FolderError::Edited {
+                path: file,
+                reason: "missing".into(),
+            });
+        }
         let got = crate::config::read_limited(&file, MAX_DATA_BYTES).map_err(|e| FolderError::Edited {
             path: file.clone(),
             reason: e,
