@@ -774,7 +774,8 @@ fn ilc_report_refuses_data_that_is_not_what_ilc_wrote() {
     assert!(o.status.success(), "{}", stderr(&o));
     let o = run(&["report", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let edits: [(&str, fn(String) -> String); 3] = [
+    type Edit = fn(String) -> String;
+    let edits: [(&str, Edit); 3] = [
         ("signals/iter_2.csv", |_| "garbage\n".into()),
         ("signals/iter_1.csv", |t| {
             let mut l: Vec<&str> = t.lines().collect();
