@@ -515,8 +515,9 @@ pub struct IndexEntry {
 
 /// How deep [`find_runs`] looks below its root, and how many folders it visits at most: a
 /// sweep's runs are two levels down; a tree past these is no folder of runs.
-const MAX_DEPTH: usize = 8;
-const MAX_FOLDERS: usize = 100_000;
+pub const MAX_DEPTH: usize = 8;
+/// The most folders [`find_runs`] visits.
+pub const MAX_FOLDERS: usize = 100_000;
 
 /// The runs under `root` (its sub-folders, recursively, that hold a `report.json`), sorted by
 /// path; a `report.json` that does not parse is an error naming it. Symbolic links are not
