@@ -85,6 +85,20 @@ impl TrialCommandPy {
         signals_to_dict(py, &p)
     }
 
+    /// Rebuilds a command from its JSON (what pickling writes; not for hand use).
+    #[staticmethod]
+    fn _from_json(text: &str) -> PyResult<Self> {
+        Ok(Self {
+            inner: serde_json::from_str(text).map_err(|e| value_error("TrialCommand", e))?,
+        })
+    }
+
+    /// Pickles as its JSON (every sample, unit and name; NaN kept as ilc's JSON writes it).
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
+        let text = serde_json::to_string(&slf.get().inner).map_err(err)?;
+        Recipe::new(slf.py(), Some("_from_json"), (text,))?.reduce(slf.as_any())
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "TrialCommand(iteration={}, injection={:?}, samples={})",

@@ -81,6 +81,30 @@ def test_every_public_class_pickles_to_an_equal_object():
     assert a["records"] == b["records"]
 
 
+class Keeps:
+    """A Python plant that keeps the commands it was given."""
+
+    def __init__(self):
+        self.seen = []
+
+    def describe(self):
+        return {"name": "keeps", "sample_time_s": TS, "measured": [("x", "m")], "truth": []}
+
+    def run_trial(self, command):
+        self.seen.append(pickle.dumps(command))
+        return {"measured": {"x": G.apply(command.play()["x"])}}
+
+
+def test_a_trial_command_pickles_with_every_sample():
+    plant = Keeps()
+    law = ilc.Law.model_inverse([G], 0.9, 250.0, q_cutoff_hz=30.0)
+    ilc.run_engine(plant, reference(), law, iterations=1)
+    cmd = pickle.loads(plant.seen[1])
+    assert cmd.iteration == 1 and cmd.injection == "tool_reference" and cmd.sample_time_s == TS
+    assert np.array_equal(cmd.reference["x"], reference()["x"])
+    assert np.abs(cmd.input["x"]).max() > 0
+
+
 def test_the_error_class_keeps_its_identity_across_processes():
     assert ilc.IlcError.__module__ == "ilc"
     with pytest.raises(ilc.IlcError) as info:
