@@ -186,6 +186,12 @@ fn bad_logs_are_refused_with_file_line_and_column_and_leave_the_state_alone() {
             edit(&|v| set(v, header_at + 51, acc_col, "NaN")),
             "column `acc_x`: NaN",
         ),
+        // Issue 29.12: every time check is false for NaN, so a NaN time stamp passed them all.
+        (
+            "NaN time",
+            edit(&|v| set(v, header_at + 51, 0, "NaN")),
+            "column `t_s`: time stamp NaN is not a finite number",
+        ),
         (
             "wrong iteration",
             edit(&|v| v[1] = "# iteration = 3".into()),

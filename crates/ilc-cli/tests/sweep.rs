@@ -195,3 +195,58 @@ fn a_dry_run_writes_nothing_and_a_sweep_holds_its_folder_to_the_end() {
     assert_eq!(summary.lines().count(), 9, "A's 8 runs only:\n{summary}");
     assert!(!summary.contains("seed-11"), "{summary}");
 }
+
+/// Issue 29.6: after the base robot file was edited, a rerun was refused for its started runs
+/// but had already rewritten their `configs/*.toml`, so the folder no longer reproduced its own
+/// runs. The rerun is refused before anything is written.
+#[test]
+fn a_refused_rerun_rewrites_no_config() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let base =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/gantry-tau/gantry_tau.toml"))
+            .unwrap();
+    std::fs::write(d.join("robot.toml"), &base).unwrap();
+    let text = EXPERIMENT.replace("iterations = 2", "iterations = 1");
+    std::fs::write(d.join("short.toml"), format!("robot_config = \"robot.toml\"\n{text}")).unwrap();
+    let file = d.join("cfg.toml");
+    std::fs::write(
+        &file,
+        format!(
+            "experiment = \"short.toml\"\noutput = \"{}\"\n\n[grid]\n\"robot_config.servo.disturbance_std_rad\" = [0.0004, 0.0008]\n",
+            d.join("cfg").display()
+        ),
+    )
+    .unwrap();
+    let o = ilc(&["sweep", file.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let configs = d.join("cfg/configs");
+    let snapshot = || -> Vec<(PathBuf, Vec<u8>)> {
+        let mut v: Vec<_> = std::fs::read_dir(&configs)
+            .unwrap()
+            .map(|e| {
+                let p = e.unwrap().path();
+                let b = std::fs::read(&p).unwrap();
+                (p, b)
+            })
+            .collect();
+        v.sort();
+        v
+    };
+    let before = snapshot();
+    assert_eq!(before.len(), 2);
+    // The base robot file edited: another value of a key the grid does not vary.
+    std::fs::write(
+        d.join("robot.toml"),
+        base.replace("disturbance_cutoff_hz = 2.0", "disturbance_cutoff_hz = 3.0"),
+    )
+    .unwrap();
+    let o = ilc(&["sweep", file.to_str().unwrap(), "--quiet"]);
+    let err = stderr(&o);
+    assert!(
+        !o.status.success() && err.contains("another version of this sweep"),
+        "{err}"
+    );
+    assert!(err.contains("nothing was written"), "{err}");
+    assert_eq!(snapshot(), before, "the configs of the started runs were rewritten");
+}

@@ -326,6 +326,15 @@ impl Table {
                 format!("{} samples, the trial has {n}", self.rows.len()),
             ));
         }
+        // Every comparison below is false for NaN: a NaN time stamp would pass them all.
+        if let Some(i) = self.times.iter().position(|t| !t.is_finite()) {
+            return Err(FileError::new(
+                path,
+                self.line(i),
+                Some("t_s"),
+                format!("time stamp {} is not a finite number of seconds", self.times[i]),
+            ));
+        }
         // The trial starts at t = 0: a log shifted in time is another trial's timing.
         let t0 = self.times.first().copied().unwrap_or(0.0);
         if t0.abs() > tol * ts {
