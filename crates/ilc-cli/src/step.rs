@@ -219,11 +219,22 @@ pub fn step(registry: &Registry, file: &Path, state: &Path, o: StepOptions<'_>) 
             recorded = result.records.last().cloned();
         }
         // Every check has passed: only now does a restart remove the old run's files.
+        // A restart sets the old run aside (all or nothing) and deletes it only once the new
+        // step is committed; a commit that fails puts it back.
         if o.restart {
-            folder.remove_owned()?;
+            folder.set_aside_owned()?;
         }
         // The commit carries the step's digests.
-        folder.commit()?;
+        if let Err(e) = folder.commit() {
+            // Before the commit point the new step is nothing: the old run goes back. Past it
+            // the next command finishes the commit, and the old run stays aside.
+            if o.restart && !folder.committing() {
+                folder.discard_stage();
+                let _ = folder.restore_replaced();
+            }
+            return Err(e.into());
+        }
+        folder.drop_replaced()?;
         if let Some(r) = recorded {
             let errors: Vec<String> = r
                 .tool_error_percent

@@ -523,6 +523,12 @@ impl RunFolder {
         self.finish_commit(&files)
     }
 
+    /// Whether a staged commit is past its commit point (its list of moves is written): the
+    /// next command finishes it.
+    pub fn committing(&self) -> bool {
+        self.dir.join(META).join(STAGE).join(COMMIT).exists()
+    }
+
     /// Drops the stage of a step that failed before its commit point; a stage past it is left
     /// for the next command to finish.
     pub fn discard_stage(&self) {
