@@ -330,6 +330,7 @@ pub fn identify(
         fit_percent: Vec::new(),
         measured: Vec::new(),
     };
+    let mut recorded = Vec::with_capacity(channels.len());
     for (c, name) in channels.iter().enumerate() {
         let fit_exp = Experiment {
             reference: &reference,
@@ -348,6 +349,12 @@ pub fn identify(
         };
         let y_fit = record(plant, &fit_exp, Some(&mut *estimator))?;
         let y_val = record(plant, &val_exp, Some(&mut *estimator))?;
+        recorded.push((y_fit, y_val));
+    }
+    // Every trial first, then the fits: on a controller the trials follow each other with its
+    // pause between them, which the model fits (many output-error fits per channel) must not
+    // eat into — a late PC meets a session already streaming.
+    for (y_fit, y_val) in recorded {
         let (model, score) = select_model((&fit_exc, &y_fit), (&val_exc, &y_val), &plan.orders, plan.max_delay)?;
         // The validation model: the chosen structure fitted on the independent data alone.
         let structure = Structure {
