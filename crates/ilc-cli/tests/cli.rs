@@ -40,6 +40,21 @@ fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     p
 }
 
+/// A case-2 run of `iterations` iterations into `dir/name` (its experiment `dir/c2.toml`);
+/// returns the experiment file and the run folder.
+fn short_case2_run(dir: &Path, iterations: usize, name: &str) -> (PathBuf, PathBuf) {
+    let text = std::fs::read_to_string(experiments().join("case2.toml")).unwrap();
+    let f = write(
+        dir,
+        "c2.toml",
+        &text.replace("iterations = 10", &format!("iterations = {iterations}")),
+    );
+    let out = dir.join(name);
+    let o = run(&["run", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    (f, out)
+}
+
 const HEAD: &str = "robot = \"gantry-tau\"\ncase = \"case2\"\nestimator = \"complementary\"\n";
 const LAW: &str = "[law]\nkind = \"model-inverse\"\ngamma = 0.9\n";
 
@@ -683,15 +698,7 @@ fn sizes_and_values_past_their_bounds_name_the_key() {
 fn a_read_only_run_is_reported_without_writing() {
     use std::os::unix::fs::PermissionsExt;
     let tmp = tempfile::tempdir().unwrap();
-    let text = std::fs::read_to_string(experiments().join("case2.toml")).unwrap();
-    let f = write(
-        tmp.path(),
-        "c2.toml",
-        &text.replace("iterations = 10", "iterations = 1"),
-    );
-    let out = tmp.path().join("archived");
-    let o = run(&["run", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    let (_, out) = short_case2_run(tmp.path(), 1, "archived");
     let as_root = std::fs::read_to_string("/proc/self/status").is_ok_and(|s| {
         s.lines()
             .any(|l| l.starts_with("Uid:") && l.split_whitespace().nth(1) == Some("0"))
@@ -763,15 +770,7 @@ fn a_read_only_run_is_reported_without_writing() {
 #[test]
 fn ilc_report_refuses_data_that_is_not_what_ilc_wrote() {
     let tmp = tempfile::tempdir().unwrap();
-    let text = std::fs::read_to_string(experiments().join("case2.toml")).unwrap();
-    let f = write(
-        tmp.path(),
-        "c2.toml",
-        &text.replace("iterations = 10", "iterations = 2"),
-    );
-    let out = tmp.path().join("run");
-    let o = run(&["run", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    let (_, out) = short_case2_run(tmp.path(), 2, "run");
     let o = run(&["report", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     type Edit = fn(String) -> String;
