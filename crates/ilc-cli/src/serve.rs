@@ -58,6 +58,10 @@ pub struct Serve {
     /// Probability of a garbage datagram next to a message.
     #[arg(long, default_value_t = 0.0)]
     pub malformed: f64,
+    /// Probability that a cycle reads the sensor's reply a cycle late (the controller then holds
+    /// its reference once and stays a reply behind until the sensor skips one).
+    #[arg(long, default_value_t = 0.0)]
+    pub late_reply: f64,
     /// Drop the link: SESSION:CYCLE:SECONDS.
     #[arg(long, value_parser = parse_disconnect)]
     pub disconnect: Option<Disconnect>,
@@ -130,7 +134,11 @@ pub(crate) fn serve(registry: &Registry, s: Serve) -> Result<ExitCode, Failure> 
         malformed: s.malformed,
         disconnect: s.disconnect,
         other_version: 0.0,
+        late_reply: s.late_reply,
     };
+    if let Some(rt) = setup.as_ref().and_then(|e| e.link.realtime_priority) {
+        cfg.realtime_priority = rt;
+    }
     cfg.seed = s.seed;
     let from_file = setup.as_ref().and_then(|e| match e.robotware {
         VersionSetting::Rw6 => Some(RobotWare::Rw6),

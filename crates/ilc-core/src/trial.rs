@@ -103,6 +103,12 @@ pub struct TrialData {
     /// the iteration's record and so into `report.json`.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub diagnostics: BTreeMap<String, f64>,
+    /// The ILC input (the channels of [`TrialCommand::input`], same units) as the plant actually
+    /// applied it, when it knows and it can differ from the command: a controller that met no
+    /// reply in time holds its previous reference for a cycle, and says so in its feedback.
+    /// `None`: applied as commanded. Identification fits against this, not the command.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub applied_input: Option<Signals>,
 }
 
 impl TrialData {
@@ -112,6 +118,7 @@ impl TrialData {
             measured,
             truth,
             diagnostics: BTreeMap::new(),
+            applied_input: None,
         }
     }
 }

@@ -30,6 +30,7 @@ mod controller;
 mod link;
 mod plant;
 pub mod proto;
+pub mod realtime;
 mod safety;
 mod server;
 mod setup;

@@ -80,10 +80,20 @@ pub struct EgmConfig {
     /// order: N, then N·m. Empty: the force is not read.
     #[serde(default)]
     pub force: Vec<ChannelSpec>,
+    /// `SCHED_FIFO` priority of the thread that answers the controller while a session runs
+    /// (1–99, [`crate::realtime`]); 0 runs it at normal priority.
+    #[serde(default = "default_realtime_priority")]
+    pub realtime_priority: u8,
 }
 
 fn default_controller() -> String {
     "127.0.0.1".into()
+}
+
+/// 20: above every normal-priority process, below the kernel's threaded interrupt handlers (50),
+/// so the network card's still run first.
+pub(crate) fn default_realtime_priority() -> u8 {
+    20
 }
 
 impl EgmConfig {
@@ -108,6 +118,7 @@ impl EgmConfig {
             max_consecutive_lost: 4,
             robotware: VersionSetting::Auto,
             force: Vec::new(),
+            realtime_priority: default_realtime_priority(),
         }
     }
 
@@ -135,6 +146,12 @@ impl EgmConfig {
         }
         if self.joints.is_empty() {
             return bad("joints is empty".into());
+        }
+        if self.realtime_priority > 99 {
+            return bad(format!(
+                "realtime_priority must be 0 to 99, is {}",
+                self.realtime_priority
+            ));
         }
         if self.joints.len() > crate::wire::MAX_AXES || self.force.len() > crate::wire::MAX_AXES {
             return bad(format!("at most {} joints and force values", crate::wire::MAX_AXES));
@@ -694,6 +711,22 @@ fn wire_row(sent: &[f64], m: usize, i: usize) -> Option<&[f64]> {
     (!r[0].is_nan()).then_some(r)
 }
 
+/// What the reference the controller used at sample `i` (`planned`) says: `Some(true)` an older
+/// reply than the last (one of the three before it), `Some(false)` the last one where it differs
+/// from the one before (in step), `None` where it cannot tell.
+fn behind_evidence(sent: &[f64], m: usize, i: usize, planned: &[f64]) -> Option<bool> {
+    // No reply sent at the last sample (skipped): the controller rightly used an older one.
+    let last = wire_row(sent, m, i.checked_sub(1)?)?;
+    if last == planned {
+        let before = wire_row(sent, m, i.checked_sub(2)?)?;
+        return (before != last).then_some(false);
+    }
+    let older = (2..=4)
+        .filter_map(|d| i.checked_sub(d))
+        .any(|j| wire_row(sent, m, j) == Some(planned));
+    older.then_some(true)
+}
+
 /// Largest |a − b| over the pairs.
 fn max_deviation(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(p, c)| (p - c).abs()).fold(0.0, f64::max)
@@ -747,12 +780,16 @@ impl Plant for EgmPlant {
             check(cmd)?;
         }
         self.link.transport.begin_trial(cmd).map_err(io_failed)?;
-        let outcome = self.session(cmd, n, &columns, &rest, &limits, &scale, ts);
+        let realtime = crate::realtime::Realtime::enter(self.cfg.realtime_priority);
+        let outcome = self.session(cmd, &names, &columns, &rest, &limits, &scale, ts);
+        let realtime = realtime.active();
         // The recording is persisted whatever the trial's outcome; its failure is reported after
         // the session, never mid-motion.
         let recorded = self.link.transport.end_trial();
-        let data = outcome?;
+        let mut data = outcome?;
         recorded.map_err(|e| PlantError::Failed(format!("EGM: {e}")))?;
+        data.diagnostics
+            .insert("egm_realtime".into(), f64::from(u8::from(realtime)));
         if let Ok(t) = data.measured.get("egm_time") {
             self.sessions.push((cmd.iteration, t[0]));
         }
@@ -767,7 +804,7 @@ impl EgmPlant {
     fn session(
         &mut self,
         cmd: &TrialCommand,
-        n: usize,
+        names: &[String],
         columns: &[&[f64]],
         rest: &[f64],
         limits: &Limits,
@@ -777,6 +814,7 @@ impl EgmPlant {
         let nj = self.cfg.joints.len();
         let nf = self.cfg.force.len();
         let m = columns.len();
+        let n = columns.first().map_or(0, |c| c.len());
         let width = nj + 3 + nf + 1;
         let sensor_width = self.cfg.sensor.as_ref().map_or(0, |s| s.channels.len());
         let mut log = Log {
@@ -828,9 +866,12 @@ impl EgmPlant {
         let mut message = Some(first);
         // The wire positions sent per sample (NaN = none sent), for the lag check.
         let mut sent_wire = vec![f64::NAN; n * m];
+        // The wire positions the controller reported using per sample (its `planned` field).
+        let mut planned_wire = vec![f64::NAN; n * m];
         let mut any_sent = false;
         let mut row = vec![0.0; width];
-        let mut behind_before = false;
+        // Samples in a row (among those that tell) on which the controller used an older reply.
+        let mut behind_seen = 0usize;
         let link_timeout = crate::timing::secs(self.cfg.link_timeout_s);
         let outcome: Result<(), PlantError> = loop {
             let msg = match message.take() {
@@ -960,36 +1001,46 @@ impl EgmPlant {
             log.previous_arrival = Some((i, msg.at));
             log.last = Some(i);
 
-            // The controller reports the reference it is using. Two cycles in a row on the one
-            // sent two cycles ago means a late reply queued up: one reply is skipped so the
-            // queue drains and the controller is back in step (a single such cycle is a lost
-            // reply, which needs nothing).
+            // The controller reports the reference it is using. One that used an older reply
+            // than the last is behind: a lost reply (it held, once) or a late one that queued
+            // up (it stays a reply behind, FIFO, until one reply is skipped). Only samples where
+            // the last two replies differ tell, and a lost reply is rare: twice in a row among
+            // those means a queue, and one reply is skipped so it drains.
             let planned: Option<&[f64]> = match cmd.injection {
                 InjectionPoint::MotorReference => v.planned_joints.as_ref().map(|a| a.as_slice()),
                 InjectionPoint::ToolReference => v.planned_pos.as_ref().map(|p| &p[..]),
             };
-            let behind = i >= 2
-                && planned.is_some()
-                && planned == wire_row(&sent_wire, m, i - 2)
-                && planned != wire_row(&sent_wire, m, i - 1);
-            if behind && behind_before {
-                behind_before = false;
+            if let Some(p) = planned
+                && p.len() == m
+            {
+                planned_wire[i * m..(i + 1) * m].copy_from_slice(p);
+                match behind_evidence(&sent_wire, m, i, p) {
+                    Some(true) => behind_seen += 1,
+                    Some(false) => behind_seen = 0,
+                    None => {}
+                }
+            }
+            if i + 1 == n {
+                // The last sample is not answered: the session ends with it and the controller
+                // holds the last reference anyway, while a reply it never reads would wait in
+                // its socket for the next session's first cycle, a reply behind from then on.
+                break Ok(());
+            }
+            if behind_seen >= 2 {
+                behind_seen = 0;
                 log.resynced += 1;
                 continue;
             }
-            behind_before = behind;
-            if i + 1 < n {
-                // Fallen behind (this thread was descheduled): a newer message is waiting.
-                // Answer only that one; two replies in one cycle would queue up as lag.
-                match self.link.recv(How::Queued, Duration::ZERO) {
-                    Ok(Some(newer)) => {
-                        log.unanswered += 1;
-                        message = Some(newer);
-                        continue;
-                    }
-                    Ok(None) => {}
-                    Err(e) => break Err(io_failed(e)),
+            // Fallen behind (this thread was descheduled): a newer message is waiting. Answer
+            // only that one; two replies in one cycle would queue up as lag.
+            match self.link.recv(How::Queued, Duration::ZERO) {
+                Ok(Some(newer)) => {
+                    log.unanswered += 1;
+                    message = Some(newer);
+                    continue;
                 }
+                Ok(None) => {}
+                Err(e) => break Err(io_failed(e)),
             }
             next_ref.set_for_reply(columns, i, ts);
             for (k, (x, s)) in next_ref.position.iter().zip(scale).enumerate() {
@@ -1004,9 +1055,6 @@ impl EgmPlant {
             log.replies.push(sent_at.saturating_sub(msg.at).as_secs_f64());
             if let Err(e) = self.drain_sensor(&mut log.sensor, &mut sensor_scratch) {
                 break Err(e);
-            }
-            if i + 1 == n {
-                break Ok(());
             }
         };
         if let Err(e) = outcome {
@@ -1027,8 +1075,51 @@ impl EgmPlant {
         }
         let rejected = self.link.rejected - rejected_before;
         let foreign = self.link.foreign - foreign_before;
-        self.assemble(log, rejected, foreign, version, ts)
+        let mut data = self.assemble(log, rejected, foreign, version, ts)?;
+        let (applied, off) = applied_columns(columns, &planned_wire, &sent_wire, scale);
+        data.diagnostics.insert("egm_off_command_samples".into(), off as f64);
+        if off > 0 {
+            let mut input = cmd.input.clone();
+            for (name, (applied, sent)) in names.iter().zip(applied.iter().zip(columns)) {
+                if let Ok(u) = input.get_mut(name) {
+                    for ((u, a), c) in u.iter_mut().zip(applied).zip(sent.iter()) {
+                        *u += a - c;
+                    }
+                }
+            }
+            data.applied_input = Some(input);
+        }
+        Ok(data)
     }
+}
+
+/// What the controller applied per sample, per played column (SI), from the references it
+/// reported using (`planned`): the reply sent at sample `j − d` carried the command of sample
+/// `j − d + 1` (exactly, so in step, `d = 1`, it is the command itself); a value no recent reply
+/// carried is read as reported. A sample without a report counts as commanded. Also returns
+/// how many samples differ from the command.
+fn applied_columns(columns: &[&[f64]], planned: &[f64], sent: &[f64], scale: &[f64]) -> (Vec<Vec<f64>>, usize) {
+    let m = columns.len();
+    let n = columns.first().map_or(0, |c| c.len());
+    let mut applied: Vec<Vec<f64>> = columns.iter().map(|c| c.to_vec()).collect();
+    let mut off = 0;
+    for j in 1..n {
+        let Some(p) = wire_row(planned, m, j) else {
+            continue;
+        };
+        if wire_row(sent, m, j - 1) == Some(p) {
+            continue;
+        }
+        let carried = (2..=5.min(j)).find(|&d| wire_row(sent, m, j - d) == Some(p));
+        for k in 0..m {
+            applied[k][j] = match carried {
+                Some(d) => columns[k][j - d + 1],
+                None => p[k] / scale[k],
+            };
+        }
+        off += usize::from((0..m).any(|k| applied[k][j] != columns[k][j]));
+    }
+    (applied, off)
 }
 
 /// Why the robot is not where the trial starts. Feedback that matches the rest position when
@@ -1164,6 +1255,34 @@ fn align(log: &SensorLog, order: &[usize], t: f64, k: usize, max_gap: f64) -> f6
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// One axis, commands 0, 1, 1, 2, 3, 3, 4; the reply sent at sample `i` carries the command
+    /// of `i + 1` (wire scale 10). The controller: in step, then a reply behind from sample 4.
+    #[test]
+    fn the_applied_reference_and_the_evidence_of_lag_read_off_planned() {
+        let cmd = [0.0, 1.0, 1.0, 2.0, 3.0, 3.0, 4.0];
+        let sent: Vec<f64> = (0..7)
+            .map(|i| if i < 6 { cmd[i + 1] * 10.0 } else { f64::NAN })
+            .collect();
+        let planned = [f64::NAN, 10.0, 10.0, 20.0, 20.0, 30.0, 30.0];
+        let (applied, off) = applied_columns(&[&cmd], &planned, &sent, &[10.0]);
+        assert_eq!(applied[0], vec![0.0, 1.0, 1.0, 2.0, 2.0, 3.0, 3.0]);
+        assert_eq!(off, 2, "samples 4 and 6 played the previous command");
+        // Sample 3: the last two replies differ and the controller used the last: in step.
+        assert_eq!(behind_evidence(&sent, 1, 3, &[20.0]), Some(false));
+        // Sample 2: the last two replies are equal, nothing to tell.
+        assert_eq!(behind_evidence(&sent, 1, 2, &[10.0]), None);
+        // Samples 4 and 6: an older reply than the last.
+        assert_eq!(behind_evidence(&sent, 1, 4, &[20.0]), Some(true));
+        assert_eq!(behind_evidence(&sent, 1, 6, &[30.0]), Some(true));
+        // A skipped reply (NaN) before the sample: the older one is right, nothing to tell.
+        let mut skipped = sent.clone();
+        skipped[5] = f64::NAN;
+        assert_eq!(behind_evidence(&skipped, 1, 6, &[30.0]), None);
+        // A value no recent reply carried is read as reported.
+        let (odd, off) = applied_columns(&[&cmd], &[f64::NAN, 10.0, 10.0, 25.0, 30.0, 30.0, 40.0], &sent, &[10.0]);
+        assert_eq!((odd[0][3], off), (2.5, 1));
+    }
 
     #[test]
     fn sensor_alignment_interpolates_within_the_gap_only() {

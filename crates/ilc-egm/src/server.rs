@@ -54,6 +54,11 @@ pub struct Faults {
     pub disconnect: Option<Disconnect>,
     /// Probability that a message is sent in the other RobotWare version's message set.
     pub other_version: f64,
+    /// Probability that a cycle finds the sensor's reply not yet there though it was sent (the
+    /// PC descheduled past the deadline): the cycle holds the last reference, and the reply,
+    /// still queued, is read a cycle late — a reply behind from then on, as a socket read in
+    /// order is.
+    pub late_reply: f64,
 }
 
 impl Faults {
@@ -64,6 +69,7 @@ impl Faults {
             ("reorder", self.reorder),
             ("malformed", self.malformed),
             ("other_version", self.other_version),
+            ("late_reply", self.late_reply),
         ] {
             if !(0.0..=1.0).contains(&p) {
                 return Err(format!("faults.{name} must be a probability in [0, 1], is {p}"));
@@ -117,6 +123,10 @@ pub struct ServerConfig {
     /// Send joints in radians and positions in metres, as RobotWare older than 6.07.01 did.
     #[serde(default)]
     pub legacy_units: bool,
+    /// `SCHED_FIFO` priority of the controller's thread (1–99, [`crate::realtime`]; 0: normal):
+    /// a real controller's cycle is never descheduled, a simulated one should not be either.
+    #[serde(default = "crate::plant::default_realtime_priority")]
+    pub realtime_priority: u8,
 }
 
 fn default_robotware() -> RobotWare {
@@ -148,6 +158,7 @@ impl ServerConfig {
             robotware: RobotWare::Rw7,
             measured_force: true,
             legacy_units: false,
+            realtime_priority: crate::plant::default_realtime_priority(),
         }
     }
 
@@ -188,6 +199,9 @@ pub struct TrialTruth {
     pub missed_replies: usize,
     /// Measurements and truth of the cycles played.
     pub data: TrialData,
+    /// The reference position each cycle played, per axis, SI: the session's start until a
+    /// reply arrives, then the last reply read.
+    pub applied: Vec<Vec<f64>>,
 }
 
 /// A running simulated controller (a thread).
@@ -263,6 +277,8 @@ struct SessionRun {
     missed_replies: usize,
     /// What was played and measured.
     data: TrialData,
+    /// The reference position of each cycle, SI.
+    applied: Vec<Vec<f64>>,
 }
 
 impl<P: StreamingPlant + Send + 'static> SimController<P> {
@@ -327,6 +343,7 @@ impl<P: StreamingPlant + Send + 'static> SimController<P> {
 
     /// Runs sessions until `stop` is set or `max_sessions` have run, logging each into `truth`.
     pub fn serve(mut self, stop: &AtomicBool, truth: &Mutex<Vec<TrialTruth>>) -> Result<(), PlantError> {
+        let _realtime = crate::realtime::Realtime::enter(self.cfg.realtime_priority);
         let mut session = 0;
         while !stop.load(Ordering::SeqCst) && self.cfg.max_sessions.is_none_or(|m| session < m) {
             sleep_checked(crate::timing::secs(self.cfg.between_sessions_s), stop);
@@ -338,6 +355,7 @@ impl<P: StreamingPlant + Send + 'static> SimController<P> {
                 start_time_s,
                 missed_replies,
                 data,
+                applied,
             } = self.session(session, stop)?;
             if let Ok(mut t) = truth.lock() {
                 t.push(TrialTruth {
@@ -346,6 +364,7 @@ impl<P: StreamingPlant + Send + 'static> SimController<P> {
                     start_time_s,
                     missed_replies,
                     data,
+                    applied,
                 });
             }
             if let SessionEnd::Disconnected(seconds) = end {
@@ -368,6 +387,8 @@ impl<P: StreamingPlant + Send + 'static> SimController<P> {
         let mut end = SessionEnd::Completed;
         let mut start_time = f64::NAN;
         let mut missed = 0;
+        let mut used = cfg.start.clone();
+        let mut applied = Vec::with_capacity(cfg.cycles);
         for i in 0..cfg.cycles {
             if stop.load(Ordering::SeqCst) {
                 end = SessionEnd::Silent;
@@ -375,10 +396,19 @@ impl<P: StreamingPlant + Send + 'static> SimController<P> {
             }
             if i > 0 {
                 self.wait_until(next);
-                let reply = self.take_reply(cfg.injection, &scale).map(|(r, wire)| {
-                    self.applied = Some(wire);
-                    r
-                });
+                // Drawn only when asked for, so the other faults' draws stay as they were.
+                let late = cfg.faults.late_reply > 0.0 && self.rng.random::<f64>() < cfg.faults.late_reply;
+                let reply = if late {
+                    None
+                } else {
+                    self.take_reply(cfg.injection, &scale).map(|(r, wire)| {
+                        self.applied = Some(wire);
+                        r
+                    })
+                };
+                if let Some(r) = &reply {
+                    used.clone_from(&r.position);
+                }
                 if reply.is_some() {
                     last_reply = Instant::now();
                     if this_answered.is_none() {
@@ -410,6 +440,7 @@ impl<P: StreamingPlant + Send + 'static> SimController<P> {
                 end = SessionEnd::Disconnected(d.seconds);
                 break;
             }
+            applied.push(used.clone());
             let t = self.send_robot(i, &fb, false);
             if i == 0 {
                 start_time = t;
@@ -426,6 +457,7 @@ impl<P: StreamingPlant + Send + 'static> SimController<P> {
             start_time_s: start_time,
             missed_replies: missed,
             data,
+            applied,
         })
     }
 

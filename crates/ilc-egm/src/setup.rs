@@ -85,6 +85,8 @@ pub struct LinkSetup {
     pub max_lost: Option<usize>,
     /// Lost messages in a row a trial tolerates.
     pub max_consecutive_lost: Option<usize>,
+    /// `SCHED_FIFO` priority of the PC's EGM cycle, 1–99; 0: normal priority (default 20).
+    pub realtime_priority: Option<u8>,
 }
 
 /// Both sides of one lab's EGM link (module docs).
@@ -222,6 +224,14 @@ impl EgmSetup {
                 return bad(field, format!("must be positive, is {v}"));
             }
         }
+        if let Some(p) = self.link.realtime_priority
+            && p > 99
+        {
+            return bad(
+                "link.realtime_priority",
+                format!("{p}: SCHED_FIFO priorities are 1 to 99 (0: none)"),
+            );
+        }
         Ok(())
     }
 
@@ -243,6 +253,7 @@ impl EgmSetup {
         cfg.link_timeout_s = l.link_timeout_s.unwrap_or(cfg.link_timeout_s);
         cfg.max_lost = l.max_lost.unwrap_or(cfg.max_lost);
         cfg.max_consecutive_lost = l.max_consecutive_lost.unwrap_or(cfg.max_consecutive_lost);
+        cfg.realtime_priority = l.realtime_priority.unwrap_or(cfg.realtime_priority);
     }
 
     /// The RAPID module `ILC_EGM` that runs one trial of `samples` cycles per EGM session from

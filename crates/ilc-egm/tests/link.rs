@@ -356,7 +356,8 @@ fn a_stray_sender_neither_starts_nor_joins_a_session() {
     std::thread::sleep(Duration::from_millis(40));
     let robot = fake_on(controller, to, 70, |i| Some(message(i, START, true)));
     let data = plant.run_trial(&command(60, 0.001)).unwrap();
-    assert!(robot.join().unwrap().len() >= 60, "the controller was answered");
+    // Every message but the last (which the session ends with) is answered.
+    assert!(robot.join().unwrap().len() >= 59, "the controller was answered");
     assert!(stray.join().unwrap().is_empty(), "the stray sender got no reply");
     let d = &data.diagnostics;
     assert!(d["egm_foreign_datagrams"] >= 10.0, "{d:?}");

@@ -307,3 +307,59 @@ fn a_damaged_recording_is_an_error_never_a_panic() {
         let _ = EgmPlant::replay(&path);
     }
 }
+
+/// A reply the controller reads a cycle late leaves it a reply behind (its socket is read in
+/// order). The adapter sees that in the reference the controller reports using, skips one reply
+/// so the queue drains, and reports the input the robot actually got — which identification
+/// fits against (before, the CI's loaded runner garbled the fits: "no candidate order gave a
+/// stable model").
+#[test]
+fn late_replies_are_caught_up_and_the_applied_input_is_what_the_controller_played() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let mut plant = EgmPlant::new(config()).unwrap();
+    let n = 400;
+    let faults = Faults {
+        late_reply: 0.02,
+        ..Faults::default()
+    };
+    let srv = server(&plant, n, faults);
+    let mut cmd = command(n, 0.0);
+    // Steps of ±0.5 mm held five cycles, as an identification PRBS.
+    for (i, v) in cmd.input.get_mut("x").unwrap().iter_mut().enumerate() {
+        if (20..n - 20).contains(&i) {
+            *v = if (i / 5) % 2 == 0 { 5e-4 } else { -5e-4 };
+        }
+    }
+    let data = plant.run_trial(&cmd).unwrap();
+    let truth = srv.stop().unwrap();
+    let t = &truth[0];
+    let d = &data.diagnostics;
+    assert!(t.missed_replies >= 3, "{} late replies", t.missed_replies);
+    assert!(d["egm_resynced"] >= 1.0, "{d:?}");
+    let play = cmd.play(None).unwrap();
+    let applied = data
+        .applied_input
+        .as_ref()
+        .expect("the controller held: the input differs");
+    let mut off = 0;
+    for i in 0..n {
+        let mut differs = false;
+        for (k, name) in ["x", "y", "z"].iter().enumerate() {
+            let commanded = play.get(name).unwrap()[i];
+            let played = match (applied.get(name), cmd.input.get(name)) {
+                (Ok(a), Ok(u)) => commanded + a[i] - u[i],
+                _ => commanded,
+            };
+            assert!(
+                (played - t.applied[i][k]).abs() < 1e-12,
+                "sample {i} {name}: adapter says {played}, the controller played {}",
+                t.applied[i][k]
+            );
+            differs |= (t.applied[i][k] - commanded).abs() > 1e-12;
+        }
+        off += usize::from(differs);
+    }
+    assert_eq!(d["egm_off_command_samples"], off as f64);
+    // Caught up: far fewer samples off than a reply behind for the rest of the trial would be.
+    assert!(off < 60, "{off} samples off the command");
+}

@@ -347,14 +347,18 @@ pub fn identify(
             iteration: 10_002 + 4 * c,
             ..fit_exp.clone()
         };
-        let y_fit = record(plant, &fit_exp, Some(&mut *estimator))?;
-        let y_val = record(plant, &val_exp, Some(&mut *estimator))?;
-        recorded.push((y_fit, y_val));
+        let fit = record(plant, &fit_exp, Some(&mut *estimator))?;
+        let val = record(plant, &val_exp, Some(&mut *estimator))?;
+        recorded.push((fit, val));
     }
     // Every trial first, then the fits: on a controller the trials follow each other with its
     // pause between them, which the model fits (many output-error fits per channel) must not
     // eat into — a late PC meets a session already streaming.
-    for (y_fit, y_val) in recorded {
+    // The fits read the excitation as the plant applied it (a controller holding a late reply
+    // for a cycle applied a little less than the PRBS).
+    for (fit, val) in recorded {
+        let (fit_exc, y_fit) = (fit.excitation, fit.response);
+        let (val_exc, y_val) = (val.excitation, val.response);
         let (model, score) = select_model((&fit_exc, &y_fit), (&val_exc, &y_val), &plan.orders, plan.max_delay)?;
         // The validation model: the chosen structure fitted on the independent data alone.
         let structure = Structure {

@@ -37,17 +37,29 @@ pub fn identify(
     nb: usize,
     max_delay: usize,
 ) -> Result<Fit, IdentError> {
-    let y = record(plant, exp, estimator)?;
-    let nk = estimate_delay(exp.excitation, &y, na, nb, max_delay)?;
-    output_error(exp.excitation, &y, Structure { na, nb, nk }, OE_PASSES)
+    let r = record(plant, exp, estimator)?;
+    let nk = estimate_delay(&r.excitation, &r.response, na, nb, max_delay)?;
+    output_error(&r.excitation, &r.response, Structure { na, nb, nk }, OE_PASSES)
 }
 
-/// The response of one experiment: excited-trial output minus baseline output (see [`identify`]).
+/// What one experiment recorded: the excitation as the plant applied it and the response.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Recorded {
+    /// The excitation the plant actually applied (excited trial minus baseline): the
+    /// experiment's own, except where the plant reports holding a reference (a controller
+    /// that met a late reply, [`ilc_core::TrialData::applied_input`]).
+    pub excitation: Vec<f64>,
+    /// Excited-trial output minus baseline output.
+    pub response: Vec<f64>,
+}
+
+/// Runs one experiment (see [`identify`]): the response, and the excitation as applied — fitting
+/// against the commanded one instead would read every held cycle as plant dynamics.
 pub fn record(
     plant: &mut dyn Plant,
     exp: &Experiment<'_>,
     mut estimator: Option<&mut dyn Estimator>,
-) -> Result<Vec<f64>, IdentError> {
+) -> Result<Recorded, IdentError> {
     let n = exp.reference.len();
     if exp.excitation.len() != n {
         return Err(IdentError::Data(format!(
@@ -65,7 +77,7 @@ pub fn record(
         .get_mut(exp.input)
         .map_err(|e| IdentError::Parameter(e.to_string()))?
         .copy_from_slice(exp.excitation);
-    let mut run = |input: Signals, k: usize| -> Result<Vec<f64>, IdentError> {
+    let mut run = |input: Signals, k: usize| -> Result<(Vec<f64>, Vec<f64>), IdentError> {
         let cmd = TrialCommand {
             iteration: k,
             reference: exp.reference.clone(),
@@ -75,19 +87,42 @@ pub fn record(
         let trial = plant
             .run_trial(&cmd)
             .map_err(|e| IdentError::Data(format!("identification trial {k}: {e}")))?;
+        let applied = match &trial.applied_input {
+            Some(a) => a
+                .get(exp.input)
+                .map(<[f64]>::to_vec)
+                .map_err(|e| IdentError::Data(format!("identification trial {k}: the plant's applied input: {e}")))?,
+            None => cmd
+                .input
+                .get(exp.input)
+                .map(<[f64]>::to_vec)
+                .map_err(|e| IdentError::Parameter(e.to_string()))?,
+        };
+        if applied.len() != n {
+            return Err(IdentError::Data(format!(
+                "identification trial {k}: the plant applied {} input samples of {n}",
+                applied.len()
+            )));
+        }
         let out = match estimator.as_mut() {
             Some(est) => est
                 .estimate(&cmd, &trial.measured)
                 .map_err(|e| IdentError::Data(format!("identification trial {k}: estimator: {e}")))?,
             None => trial.measured,
         };
-        out.get(exp.output)
+        let y = out
+            .get(exp.output)
             .map(<[f64]>::to_vec)
-            .map_err(|e| IdentError::Parameter(e.to_string()))
+            .map_err(|e| IdentError::Parameter(e.to_string()))?;
+        Ok((applied, y))
     };
-    let base = run(exp.input_layout.zeros_like(), exp.iteration)?;
-    let excited = run(input, exp.iteration + 1)?;
-    Ok(excited.iter().zip(&base).map(|(a, b)| a - b).collect())
+    let (u_base, y_base) = run(exp.input_layout.zeros_like(), exp.iteration)?;
+    let (u, y) = run(input, exp.iteration + 1)?;
+    let diff = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(a, b)| a - b).collect();
+    Ok(Recorded {
+        excitation: diff(&u, &u_base),
+        response: diff(&y, &y_base),
+    })
 }
 
 /// Steiglitz–McBride passes of the experiment fits: enough for the low-noise loops of a robot,
@@ -121,4 +156,79 @@ pub fn select_model(
         }
     }
     best.ok_or_else(|| IdentError::Data("no candidate order gave a stable model".into()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::prbs;
+    use ilc_core::{ChannelSpec, LtiPlant, PlantError, PlantInfo, TrialData};
+    use ilc_dsp::TransferOperator;
+
+    /// An LTI loop behind a link that holds its last input whenever the command changes on a
+    /// sample `≡ 0 mod 7` (a late reply), and says what it applied.
+    struct Holding(LtiPlant);
+
+    impl Plant for Holding {
+        fn describe(&self) -> PlantInfo {
+            self.0.describe()
+        }
+
+        fn run_trial(&mut self, cmd: &TrialCommand) -> Result<TrialData, PlantError> {
+            let mut applied = cmd.input.clone();
+            let u = applied.get_mut("y")?;
+            for i in 1..u.len() {
+                if i % 7 == 0 {
+                    u[i] = u[i - 1];
+                }
+            }
+            let held = TrialCommand {
+                input: applied.clone(),
+                ..cmd.clone()
+            };
+            let mut data = self.0.run_trial(&held)?;
+            data.applied_input = Some(applied);
+            Ok(data)
+        }
+    }
+
+    /// Identification reads the excitation as applied: the model of a noise-free loop comes out
+    /// exact through held samples, which the commanded excitation would misread as dynamics.
+    #[test]
+    fn a_plant_that_held_its_input_is_fitted_against_what_it_applied() {
+        let g = TransferOperator::new(&[0.4], &[1.0, -0.6], -1).unwrap();
+        let mut plant = Holding(LtiPlant::new(vec![g], vec![ChannelSpec::new("y", "m")], 0.004, 0.0, 1));
+        let n = 600;
+        let reference = Signals::new(0.004, vec![ilc_core::Channel::new("y", "m", vec![0.0; n])]).unwrap();
+        let mut excitation = vec![0.0; 10];
+        excitation.extend(prbs(7, 3, 1e-3, 5).unwrap());
+        excitation.resize(n, 0.0);
+        let exp = Experiment {
+            reference: &reference,
+            input_layout: &reference,
+            injection: InjectionPoint::ToolReference,
+            input: "y",
+            output: "y",
+            excitation: &excitation,
+            iteration: 0,
+        };
+        let r = record(&mut plant, &exp, None).unwrap();
+        assert_ne!(r.excitation, excitation, "the plant held some samples");
+        let exact = output_error(&r.excitation, &r.response, Structure { na: 1, nb: 1, nk: 1 }, OE_PASSES).unwrap();
+        assert!(
+            (exact.a[1] + 0.6).abs() < 1e-9 && (exact.b[0] - 0.4).abs() < 1e-9,
+            "{exact:?}"
+        );
+        let fit = identify(&mut plant, &exp, None, 1, 1, 3).unwrap();
+        assert!(
+            (fit.a[1] + 0.6).abs() < 1e-9 && (fit.b[0] - 0.4).abs() < 1e-9 && fit.nk == 1,
+            "{fit:?}"
+        );
+        // The commanded excitation against the same response: visibly another model.
+        let naive = output_error(&excitation, &r.response, Structure { na: 1, nb: 1, nk: 1 }, OE_PASSES).unwrap();
+        assert!(
+            (naive.b[0] - 0.4).abs() > 1e-3 || (naive.a[1] + 0.6).abs() > 1e-3,
+            "{naive:?}"
+        );
+    }
 }

@@ -26,7 +26,7 @@ mod fit;
 mod prbs;
 mod spectral;
 
-pub use experiment::{Experiment, identify, record, select_model};
+pub use experiment::{Experiment, Recorded, identify, record, select_model};
 pub use fit::{Fit, IdentError, Structure, arx, estimate_delay, nrmse_fit, output_error};
 pub use prbs::prbs;
 pub use spectral::{FrequencyResponse, welch_response};
