@@ -84,6 +84,12 @@ pub(crate) fn dispatch(registry: &Registry, command: Command) -> Result<ExitCode
                 allow_failing_design,
             },
         ),
+        Command::Play {
+            experiment,
+            command,
+            log,
+            seed,
+        } => step::play(registry, &experiment, &command, &log, seed),
         Command::Sweep {
             sweep,
             jobs,
@@ -204,7 +210,8 @@ pub(crate) fn run(
     // spec handed over in memory has no command line).
     options.command = spec.is_none().then(|| {
         format!(
-            "ilc run {} --out {}{}{}{}",
+            "{} run {} --out {}{}{}{}",
+            crate::program(),
             file.display(),
             out.display(),
             seed.map_or(String::new(), |s| format!(" --seed {s}")),

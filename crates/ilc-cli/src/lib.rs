@@ -156,6 +156,24 @@ pub enum Command {
         #[arg(long)]
         allow_failing_design: bool,
     },
+    /// Play a command file of `ilc step` on the experiment's simulated robot and write the
+    /// trial's log, as the lab would: the file workflow end to end without hardware.
+    #[command(
+        after_help = "Example:\n  ilc step case2_lab.toml --state lab/ --init\n  ilc play case2_lab.toml lab/command_0.csv --log log_0.csv\n  ilc step case2_lab.toml --state lab/ --trial log_0.csv\n\nThe log holds the measured channels and, as `truth.*` columns, the simulation's truth\n(`ilc step` reads them into the report; a lab's log has none). An existing log is never\noverwritten."
+    )]
+    Play {
+        /// The experiment file (TOML): its robot, robot_config and seed.
+        experiment: PathBuf,
+        /// The command file to play (`command_K.csv`).
+        command: PathBuf,
+        /// The log to write (a new file).
+        #[arg(long)]
+        log: PathBuf,
+        /// Seed of the simulation (overrides the file's; the trial's noise also follows its
+        /// iteration number).
+        #[arg(long)]
+        seed: Option<u64>,
+    },
     /// Re-render the figures (SVG, PNG), the page `report.html` and the summary of a finished
     /// run; over a folder of runs, write `index.html` linking each.
     #[command(
@@ -219,9 +237,25 @@ struct Cli {
     command: Command,
 }
 
+/// The name the command line was started by: `ilc`, or a robot crate's own binary.
+static PROGRAM: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+
+/// What a run's page gives as the command that starts it afresh: the binary the user ran
+/// (`ilc` when called as a library).
+pub(crate) fn program() -> &'static str {
+    PROGRAM.get().map_or("ilc", String::as_str)
+}
+
 /// Parses the command line and runs it on `registry`'s robots: what a robot crate's `main`
 /// calls. Errors are one line on stderr and exit code 1.
 pub fn main(registry: Registry) -> ExitCode {
+    if let Some(name) = std::env::args_os().next().and_then(|a| {
+        std::path::Path::new(&a)
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+    }) {
+        let _ = PROGRAM.set(name);
+    }
     let cli = Cli::parse();
     finish(run(&registry, cli.command))
 }

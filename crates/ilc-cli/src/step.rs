@@ -206,7 +206,12 @@ pub fn step(registry: &Registry, file: &Path, state: &Path, o: StepOptions<'_>) 
                     measured: Vec::new(),
                 },
                 provenance: Provenance {
-                    command: Some(format!("ilc step {} --state {}", file.display(), state.display())),
+                    command: Some(format!(
+                        "{} step {} --state {}",
+                        crate::program(),
+                        file.display(),
+                        state.display()
+                    )),
                     files: vec![(
                         file.display().to_string(),
                         std::fs::read_to_string(file).unwrap_or_default(),
@@ -263,4 +268,52 @@ fn given_key(file: &Path, table: &str, key: &str) -> bool {
         .and_then(|t| t.parse::<toml::Table>().ok())
         .and_then(|t| t.get(table).and_then(|v| v.as_table()).map(|t| t.contains_key(key)))
         .unwrap_or(false)
+}
+
+/// `ilc play`: plays `command` (a command file of `ilc step`) on the simulated robot of the
+/// experiment `file` and writes the trial's log to the new file `log`, in the format
+/// [`FilePlant::read_log`] reads — what a lab does between two steps.
+pub fn play(
+    registry: &Registry,
+    file: &Path,
+    command: &Path,
+    log: &Path,
+    seed: Option<u64>,
+) -> Result<ExitCode, Failure> {
+    let loaded = load(file, registry)?;
+    let robot = loaded.robot.as_ref();
+    let cmd = ilc_core::file_plant::read_command(command)?;
+    let ts = robot.sample_time_s();
+    if (cmd.reference.sample_time_s() - ts).abs() > 1e-9 * ts {
+        return Err(format!(
+            "{}: sample_time_s {} s is not the robot's {} s ({})",
+            command.display(),
+            cmd.reference.sample_time_s(),
+            ts,
+            robot.name()
+        )
+        .into());
+    }
+    // The log is the user's file once written: refused, never replaced.
+    if log.symlink_metadata().is_ok() {
+        return Err(format!(
+            "{}: exists; the log of a trial is written once (choose a new name)",
+            log.display()
+        )
+        .into());
+    }
+    let seed = seed.unwrap_or(loaded.spec.seed);
+    let mut plant = robot.plant(seed).map_err(|e| format!("{}: {e}", file.display()))?;
+    let data = plant
+        .run_trial(&cmd)
+        .map_err(|e| format!("{}: trial {}: {e}", command.display(), cmd.iteration))?;
+    ilc_core::file_plant::write_log(log, cmd.iteration, &data)?;
+    println!(
+        "{}: trial {} on the simulated {} (seed {seed}), {} samples",
+        log.display(),
+        cmd.iteration,
+        robot.name(),
+        data.measured.len()
+    );
+    Ok(ExitCode::SUCCESS)
 }

@@ -401,3 +401,84 @@ fn keys_a_step_cannot_use_are_refused() {
         );
     }
 }
+
+/// `ilc play` is the lab without hardware: its log of a command is byte for byte the one the
+/// tests' own lab writes (the same simulated robot and seed), `ilc step` takes it, an existing
+/// log is never overwritten, and a command of another robot's sample time is refused.
+#[test]
+fn ilc_play_is_the_lab_on_the_simulated_robot() {
+    let tmp = tempfile::tempdir().unwrap();
+    let exp = lab_experiment(tmp.path(), 2);
+    let state = tmp.path().join("state");
+    let theirs = tmp.path().join("theirs");
+    std::fs::create_dir_all(&theirs).unwrap();
+    assert!(step(&exp, &state, None).status.success());
+    for k in 0..=2 {
+        let command = state.join(format!("command_{k}.csv"));
+        let log = tmp.path().join(format!("log_{k}.csv"));
+        let o = ilc(&[
+            "play",
+            exp.to_str().unwrap(),
+            command.to_str().unwrap(),
+            "--log",
+            log.to_str().unwrap(),
+            "--seed",
+            "3",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let reference = lab(&state, k, &theirs);
+        assert_eq!(
+            std::fs::read(&log).unwrap(),
+            std::fs::read(&reference).unwrap(),
+            "log {k}"
+        );
+        let o = step(&exp, &state, Some(&log));
+        assert!(o.status.success(), "k {k}: {}", stderr(&o));
+    }
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(state.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["iterations"].as_array().unwrap().len(), 3);
+
+    // An existing log is the user's: refused, untouched.
+    let log = tmp.path().join("log_0.csv");
+    let before = std::fs::read(&log).unwrap();
+    let command = state.join("command_0.csv");
+    let o = ilc(&[
+        "play",
+        exp.to_str().unwrap(),
+        command.to_str().unwrap(),
+        "--log",
+        log.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success() && stderr(&o).contains("exists"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(&log).unwrap(), before);
+    // A command on another time grid, a missing command file: errors naming the file.
+    let other = tmp.path().join("other.csv");
+    let text = std::fs::read_to_string(&command)
+        .unwrap()
+        .replace("# sample_time_s = 0.004", "# sample_time_s = 0.002");
+    std::fs::write(&other, text).unwrap();
+    let fresh = tmp.path().join("fresh.csv");
+    let o = ilc(&[
+        "play",
+        exp.to_str().unwrap(),
+        other.to_str().unwrap(),
+        "--log",
+        fresh.to_str().unwrap(),
+    ]);
+    assert!(
+        !o.status.success() && stderr(&o).contains("other.csv"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!fresh.exists());
+    let o = ilc(&[
+        "play",
+        exp.to_str().unwrap(),
+        "nope.csv",
+        "--log",
+        fresh.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success() && stderr(&o).contains("nope.csv"), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("panicked"));
+}

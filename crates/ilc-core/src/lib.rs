@@ -58,4 +58,4 @@ pub use learning::{LearnError, LearningFilter};
 pub use lti_plant::LtiPlant;
 pub use plant::{ChannelSpec, Plant, PlantError, PlantInfo, StreamingPlant, trial_seed};
 pub use signals::{Channel, SignalError, Signals, fill_gaps, norm2};
-pub use trial::{InjectionPoint, TrialCommand, TrialData};
+pub use trial::{DISTURBED_SAMPLES, InjectionPoint, TrialCommand, TrialData};

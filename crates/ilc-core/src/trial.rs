@@ -88,6 +88,11 @@ impl TrialCommand {
     }
 }
 
+/// The [`TrialData::diagnostics`] key under which a plant reports how many samples of the input
+/// it did not apply as commanded (positions or speeds: a controller that held a late reply).
+/// Identification repeats such trials.
+pub const DISTURBED_SAMPLES: &str = "input_disturbed_samples";
+
 /// What one trial produced: the measurements, and for a simulation only, the ground truth.
 ///
 /// The two are separate fields so that the engine hands estimators [`TrialData::measured`]

@@ -90,10 +90,13 @@ fn default_controller() -> String {
     "127.0.0.1".into()
 }
 
-/// 20: above every normal-priority process, below the kernel's threaded interrupt handlers (50),
-/// so the network card's still run first.
+/// 0, normal priority: measured on this project's 2-vCPU virtual machines, `SCHED_FIFO` removed
+/// every missed reply of a two-process run beside three busy loops, but made the one-process
+/// loopback worse (controller periods p99 6 → 10–13 ms, 0–4 → 30–139 unanswered messages per
+/// trial). On a lab PC, measure (`egm_unanswered`, `egm_off_command_samples`) and choose; 20 is
+/// above every normal process and below the kernel's threaded interrupt handlers (50).
 pub(crate) fn default_realtime_priority() -> u8 {
-    20
+    0
 }
 
 impl EgmConfig {
@@ -868,6 +871,9 @@ impl EgmPlant {
         let mut sent_wire = vec![f64::NAN; n * m];
         // The wire positions the controller reported using per sample (its `planned` field).
         let mut planned_wire = vec![f64::NAN; n * m];
+        // Samples whose cycle found our reply not there yet (the controller held its previous
+        // reference, speed feedforward included).
+        let mut held_at: Vec<usize> = Vec::with_capacity(n);
         let mut any_sent = false;
         let mut row = vec![0.0; width];
         // Samples in a row (among those that tell) on which the controller used an older reply.
@@ -1056,6 +1062,18 @@ impl EgmPlant {
             if let Err(e) = self.drain_sensor(&mut log.sensor, &mut sensor_scratch) {
                 break Err(e);
             }
+            // The controller sends a cycle's message after reading the replies: the next one
+            // already here means this reply was too late for its cycle.
+            match self.link.recv(How::Queued, Duration::ZERO) {
+                Ok(Some(next)) => {
+                    if next.from == peer && next.view.seq() as usize == i + 1 {
+                        held_at.push(i + 1);
+                    }
+                    message = Some(next);
+                }
+                Ok(None) => {}
+                Err(e) => break Err(io_failed(e)),
+            }
         };
         if let Err(e) = outcome {
             // Stop streaming: one last reply that holds the last commanded position, then
@@ -1078,6 +1096,14 @@ impl EgmPlant {
         let mut data = self.assemble(log, rejected, foreign, version, ts)?;
         let (applied, off) = applied_columns(columns, &planned_wire, &sent_wire, scale);
         data.diagnostics.insert("egm_off_command_samples".into(), off as f64);
+        data.diagnostics.insert("egm_held_cycles".into(), held_at.len() as f64);
+        // A held cycle kicks the robot when the reply it repeated carried a speed (a step).
+        let kicks = held_at
+            .iter()
+            .filter(|&&j| j >= 2 && columns.iter().any(|c| c[j - 1] != c[j - 2]))
+            .count();
+        data.diagnostics
+            .insert(ilc_core::DISTURBED_SAMPLES.into(), (off + kicks) as f64);
         if off > 0 {
             let mut input = cmd.input.clone();
             for (name, (applied, sent)) in names.iter().zip(applied.iter().zip(columns)) {

@@ -4,9 +4,10 @@
 //! cycle is not harmless: the controller holds its last reference, speed feedforward included,
 //! and a held step of an identification PRBS is a millimetre-sized kick.
 //!
-//! Asking needs the privilege (root, `CAP_SYS_NICE`, or an `rtprio` limit in
-//! `/etc/security/limits.conf`); without it the cycle runs at normal priority and the trial says
-//! so (`egm_realtime` = 0 in its diagnostics).
+//! Opt-in (`[link] realtime_priority`): on a virtual machine it can make things worse (see
+//! `EgmConfig::realtime_priority`'s default). Asking needs the privilege (root, `CAP_SYS_NICE`,
+//! or an `rtprio` limit in `/etc/security/limits.conf`); without it the cycle runs at normal
+//! priority and the trial says so (`egm_realtime` = 0 in its diagnostics).
 
 /// The calling thread under `SCHED_FIFO` until dropped, then back to its previous policy.
 pub struct Realtime {

@@ -85,7 +85,7 @@ pub struct LinkSetup {
     pub max_lost: Option<usize>,
     /// Lost messages in a row a trial tolerates.
     pub max_consecutive_lost: Option<usize>,
-    /// `SCHED_FIFO` priority of the PC's EGM cycle, 1–99; 0: normal priority (default 20).
+    /// `SCHED_FIFO` priority of the PC's EGM cycle, 1–99; 0: normal priority (the default).
     pub realtime_priority: Option<u8>,
 }
 

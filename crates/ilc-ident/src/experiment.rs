@@ -84,9 +84,26 @@ pub fn record(
             input,
             injection: exp.injection,
         };
-        let trial = plant
-            .run_trial(&cmd)
-            .map_err(|e| IdentError::Data(format!("identification trial {k}: {e}")))?;
+        // A trial whose plant applied the excitation otherwise than commanded is repeated: an
+        // EGM controller that held a late reply at a step kept its speed feedforward for a
+        // cycle, a kick no fit against the applied positions undoes. The least disturbed of
+        // the attempts is kept.
+        let mut kept: Option<(usize, ilc_core::TrialData)> = None;
+        for _ in 0..=REPEATS {
+            let trial = plant
+                .run_trial(&cmd)
+                .map_err(|e| IdentError::Data(format!("identification trial {k}: {e}")))?;
+            let off = disturbed_samples(&cmd, &trial, exp.input);
+            if kept.as_ref().is_none_or(|(best, _)| off < *best) {
+                kept = Some((off, trial));
+            }
+            if off == 0 {
+                break;
+            }
+        }
+        let Some((_, trial)) = kept else {
+            unreachable!("at least one attempt ran")
+        };
         let applied = match &trial.applied_input {
             Some(a) => a
                 .get(exp.input)
@@ -123,6 +140,26 @@ pub fn record(
         excitation: diff(&u, &u_base),
         response: diff(&y, &y_base),
     })
+}
+
+/// Repeats of an identification trial that the plant reports having applied otherwise than
+/// commanded ([`ilc_core::TrialData::applied_input`]).
+pub const REPEATS: usize = 3;
+
+/// Samples of channel `input` that `trial` applied otherwise than `cmd` commanded, or that the
+/// plant reports disturbed ([`ilc_core::DISTURBED_SAMPLES`]), whichever is more.
+fn disturbed_samples(cmd: &TrialCommand, trial: &ilc_core::TrialData, input: &str) -> usize {
+    let positions = match (&trial.applied_input, cmd.input.get(input)) {
+        (Some(applied), Ok(commanded)) => applied
+            .get(input)
+            .map_or(0, |a| a.iter().zip(commanded).filter(|(a, c)| a != c).count()),
+        _ => 0,
+    };
+    let reported = trial
+        .diagnostics
+        .get(ilc_core::DISTURBED_SAMPLES)
+        .map_or(0, |v| if v.is_finite() && *v > 0.0 { *v as usize } else { 0 });
+    positions.max(reported)
 }
 
 /// Steiglitz–McBride passes of the experiment fits: enough for the low-noise loops of a robot,
@@ -165,9 +202,9 @@ mod tests {
     use ilc_core::{ChannelSpec, LtiPlant, PlantError, PlantInfo, TrialData};
     use ilc_dsp::TransferOperator;
 
-    /// An LTI loop behind a link that holds its last input whenever the command changes on a
-    /// sample `≡ 0 mod 7` (a late reply), and says what it applied.
-    struct Holding(LtiPlant);
+    /// An LTI loop behind a link that holds its last input on every sample `≡ 0 mod 7` (a late
+    /// reply) in its first `.1` excited trials, and says what it applied.
+    struct Holding(LtiPlant, usize);
 
     impl Plant for Holding {
         fn describe(&self) -> PlantInfo {
@@ -177,9 +214,12 @@ mod tests {
         fn run_trial(&mut self, cmd: &TrialCommand) -> Result<TrialData, PlantError> {
             let mut applied = cmd.input.clone();
             let u = applied.get_mut("y")?;
-            for i in 1..u.len() {
-                if i % 7 == 0 {
-                    u[i] = u[i - 1];
+            if self.1 > 0 && u.iter().any(|v| *v != 0.0) {
+                self.1 -= 1;
+                for i in 1..u.len() {
+                    if i % 7 == 0 {
+                        u[i] = u[i - 1];
+                    }
                 }
             }
             let held = TrialCommand {
@@ -197,7 +237,8 @@ mod tests {
     #[test]
     fn a_plant_that_held_its_input_is_fitted_against_what_it_applied() {
         let g = TransferOperator::new(&[0.4], &[1.0, -0.6], -1).unwrap();
-        let mut plant = Holding(LtiPlant::new(vec![g], vec![ChannelSpec::new("y", "m")], 0.004, 0.0, 1));
+        let lti = LtiPlant::new(vec![g], vec![ChannelSpec::new("y", "m")], 0.004, 0.0, 1);
+        let mut plant = Holding(lti.clone(), usize::MAX);
         let n = 600;
         let reference = Signals::new(0.004, vec![ilc_core::Channel::new("y", "m", vec![0.0; n])]).unwrap();
         let mut excitation = vec![0.0; 10];
@@ -230,5 +271,11 @@ mod tests {
             (naive.b[0] - 0.4).abs() > 1e-3 || (naive.a[1] + 0.6).abs() > 1e-3,
             "{naive:?}"
         );
+
+        // A link that disturbed the first two attempts only: the third, clean, is kept.
+        let mut plant = Holding(lti, 2);
+        let r = record(&mut plant, &exp, None).unwrap();
+        assert_eq!(r.excitation, excitation);
+        assert_eq!(plant.1, 0, "both disturbed attempts were run");
     }
 }

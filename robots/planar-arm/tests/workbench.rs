@@ -55,6 +55,12 @@ fn every_subcommand_runs_on_a_plugin_robot() {
     for plot in ["error_reduction.png", "xy_path.png", "criterion.png"] {
         assert!(out.join(plot).exists(), "{plot}");
     }
+    // The page's command is this binary's, not `ilc`'s.
+    let page = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(
+        page.contains("<pre>planar-arm-ilc run "),
+        "the page names another program"
+    );
 
     // report: re-rendered from the folder alone.
     std::fs::remove_file(out.join("criterion.png")).unwrap();
