@@ -21,10 +21,10 @@ fn main() {
 fn run() -> Result<(), Box<dyn std::error::Error>> {
     let (out, seed) = common::parse_args("out/estimators")?;
     let robot = GantryTau::shipped();
-    let summary = compare_estimators(&robot, &robot.default_path(), &[seed, seed + 1, seed + 2], &out)?;
-    print!("{}", table(&summary));
+    let comparison = compare_estimators(&robot, &robot.default_path(), &[seed, seed + 1, seed + 2], &out)?;
+    print!("{}", table(&comparison.summary));
     println!(
-        "wrote {} (+ estimation_error.csv, estimation_error_x/y.svg)",
+        "wrote {} (+ estimation_error.csv, estimation_error.svg)",
         out.join("estimators.json").display()
     );
     Ok(())

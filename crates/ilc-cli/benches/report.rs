@@ -49,8 +49,12 @@ fn bench(c: &mut Criterion) {
                     .len()
             })
         });
-        let svgs = plots::plots_from(&report, &design, &dir).unwrap();
-        g.bench_function(format!("png/{k}"), |b| b.iter(|| ilc_cli::render_pngs(&svgs).unwrap()));
+        let figures = plots::plots_from(&report, &design, &dir).unwrap();
+        for (name, format) in [("png", ilc_cli::FigureFormat::Png), ("pdf", ilc_cli::FigureFormat::Pdf)] {
+            g.bench_function(format!("{name}/{k}"), |b| {
+                b.iter(|| ilc_plot::render::write_all(&figures, &[format]).unwrap())
+            });
+        }
     }
     let dir = tmp.path().join("run");
     g.bench_function("run/10", |b| {

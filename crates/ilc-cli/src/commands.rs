@@ -1,6 +1,7 @@
 //! The subcommands, generic over the registered robots.
 
-use crate::{Command, Failure, Registry, png, progress, step};
+use crate::{Command, Failure, Registry, progress, step};
+use ilc_plot::Format as FigureFormat;
 use ilc_core::folder::RunFolder;
 use ilc_core::report::{Report, write_json};
 use ilc_core::{IterationView, Observer, ObserverError, Plant, RunResult, RunStart};
@@ -23,7 +24,9 @@ pub(crate) fn dispatch(registry: &Registry, command: Command) -> Result<ExitCode
             json,
             egm,
             record,
+            figures,
         } => {
+            let figures = figure_formats(&figures)?;
             let mode = if json {
                 progress::Mode::Json
             } else if quiet {
@@ -51,6 +54,7 @@ pub(crate) fn dispatch(registry: &Registry, command: Command) -> Result<ExitCode
                 mode,
                 trials,
                 false,
+                &figures,
             )
             .map(|_| ExitCode::SUCCESS)
         }
@@ -61,9 +65,17 @@ pub(crate) fn dispatch(registry: &Registry, command: Command) -> Result<ExitCode
             out,
             seed,
             seeds,
-        } => compare(registry, robot.as_deref(), robot_config.as_deref(), &out, seed, seeds),
+            figures,
+        } => compare(
+            registry,
+            robot.as_deref(),
+            robot_config.as_deref(),
+            &out,
+            (seed, seeds),
+            &figure_formats(&figures)?,
+        ),
         Command::Ident { experiment, seed, out } => ident(registry, &experiment, seed, &out),
-        Command::Report { dir, export } => report(&dir, &export),
+        Command::Report { dir, export, figures } => report(&dir, &export, &figure_formats(&figures)?),
         Command::Serve(args) => crate::serve::serve(registry, args),
         Command::Egm(args) => crate::egm::egm(registry, args),
         Command::Step {
@@ -198,6 +210,7 @@ pub(crate) fn run(
     mode: progress::Mode,
     trials: Trials<'_>,
     silent: bool,
+    figures: &[FigureFormat],
 ) -> Result<PathBuf, Failure> {
     let (hardware, mut external) = match trials {
         Trials::Simulated => (None, None),
@@ -331,7 +344,9 @@ pub(crate) fn run(
             return Err(msg.into());
         }
     };
-    png::render_all(&plots::write_plots(&run, &out)?)?;
+    render_figures(&plots::write_plots(&run, &out)?, figures)?;
+    // Again, now that the renderings it links exist.
+    ilc_experiment::page::write(&run.report, &run.design, &out, None)?;
     folder.seal()?;
     folder.drop_replaced()?;
     // A caller of `run_experiment` has the folder in its hands and wants no output.
@@ -495,8 +510,8 @@ fn compare(
     robot: Option<&str>,
     config: Option<&Path>,
     out: &Path,
-    seed: u64,
-    seeds: u64,
+    (seed, seeds): (u64, u64),
+    figures: &[FigureFormat],
 ) -> Result<ExitCode, Failure> {
     let robot = plugin(registry, robot)?.load(config)?;
     let path = robot.default_path();
@@ -505,11 +520,9 @@ fn compare(
         return Err(format!("--seeds: {seeds} is more than 1000").into());
     }
     let seeds: Vec<u64> = (0..seeds.max(1)).map(|i| seed.saturating_add(i)).collect();
-    let summary = compare_estimators(robot.as_ref(), &path, &seeds, out)?;
-    say_raw!("{}", compare_table(&summary));
-    for axis in robot.sensors().learned_axes {
-        png::render(&out.join(format!("estimation_error_{axis}.svg")))?;
-    }
+    let comparison = compare_estimators(robot.as_ref(), &path, &seeds, out)?;
+    say_raw!("{}", compare_table(&comparison.summary));
+    render_figures(&[(out.join("estimation_error.svg"), comparison.figure)], figures)?;
     say!("wrote {}", out.join("estimators.json").display());
     Ok(ExitCode::SUCCESS)
 }
@@ -546,7 +559,19 @@ fn verify(dir: &Path, report: &Report) -> Result<(), Failure> {
     Ok(())
 }
 
-fn report(dir: &Path, export: &[crate::ExportFormat]) -> Result<ExitCode, Failure> {
+/// `--figures`, parsed; an error names the option.
+fn figure_formats(list: &str) -> Result<Vec<FigureFormat>, Failure> {
+    FigureFormat::parse_list(list).map_err(|e| format!("--figures: {e}").into())
+}
+
+/// The renderings of each (SVG file, figure) beside it; the SVG is written already.
+fn render_figures(figures: &[(PathBuf, ilc_plot::Figure)], formats: &[FigureFormat]) -> Result<(), Failure> {
+    let others: Vec<FigureFormat> = formats.iter().copied().filter(|f| *f != FigureFormat::Svg).collect();
+    ilc_plot::render::write_all(figures, &others)?;
+    Ok(())
+}
+
+fn report(dir: &Path, export: &[crate::ExportFormat], figures: &[FigureFormat]) -> Result<ExitCode, Failure> {
     let runs = ilc_experiment::page::find_runs(dir).map_err(|e| e.to_string())?;
     let is_run = dir.join("report.json").exists();
     if !is_run && runs.is_empty() {
@@ -564,7 +589,7 @@ fn report(dir: &Path, export: &[crate::ExportFormat]) -> Result<ExitCode, Failur
         .into());
     }
     if is_run {
-        report_run(dir, export)?;
+        report_run(dir, export, figures)?;
     }
     if !runs.is_empty() {
         let mut folder = match RunFolder::open(dir, &format!("ilc report {}", dir.display())) {
@@ -617,7 +642,7 @@ fn say_summary(report: &Report) {
     say!("Table 3 (mean of eq. 18 over iterations 5-10): {}", t3.join(", "));
 }
 
-fn report_run(dir: &Path, export: &[crate::ExportFormat]) -> Result<(), Failure> {
+fn report_run(dir: &Path, export: &[crate::ExportFormat], figure_formats: &[FigureFormat]) -> Result<(), Failure> {
     use ilc_experiment::export::Format;
     let formats: Vec<Format> = export
         .iter()
@@ -643,7 +668,7 @@ fn report_run(dir: &Path, export: &[crate::ExportFormat]) -> Result<(), Failure>
     };
     let figures = plots::PLOT_FILES
         .iter()
-        .flat_map(|f| [f.to_string(), f.replace(".svg", ".png")])
+        .flat_map(|f| ["svg", "png", "pdf"].map(|e| f.replace(".svg", &format!(".{e}"))))
         .chain([ilc_experiment::page::PAGE_FILE.to_string()])
         .chain(formats.iter().map(|f| f.file_name().to_string()));
     folder.claim(figures)?;
@@ -657,7 +682,7 @@ fn report_run(dir: &Path, export: &[crate::ExportFormat]) -> Result<(), Failure>
         .map_err(|e| format!("{}: {e}", dir.join("design.json").display()))?;
     verify(dir, &report)?;
     let files = plots::plots_from(&report, &design, dir)?;
-    png::render_all(&files)?;
+    render_figures(&files, figure_formats)?;
     let page = ilc_experiment::page::write(&report, &design, dir, None)?;
     for f in formats {
         let bytes = ilc_experiment::export::export(dir, &report, &design, f)?;
@@ -665,7 +690,13 @@ fn report_run(dir: &Path, export: &[crate::ExportFormat]) -> Result<(), Failure>
         say!("export: {} ({} kB)", path.display(), bytes.len() / 1000);
     }
     say_summary(&report);
-    say!("figures: {} SVG + PNG in {}", files.len(), dir.display());
+    let names: Vec<&str> = std::iter::once("SVG")
+        .chain(figure_formats.iter().filter(|f| **f != FigureFormat::Svg).map(|f| match f {
+            FigureFormat::Png => "PNG",
+            _ => "PDF",
+        }))
+        .collect();
+    say!("figures: {} {} in {}", files.len(), names.join(" + "), dir.display());
     say!("page: {}", page.display());
     Ok(())
 }

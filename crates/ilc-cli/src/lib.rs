@@ -30,14 +30,13 @@ macro_rules! say_raw {
 
 mod commands;
 mod egm;
-mod png;
 mod progress;
 mod serve;
 mod step;
 pub mod sweep;
 
 pub use ilc_experiment::Registry;
-pub use png::{render as render_png, render_all as render_pngs};
+pub use ilc_plot::Format as FigureFormat;
 pub use serve::{Serve, parse_disconnect};
 
 use clap::{Parser, Subcommand};
@@ -86,6 +85,10 @@ pub enum Command {
         /// (`ilc egm replay` plays it back).
         #[arg(long, requires = "egm")]
         record: Option<PathBuf>,
+        /// Figure formats beside the SVG the page inlines: `png`, `pdf` (vector, fonts
+        /// embedded, 3.5 or 7 in wide), comma-separated.
+        #[arg(long, default_value = "svg,png")]
+        figures: String,
     },
     /// Check an experiment without running its iterations: the file, the path (the robot's
     /// checks: reach, strokes, collisions, sensor range), the identification, eq. 8 and the
@@ -118,6 +121,9 @@ pub enum Command {
         /// How many seeds, from --seed on.
         #[arg(long, default_value_t = 3)]
         seeds: u64,
+        /// Figure formats beside the SVG: `png`, `pdf`, comma-separated.
+        #[arg(long, default_value = "svg,png")]
+        figures: String,
     },
     /// Identify the loops of an experiment from PRBS trials (output-error models,
     /// cross-validated), through its estimator; writes ident.json.
@@ -174,10 +180,10 @@ pub enum Command {
         #[arg(long)]
         seed: Option<u64>,
     },
-    /// Re-render the figures (SVG, PNG), the page `report.html` and the summary of a finished
-    /// run; over a folder of runs, write `index.html` linking each.
+    /// Re-render the figures (SVG, PNG, PDF), the page `report.html` and the summary of a
+    /// finished run; over a folder of runs, write `index.html` linking each.
     #[command(
-        after_help = "Examples:\n  ilc report /tmp/case2\n  ilc report /tmp/case2 --export mat,npz   # run.mat (MATLAB), run.npz (NumPy)\n  ilc report out        # index.html over out/case1, out/case2, ..."
+        after_help = "Examples:\n  ilc report /tmp/case2\n  ilc report /tmp/case2 --figures pdf       # vector figures for a paper\n  ilc report /tmp/case2 --export mat,npz   # run.mat (MATLAB), run.npz (NumPy)\n  ilc report out        # index.html over out/case1, out/case2, ..."
     )]
     Report {
         /// The run's output folder.
@@ -185,6 +191,10 @@ pub enum Command {
         /// Also write the run as `run.mat` (MATLAB level 5) and/or `run.npz` (NumPy).
         #[arg(long, value_enum, value_delimiter = ',')]
         export: Vec<ExportFormat>,
+        /// Figure formats beside the SVG the page inlines: `png`, `pdf` (vector, fonts
+        /// embedded, 3.5 or 7 in wide), comma-separated.
+        #[arg(long, default_value = "svg,png")]
+        figures: String,
     },
     /// A simulated ABB EGM controller around a robot's simulation, on real UDP: it sends
     /// first, every cycle, one session per trial, with fault injection.
@@ -325,6 +335,7 @@ pub fn run_experiment(
         progress::Mode::Quiet,
         trials,
         true,
+        &ilc_plot::Format::DEFAULT,
     )
 }
 

@@ -48,7 +48,7 @@ pub mod nonfinite;
 mod plant;
 pub mod report;
 mod signals;
-pub mod svg;
+
 mod trial;
 
 pub use engine::*;

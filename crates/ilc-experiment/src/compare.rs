@@ -8,7 +8,7 @@
 use crate::pipeline::{axis_channels, ekf, tool_kalman, tune_complementary};
 use crate::{ExperimentError, Robot};
 use ilc_core::report::{ReportError, write_json, write_signals_csv};
-use ilc_core::svg;
+use ilc_plot::{Figure, Line, Panel, channel_label};
 use ilc_core::*;
 use ilc_estimate::ComplementaryFilter;
 use serde::{Deserialize, Serialize};
@@ -81,14 +81,23 @@ fn estimators(robot: &dyn Robot, cutoff: f64) -> Result<Vec<Named>, ExperimentEr
     Ok(out)
 }
 
+/// What [`compare_estimators`] found, and its figure (for PNG / PDF renderings).
+#[derive(Debug, Clone)]
+pub struct Comparison {
+    /// `estimators.json`.
+    pub summary: Summary,
+    /// `estimation_error.svg`: the paper's Fig. 8 per estimator, first seed.
+    pub figure: Figure,
+}
+
 /// Runs the comparison on `seeds` (tuning on `seeds[0] + 1000`), writes `estimators.json`,
-/// `estimation_error.csv` (first seed) and `estimation_error_{axis}.svg` (Fig. 8) into `out`.
+/// `estimation_error.csv` (first seed) and `estimation_error.svg` (Fig. 8) into `out`.
 pub fn compare_estimators(
     robot: &dyn Robot,
     path: &Signals,
     seeds: &[u64],
     out: &Path,
-) -> Result<Summary, ExperimentError> {
+) -> Result<Comparison, ExperimentError> {
     let first_seed = *seeds.first().ok_or_else(|| ExperimentError::Unsupported {
         key: "seeds",
         reason: "no seeds to compare on".into(),
@@ -142,36 +151,59 @@ pub fn compare_estimators(
     write_json(&out.join("estimators.json"), &summary)?;
     let groups: Vec<(&str, &Signals)> = first_errors.iter().map(|(n, s)| (n.as_str(), s)).collect();
     write_signals_csv(&out.join("estimation_error.csv"), &groups)?;
-    // Paper Fig. 8: the estimation error over time, first seed, per axis.
     let ts = robot.sample_time_s();
-    let t: Vec<f64> = (0..path.len()).map(|i| i as f64 * ts).collect();
-    for axis in &axes {
-        let um: Vec<(String, Vec<f64>)> = first_errors
-            .iter()
-            .map(|(n, e)| {
-                (
-                    n.clone(),
-                    e.get(axis)
-                        .map(|v| v.iter().map(|x| x * 1e6).collect())
-                        .unwrap_or_default(),
-                )
-            })
-            .collect();
-        let lines: Vec<svg::Line> = um.into_iter().map(|(n, v)| svg::Line::new(n, t.clone(), v)).collect();
-        let title = format!(
-            "Tool position estimation error, {} (seed {first_seed})",
-            axis.to_uppercase()
-        );
-        let doc = svg::line_plot(
-            &title,
-            "time (s)",
-            &format!("estimate − truth, {} (µm)", axis.to_uppercase()),
-            lines,
-        );
-        let file = out.join(format!("estimation_error_{axis}.svg"));
-        ilc_core::folder::write_atomic(&file, doc.as_bytes()).map_err(ReportError::from)?;
+    let figure = figure(robot.name(), &first_errors, &axes, ts, first_seed);
+    let file = out.join("estimation_error.svg");
+    ilc_core::folder::write_atomic(&file, figure.to_svg().as_bytes()).map_err(ReportError::from)?;
+    Ok(Comparison { summary, figure })
+}
+
+/// What a reader calls each estimator.
+fn human_name(code: &str) -> &str {
+    match code {
+        "kinematics" => "rigid kinematics yc (no filter)",
+        "complementary" => "complementary filter (eq. 10)",
+        "kalman" => "Kalman filter on yc",
+        "rts" => "RTS smoother on yc",
+        "ekf" => "extended Kalman filter",
+        "eks" => "extended Kalman smoother",
+        other => other,
     }
-    Ok(summary)
+}
+
+/// The paper's Fig. 8 for every estimator: one row each, the learned axes side by side, one
+/// unit and one symmetric range for all panels so that rows compare at a glance.
+fn figure(robot: &str, errors: &[(String, Signals)], axes: &[&str], ts: f64, seed: u64) -> Figure {
+    let top = errors
+        .iter()
+        .flat_map(|(_, e)| axes.iter().filter_map(|a| e.get(a).ok()).flatten())
+        .filter(|v| v.is_finite())
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    let (scale, unit) = if top >= 5e-4 { (1e3, "mm") } else { (1e6, "µm") };
+    let mut panels = Vec::new();
+    for (name, e) in errors {
+        for a in axes {
+            let Ok(v) = e.get(a) else { continue };
+            let t: Vec<f64> = (0..v.len()).map(|i| i as f64 * ts).collect();
+            let rms = (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt();
+            let sym = channel_label(a);
+            panels.push(
+                Panel::new(
+                    format!("{}, {sym}: RMS {:.1} {unit}", human_name(name), rms * scale),
+                    "time (s)",
+                    format!("ẑ − z, {sym} ({unit})"),
+                )
+                .y_range(-1.1 * top * scale, 1.1 * top * scale)
+                .line(Line::new("", t, v.iter().map(|x| x * scale).collect()).color("#1f77b4")),
+            );
+        }
+    }
+    Figure::new(
+        format!("{robot}: tool position estimation error by estimator (seed {seed}; the table averages every seed)"),
+        axes.len().max(1),
+        (560.0, 230.0),
+        panels,
+    )
 }
 
 /// The comparison as a printed table (µm, µs).

@@ -27,7 +27,7 @@ mod registry;
 mod robot;
 mod spec;
 
-pub use compare::{Row, Summary, compare_estimators, table as compare_table};
+pub use compare::{Comparison, Row, Summary, compare_estimators, table as compare_table};
 pub use error::ExperimentError;
 pub use file::{DesignOverrides, ExperimentFile, IdentOverrides, LawKind, LawSpec, Loaded, load, load_text};
 pub use pipeline::{

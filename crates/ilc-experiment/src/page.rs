@@ -8,7 +8,7 @@
 use crate::plots::FigureCache;
 use crate::{Design, ExperimentError};
 use ilc_core::report::{Report, ReportError, RunLabels, Stability, table3};
-use ilc_core::svg::escape as esc;
+use ilc_plot::escape as esc;
 use ilc_core::{
     Checkpoint, IterationRecord, IterationView, Observer, ObserverError, PerChannel, Problem, RunStart, StopReason,
 };
@@ -109,12 +109,19 @@ pub fn render_with(
     summary(&mut h, report, design);
     let fig = |h: &mut String, name: &str, caption: &str| {
         if let Some((_, svg)) = figs.iter().find(|(n, _)| *n == name) {
-            let png = name.replace(".svg", ".png");
+            // The renderings beside the SVG that the folder holds (`--figures`).
+            let links: Vec<String> = ["svg", "png", "pdf"]
+                .iter()
+                .map(|e| name.replace(".svg", &format!(".{e}")))
+                .filter(|f| f.ends_with(".svg") || dir.join(f).is_file())
+                .map(|f| format!("<a href=\"{f}\">{f}</a>"))
+                .collect();
             let _ = writeln!(
                 h,
-                "<figure id=\"{}\">{svg}<figcaption>{} (<a href=\"{name}\">{name}</a>, <a href=\"{png}\">{png}</a>)</figcaption></figure>",
+                "<figure id=\"fig-{}\">{svg}<figcaption>{} ({})</figcaption></figure>",
                 name.trim_end_matches(".svg"),
-                esc(caption)
+                esc(caption),
+                links.join(", ")
             );
         }
     };

@@ -798,8 +798,8 @@ pub struct Plants<'a> {
 }
 
 /// Every file [`run_on`] and [`crate::plots::write_plots`] write into a run folder of a run of
-/// at most `iterations` iterations, and the PNG beside each figure (paths relative to the
-/// folder): what the run owns.
+/// at most `iterations` iterations, and the PNG and PDF beside each figure (paths relative to
+/// the folder): what the run owns.
 pub fn run_files(iterations: usize) -> Vec<String> {
     let mut files: Vec<String> = [
         "checkpoint.json",
@@ -812,7 +812,9 @@ pub fn run_files(iterations: usize) -> Vec<String> {
     .chain(&crate::plots::PLOT_FILES)
     .map(|f| f.to_string())
     .collect();
-    files.extend(crate::plots::PLOT_FILES.iter().map(|f| f.replace(".svg", ".png")));
+    for ext in [".png", ".pdf"] {
+        files.extend(crate::plots::PLOT_FILES.iter().map(|f| f.replace(".svg", ext)));
+    }
     files.extend((0..=iterations).map(|k| format!("signals/{}", ilc_core::report::signal_file(k))));
     files
 }

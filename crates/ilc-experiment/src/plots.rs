@@ -4,19 +4,23 @@
 
 use crate::{Design, ExperimentError, RunOutcome};
 use ilc_core::report::{Report, ReportError, SignalTable, TableChannel, table3};
-use ilc_core::svg::{Figure, Line, Panel, Scale, ramp};
+use ilc_plot::{Figure, Line, PALETTE, Panel, Scale, channel_label, iteration_color, iteration_width};
 use ilc_core::{IterationRecord, PerChannel, StopReason};
 use std::path::{Path, PathBuf};
 
-/// The figures a run's folder may hold (SVG; `ilc` renders a PNG beside each):
+/// The figures a run's folder may hold (SVG; `ilc` renders PNG and PDF beside each on request):
 /// - `error_reduction.svg`: eqs. 17/18 per channel over iterations, log axis (Figs. 9/14);
 /// - `criterion.svg`: `|1 − L T|` against `|Q⁻¹|` on log axes (Fig. 12) and `|Q(1 − L T)|`
 ///   with the threshold (eq. 8);
 /// - `bode.svg`: the identified design and validation models against the Welch estimate of the
 ///   validation trials, magnitude (dB), phase and coherence per channel;
-/// - `error_time.svg`, `input.svg`: `ε_k(t)` and `u_k(t)` of chosen iterations, coloured by k;
-/// - `xy_path.svg`: the tool path of iterations 0 and last against the reference (Figs. 6/10/13);
-/// - `estimation.svg`: the estimate's error against the truth over time (Fig. 8);
+/// - `error_time.svg`: the running RMS of `ε = r − ẑ` over the trial for chosen iterations, on
+///   a log axis (the error falls by orders of magnitude), coloured light to dark by iteration;
+/// - `input.svg`: `u_k(t)` of the same iterations;
+/// - `xy_path.svg`: the tool path of iterations 0 and last against the reference, equal aspect,
+///   start and direction marked (Figs. 6/10/13), and the tool error over time;
+/// - `estimation.svg`: the estimate's error against the truth over time (Fig. 8), only for a
+///   run that estimates a channel it has the truth of;
 /// - `link.svg`: the plant's diagnostics per iteration (an EGM link: lost, late, period p99),
 ///   only for a plant that reports some.
 pub const PLOT_FILES: [&str; 8] = [
@@ -30,31 +34,49 @@ pub const PLOT_FILES: [&str; 8] = [
     "link.svg",
 ];
 
-/// Writes the figures of a finished run into `out`; returns the files written.
-pub fn write_plots(run: &RunOutcome, out: &Path) -> Result<Vec<PathBuf>, ExperimentError> {
+/// Writes the figures of a finished run into `out` as SVG; returns each file with its figure
+/// (for PNG / PDF renderings beside it).
+pub fn write_plots(run: &RunOutcome, out: &Path) -> Result<Vec<(PathBuf, Figure)>, ExperimentError> {
     plots_from(&run.report, &run.design, out)
 }
 
-/// Writes [`figures`] into `out` (atomically, one file each): what `ilc report DIR` re-renders.
-pub fn plots_from(report: &Report, design: &Design, out: &Path) -> Result<Vec<PathBuf>, ExperimentError> {
+/// Writes [`figures`] into `out` as SVG (atomically, one file each): what `ilc report DIR`
+/// re-renders. Each file with its figure.
+pub fn plots_from(report: &Report, design: &Design, out: &Path) -> Result<Vec<(PathBuf, Figure)>, ExperimentError> {
     figures(report, design, out)?
         .into_iter()
-        .map(|(name, svg)| {
+        .map(|(name, fig)| {
             let p = out.join(name);
-            ilc_core::folder::write_atomic(&p, svg.as_bytes()).map_err(ReportError::from)?;
-            Ok(p)
+            ilc_core::folder::write_atomic(&p, fig.to_svg().as_bytes()).map_err(ReportError::from)?;
+            Ok((p, fig))
         })
         .collect()
 }
 
-/// Every figure of [`PLOT_FILES`] that applies to the run, as (file name, SVG), from the report,
-/// the design and the signal files of the run folder `dir`.
-pub fn figures(report: &Report, design: &Design, dir: &Path) -> Result<Vec<(&'static str, String)>, ExperimentError> {
-    FigureCache::default().figures(report, design, dir)
+/// Every figure of [`PLOT_FILES`] that applies to the run, as (file name, figure), from the
+/// report, the design and the signal files of the run folder `dir`.
+pub fn figures(report: &Report, design: &Design, dir: &Path) -> Result<Vec<(&'static str, Figure)>, ExperimentError> {
+    let mut cache = FigureCache::default();
+    cache.read(report, dir)?;
+    let mut out = cache.run_figures(report);
+    out.splice(1..1, design_figures(report, design));
+    Ok(out)
 }
 
-/// [`figures`] for a page redrawn after every iteration: the signal files read once each and
-/// the design's figures drawn once (a run's design does not change).
+/// Figures with their empty panels dropped, and without the figures left with none: a panel
+/// saying "no data" is a placeholder, not a figure.
+fn tidy(figures: Vec<(&'static str, Figure)>) -> Vec<(&'static str, Figure)> {
+    figures
+        .into_iter()
+        .filter_map(|(name, mut f)| {
+            f.panels.retain(Panel::has_data);
+            (!f.panels.is_empty()).then_some((name, f))
+        })
+        .collect()
+}
+
+/// [`figures`] as SVG for a page redrawn after every iteration: the signal files read once each
+/// and the design's figures drawn once (a run's design does not change).
 #[derive(Debug, Default)]
 pub struct FigureCache {
     tables: std::collections::BTreeMap<usize, SignalTable>,
@@ -67,16 +89,9 @@ impl FigureCache {
         self.tables.insert(k, table);
     }
 
-    /// [`figures`], reusing what this cache read and drew before.
-    pub fn figures(
-        &mut self,
-        report: &Report,
-        design: &Design,
-        dir: &Path,
-    ) -> Result<Vec<(&'static str, String)>, ExperimentError> {
-        let recs = &report.iterations;
-        let label = report.case.as_str();
-        let chosen = chosen_iterations(recs);
+    /// Reads the signal files of the chosen iterations not held yet, drops the others.
+    fn read(&mut self, report: &Report, dir: &Path) -> Result<(), ExperimentError> {
+        let chosen = chosen_iterations(&report.iterations);
         self.tables.retain(|k, _| chosen.contains(k));
         for &k in &chosen {
             if let std::collections::btree_map::Entry::Vacant(e) = self.tables.entry(k) {
@@ -84,29 +99,65 @@ impl FigureCache {
                 e.insert(SignalTable::read(&p)?);
             }
         }
+        Ok(())
+    }
+
+    /// The figures drawn from the records and signals (not the design's).
+    fn run_figures(&self, report: &Report) -> Vec<(&'static str, Figure)> {
+        let recs = &report.iterations;
+        let label = run_label(report);
         let tables: Vec<(usize, &SignalTable)> = self.tables.iter().map(|(k, t)| (*k, t)).collect();
-        if self.design.is_empty() {
-            self.design = vec![
-                ("criterion.svg", criterion(label, design)),
-                ("bode.svg", bode(label, design, 1.0 / report.sample_time)),
-            ];
-        }
-        let mut out = vec![("error_reduction.svg", error_reduction(label, recs))];
-        out.extend(self.design.iter().cloned());
+        let mut out = vec![("error_reduction.svg", error_reduction(&label, recs))];
         out.extend([
-            (
-                "error_time.svg",
-                over_time(label, &tables, "eps", "ε_k = r − ẑ_k (what ILC learns from)"),
-            ),
-            ("input.svg", over_time(label, &tables, "u", "u_k (the learned input)")),
-            ("xy_path.svg", path(label, &tables)),
-            ("estimation.svg", estimation(label, &tables)),
+            ("error_time.svg", error_time(&label, &tables)),
+            ("input.svg", over_time(&label, &tables, "u", "the learned input u by iteration")),
+            ("xy_path.svg", path(&label, &tables)),
         ]);
-        if recs.iter().any(|r| !r.plant.is_empty()) {
-            out.push(("link.svg", link(label, recs)));
+        if let Some(f) = estimation(&label, &tables) {
+            out.push(("estimation.svg", f));
         }
+        if recs.iter().any(|r| !r.plant.is_empty()) {
+            out.push(("link.svg", link(&label, recs)));
+        }
+        tidy(out)
+    }
+
+    /// [`figures`] as SVG, reusing what this cache read and drew before.
+    pub fn figures(
+        &mut self,
+        report: &Report,
+        design: &Design,
+        dir: &Path,
+    ) -> Result<Vec<(&'static str, String)>, ExperimentError> {
+        self.read(report, dir)?;
+        if self.design.is_empty() {
+            self.design = design_figures(report, design)
+                .into_iter()
+                .map(|(n, f)| (n, f.to_svg()))
+                .collect();
+        }
+        let mut out: Vec<(&'static str, String)> =
+            self.run_figures(report).into_iter().map(|(n, f)| (n, f.to_svg())).collect();
+        out.splice(1..1, self.design.iter().cloned());
         Ok(out)
     }
+}
+
+/// "robot · case": every title names both (two robots' case 2 figures side by side differ).
+fn run_label(report: &Report) -> String {
+    if report.robot.is_empty() {
+        report.case.clone()
+    } else {
+        format!("{} · {}", report.robot, report.case)
+    }
+}
+
+fn design_figures(report: &Report, design: &Design) -> Vec<(&'static str, Figure)> {
+    let label = run_label(report);
+    tidy(vec![
+        ("criterion.svg", criterion(&label, design)),
+        ("bode.svg", bode(&label, design, 1.0 / report.sample_time)),
+    ])
 }
 
 /// The iterations drawn over time: all of up to 8, else 0, 1, 2, 4, 8, … and the last.
@@ -140,7 +191,7 @@ fn peak<'a>(values: impl Iterator<Item = &'a f64>) -> f64 {
     values.filter(|v| v.is_finite()).fold(0.0, |m: f64, v| m.max(v.abs()))
 }
 
-fn error_reduction(label: &str, recs: &[IterationRecord]) -> String {
+fn error_reduction(label: &str, recs: &[IterationRecord]) -> Figure {
     let k: Vec<f64> = recs.iter().map(|r| r.k as f64).collect();
     let mut panel = Panel::new(
         "2-norm of the error, relative to iteration 0",
@@ -158,7 +209,7 @@ fn error_reduction(label: &str, recs: &[IterationRecord]) -> String {
             .iter()
             .map(|r| r.tool_error_percent.get(a).copied().unwrap_or(f64::NAN))
             .collect();
-        panel = panel.line(Line::new(format!("tool {} (eq. 18)", a.to_uppercase()), k.clone(), y).markers());
+        panel = panel.line(Line::new(format!("tool {} (eq. 18)", channel_label(a)), k.clone(), y).markers());
     }
     for c in 0..recs.first().map_or(0, |r| r.motor_error_percent.len()) {
         let y = recs.iter().map(|r| r.motor_error_percent[c]).collect();
@@ -168,10 +219,10 @@ fn error_reduction(label: &str, recs: &[IterationRecord]) -> String {
                 .markers(),
         );
     }
-    Figure::new(format!("{label}: error reduction"), 1, (800.0, 420.0), vec![panel]).to_svg()
+    Figure::new(format!("{label}: error reduction"), 1, (800.0, 420.0), vec![panel])
 }
 
-fn criterion(label: &str, design: &Design) -> String {
+fn criterion(label: &str, design: &Design) -> Figure {
     let mut fig12 = Panel::new(
         "eq. 8 holds where |1 − L T| lies below |Q⁻¹| (Fig. 12)",
         "frequency (Hz)",
@@ -192,7 +243,8 @@ fn criterion(label: &str, design: &Design) -> String {
         format!("threshold {}", design.stability.threshold),
     );
     for (i, (name, c)) in design.criteria.iter().enumerate() {
-        let color = ilc_core::svg::PALETTE[i % ilc_core::svg::PALETTE.len()];
+        let color = PALETTE[i % PALETTE.len()];
+        let name = channel_label(name);
         fig12 = fig12.line(
             Line::new(
                 format!("|1 − L T| {name}"),
@@ -201,7 +253,7 @@ fn criterion(label: &str, design: &Design) -> String {
             )
             .color(color),
         );
-        eq8 = eq8.line(Line::new(name.clone(), c.freq_hz.clone(), c.magnitude.clone()).color(color));
+        eq8 = eq8.line(Line::new(name, c.freq_hz.clone(), c.magnitude.clone()).color(color));
     }
     if let Some((_, c)) = design.criteria.first() {
         let inv = c.q_magnitude.iter().map(|q| 1.0 / q).collect();
@@ -232,10 +284,9 @@ fn criterion(label: &str, design: &Design) -> String {
         (560.0, 420.0),
         vec![fig12, eq8],
     )
-    .to_svg()
 }
 
-fn bode(label: &str, design: &Design, fs_hz: f64) -> String {
+fn bode(label: &str, design: &Design, fs_hz: f64) -> Figure {
     let id = &design.identified;
     let mut panels = Vec::new();
     let db = |z: &ilc_dsp::Complex<f64>| 20.0 * z.norm().log10();
@@ -255,47 +306,55 @@ fn bode(label: &str, design: &Design, fs_hz: f64) -> String {
             .map(|(_, c)| c.freq_hz.clone())
             .unwrap_or_default();
         let f = measured.map_or(grid, |m| m.freq_hz.clone());
+        // The Welch bin at the Nyquist frequency has half the averaging of the others (its
+        // coherence and magnitude fall off a cliff there): drawn up to the bin below it.
+        let keep = f.iter().take_while(|v| **v < 0.999 * fs_hz / 2.0).count();
+        let f: Vec<f64> = f[..keep].to_vec();
         let Some(model) = id.models.get(i).map(|m| m.frequency_response(&f, fs_hz)) else {
             continue;
         };
         let validation = id.validation.get(i).map(|v| v.frequency_response(&f, fs_hz));
+        let sym = channel_label(ch);
         let title = match id.fit_percent.get(i) {
-            Some(fit) => format!("{ch}: magnitude (design model fit {fit:.1} %)"),
-            None => format!("{ch}: magnitude (the model given, not identified)"),
+            Some(fit) => format!("{sym}: magnitude (design model fit {fit:.1} %)"),
+            None => format!("{sym}: magnitude (the model given, not identified)"),
         };
+        // One legend for the figure, in the first magnitude panel: the rest share its styles.
+        let name = |s: &str| if i == 0 { s.to_owned() } else { String::new() };
         let mut mag = Panel::new(title, "frequency (Hz)", "|T| (dB)").scales(Scale::Log, Scale::Linear);
-        let mut phase =
-            Panel::new(format!("{ch}: phase"), "frequency (Hz)", "∠T (deg)").scales(Scale::Log, Scale::Linear);
+        let mut phase = Panel::new(format!("{sym}: phase"), "frequency (Hz)", "∠T (deg)")
+            .scales(Scale::Log, Scale::Linear)
+            .degrees_y();
         if let Some(m) = measured {
             mag = mag.line(
                 Line::new(
-                    "Welch estimate (validation)",
+                    name("Welch estimate (validation)"),
                     f.clone(),
-                    m.response.iter().map(db).collect(),
+                    m.response[..keep].iter().map(db).collect(),
                 )
                 .color("#999")
                 .width(2.5),
             );
             phase = phase.line(
-                Line::new("Welch estimate", f.clone(), unwrap_deg(m.response.iter().map(deg)))
+                Line::new("", f.clone(), unwrap_deg(m.response[..keep].iter().map(deg)))
                     .color("#999")
                     .width(2.5),
             );
         }
-        mag = mag.line(Line::new("design model", f.clone(), model.iter().map(db).collect()).color("#1f77b4"));
-        phase = phase.line(Line::new("design model", f.clone(), unwrap_deg(model.iter().map(deg))).color("#1f77b4"));
+        mag = mag.line(Line::new(name("design model"), f.clone(), model.iter().map(db).collect()).color("#1f77b4"));
+        phase = phase.line(Line::new("", f.clone(), unwrap_deg(model.iter().map(deg))).color("#1f77b4"));
         let mut model_db: Vec<f64> = model.iter().map(db).collect();
         if let Some(v) = validation {
             let v_db: Vec<f64> = v.iter().map(db).collect();
             model_db.extend(&v_db);
-            mag = mag.line(Line::new("validation model", f.clone(), v_db).color("#d62728").dashed());
+            mag = mag.line(Line::new(name("validation model"), f.clone(), v_db).color("#d62728").dashed());
             phase = phase.line(
-                Line::new("validation model", f.clone(), unwrap_deg(v.iter().map(deg)))
+                Line::new("", f.clone(), unwrap_deg(v.iter().map(deg)))
                     .color("#d62728")
                     .dashed(),
             );
         }
-        // The models set the range: a Welch bin at the Nyquist frequency can fall to -300 dB.
+        // The models set the range: a Welch bin near the Nyquist frequency can fall to -300 dB.
         let (lo, hi) = model_db
             .iter()
             .filter(|v| v.is_finite())
@@ -305,18 +364,18 @@ fn bode(label: &str, design: &Design, fs_hz: f64) -> String {
         }
         mags.push(mag);
         phases.push(phase);
-        let mut coh = Panel::new(
-            format!("{ch}: coherence of the validation trials"),
-            "frequency (Hz)",
-            "coherence (-)",
-        )
-        .scales(Scale::Log, Scale::Linear)
-        .y_range(0.0, 1.05);
-        match measured {
-            Some(m) => coh = coh.line(Line::new("", f.clone(), m.coherence.clone()).color("#444")),
-            None => coh.title = format!("{ch}: no identification trials, no coherence"),
+        if let Some(m) = measured {
+            cohs.push(
+                Panel::new(
+                    format!("{sym}: coherence of the validation trials"),
+                    "frequency (Hz)",
+                    "coherence (-)",
+                )
+                .scales(Scale::Log, Scale::Linear)
+                .y_range(0.0, 1.05)
+                .line(Line::new("", f.clone(), m.coherence[..keep].to_vec()).color("#444")),
+            );
         }
-        cohs.push(coh);
     }
     panels.extend(mags);
     panels.extend(phases);
@@ -334,7 +393,6 @@ fn bode(label: &str, design: &Design, fs_hz: f64) -> String {
         ),
         panels,
     )
-    .to_svg()
 }
 
 /// Phase in degrees made continuous along frequency (jumps of 360° removed).
@@ -351,60 +409,152 @@ fn unwrap_deg(phase: impl Iterator<Item = f64>) -> Vec<f64> {
     out
 }
 
-/// The colour of the `rank`-th of `count` iterations drawn: evenly spread on the ramp, so
-/// neighbouring lines differ even where the iterations drawn are 0, 1, 2, 4, 8.
-fn iteration_color(rank: usize, count: usize) -> String {
-    ramp(if count <= 1 {
-        0.0
-    } else {
-        rank as f64 / (count - 1) as f64 * 0.92
-    })
-}
+/// The channels of `group` in the first table, each with its series per chosen iteration.
+type Series<'a> = Vec<(TableChannel<'a>, Vec<(usize, &'a [f64])>)>;
 
-/// A panel per channel of `group`, the chosen iterations overlaid, coloured by iteration.
-fn over_time(label: &str, tables: &[(usize, &SignalTable)], group: &str, what: &str) -> String {
+fn series<'a>(tables: &[(usize, &'a SignalTable)], group: &str) -> Series<'a> {
     let Some((_, first)) = tables.first() else {
-        return Figure::new(format!("{label}: {what}"), 1, (800.0, 300.0), vec![Panel::default()]).to_svg();
+        return Vec::new();
     };
-    let t = first.column("t_s").unwrap_or_default().to_vec();
-    let channels: Vec<TableChannel<'_>> = first.group(group);
-    let panels = channels
-        .iter()
+    first
+        .group(group)
+        .into_iter()
         .map(|c| {
-            let series: Vec<(usize, &[f64])> = tables
+            let s = tables
                 .iter()
                 .filter_map(|(k, tab)| {
                     let ch = tab.group(group).into_iter().find(|x| x.name == c.name)?;
                     Some((*k, ch.values))
                 })
                 .collect();
-            let (scale, unit) = prefixed(peak(series.iter().flat_map(|(_, v)| v.iter())), c.unit);
-            let mut p = Panel::new(
-                format!("channel {}", c.name),
-                "time (s)",
-                format!("{} ({unit})", c.name),
-            );
-            let count = series.len();
-            for (rank, (k, v)) in series.into_iter().enumerate() {
+            (c, s)
+        })
+        .collect()
+}
+
+/// One prefix per unit for the whole figure (µm in one panel and mm in the next misleads).
+fn prefixes(series: &Series<'_>) -> std::collections::BTreeMap<String, (f64, String)> {
+    let mut peaks: std::collections::BTreeMap<String, f64> = Default::default();
+    for (c, s) in series {
+        let p = peak(s.iter().flat_map(|(_, v)| v.iter()));
+        let e = peaks.entry(c.unit.to_owned()).or_insert(0.0);
+        *e = e.max(p);
+    }
+    peaks.into_iter().map(|(u, p)| (u.clone(), prefixed(p, &u))).collect()
+}
+
+/// A panel per channel of `group`, the chosen iterations overlaid, coloured by iteration; the
+/// legend in the first panel only.
+fn over_time(label: &str, tables: &[(usize, &SignalTable)], group: &str, what: &str) -> Figure {
+    let t = tables
+        .first()
+        .and_then(|(_, f)| f.column("t_s"))
+        .unwrap_or_default()
+        .to_vec();
+    let series = series(tables, group);
+    let units = prefixes(&series);
+    let panels = series
+        .iter()
+        .enumerate()
+        .map(|(i, (c, s))| {
+            let (scale, unit) = units[c.unit].clone();
+            let sym = channel_label(c.name);
+            let mut p = Panel::new(format!("channel {sym}"), "time (s)", format!("{sym} ({unit})"));
+            let count = s.len();
+            for (rank, (k, v)) in s.iter().enumerate() {
+                let name = if i == 0 { format!("k = {k}") } else { String::new() };
                 p = p.line(
-                    Line::new(format!("k = {k}"), t.clone(), v.iter().map(|x| x * scale).collect())
-                        .color(iteration_color(rank, count)),
+                    Line::new(name, t.clone(), v.iter().map(|x| x * scale).collect())
+                        .color(iteration_color(rank, count))
+                        .width(iteration_width(rank, count)),
                 );
             }
             p
         })
         .collect();
-    Figure::new(format!("{label}: {what}"), 1, (900.0, 300.0), panels).to_svg()
+    Figure::new(format!("{label}: {what}"), 1, (900.0, 300.0), panels)
+}
+
+/// The running RMS of `v` over `w` samples (centred; shorter at the ends).
+fn running_rms(v: &[f64], w: usize) -> Vec<f64> {
+    let half = w / 2;
+    let mut prefix = Vec::with_capacity(v.len() + 1);
+    prefix.push(0.0);
+    for x in v {
+        prefix.push(prefix.last().copied().unwrap_or(0.0) + if x.is_finite() { x * x } else { 0.0 });
+    }
+    (0..v.len())
+        .map(|i| {
+            let (a, b) = (i.saturating_sub(half), (i + half + 1).min(v.len()));
+            ((prefix[b] - prefix[a]) / (b - a) as f64).sqrt()
+        })
+        .collect()
+}
+
+/// `ε = r − ẑ` per channel over the trial as a running RMS on a log axis: from the second
+/// iteration on, a linear axis draws every curve on zero.
+fn error_time(label: &str, tables: &[(usize, &SignalTable)]) -> Figure {
+    let t = tables
+        .first()
+        .and_then(|(_, f)| f.column("t_s"))
+        .unwrap_or_default()
+        .to_vec();
+    let dt = if t.len() > 1 { t[1] - t[0] } else { 1.0 };
+    // 1 % of the trial, at least 5 samples: fast enough to follow a corner of the path.
+    let w = (t.len() / 100).max(5) | 1;
+    let series = series(tables, "eps");
+    let units = prefixes(&series);
+    let panels = series
+        .iter()
+        .enumerate()
+        .map(|(i, (c, s))| {
+            let (scale, unit) = units[c.unit].clone();
+            let sym = channel_label(c.name);
+            let mut p = Panel::new(format!("channel {sym}"), "time (s)", format!("RMS of ε {sym} ({unit})"))
+                .scales(Scale::Linear, Scale::Log);
+            let count = s.len();
+            for (rank, (k, v)) in s.iter().enumerate() {
+                let name = if i == 0 { format!("k = {k}") } else { String::new() };
+                let rms: Vec<f64> = running_rms(v, w).into_iter().map(|x| x * scale).collect();
+                p = p.line(
+                    Line::new(name, t.clone(), rms)
+                        .color(iteration_color(rank, count))
+                        .width(iteration_width(rank, count)),
+                );
+            }
+            p
+        })
+        .collect();
+    Figure::new(
+        format!(
+            "{label}: tracking error ε = r − ẑ (what ILC learns from), RMS over {:.0} ms",
+            w as f64 * dt * 1e3
+        ),
+        1,
+        (900.0, 300.0),
+        panels,
+    )
+}
+
+/// The task axes a path figure can draw: those of the reference `r` in metres that `what`
+/// (the truth or the estimate) also has.
+fn task_axes<'a>(tab: &'a SignalTable, what: &str) -> Vec<&'a str> {
+    tab.group("r")
+        .into_iter()
+        .filter(|c| c.unit == "m" && tab.column(&format!("{what}.{} [m]", c.name)).is_some())
+        .map(|c| c.name)
+        .collect()
 }
 
 /// The tool path of iterations 0 and last against the reference: in the XY plane where the
-/// run has both, else each learned axis over time. The truth where the run has one (a
-/// simulation), else the estimate (hardware, the file workflow).
-fn path(label: &str, tables: &[(usize, &SignalTable)]) -> String {
+/// run has both (equal aspect, start and direction marked), else each task axis over time.
+/// The truth where the run has one (a simulation), else the estimate (hardware, the file
+/// workflow).
+fn path(label: &str, tables: &[(usize, &SignalTable)]) -> Figure {
     let (Some((_, first)), Some((last, end))) = (tables.first(), tables.last()) else {
-        return Figure::new(format!("{label}: tool path"), 1, (700.0, 520.0), vec![Panel::default()]).to_svg();
+        return Figure::new(format!("{label}: tool path"), 1, (700.0, 520.0), vec![]);
     };
-    let what = if first.group("truth").is_empty() {
+    let what = if task_axes(first, "truth").is_empty() {
         "zhat"
     } else {
         "truth"
@@ -416,45 +566,46 @@ fn path(label: &str, tables: &[(usize, &SignalTable)]) -> String {
     } else {
         "tool (estimate)"
     };
+    // The reference wide and grey underneath: seen where a path covers it, solid because a
+    // dash pattern on a path run twice fills in.
+    let reference = |x: Vec<f64>, y: Vec<f64>| Line::new("reference r", x, y).color("#9a9a9a").width(3.5);
+    let first_color = iteration_color(0, 2);
+    let last_color = iteration_color(1, 2);
     if let (Some(r), Some(p0), Some(pn)) = (xy(first, "r"), xy(first, what), xy(end, what)) {
         let panel = Panel::new("XY plane", "X (mm)", "Y (mm)")
-            .line(Line::new("reference r", r.0, r.1).color("black").dashed())
-            .line(Line::new(format!("{name}, k = 0"), p0.0, p0.1).color(iteration_color(0, 1)))
-            .line(Line::new(format!("{name}, k = {last}"), pn.0, pn.1).color("#d62728"));
+            .line(reference(r.0, r.1).start())
+            .line(Line::new(format!("{name}, k = 0"), p0.0, p0.1).color(first_color))
+            .line(
+                Line::new(format!("{name}, k = {last}"), pn.0, pn.1)
+                    .color(last_color)
+                    .width(1.6),
+            )
+            .equal_aspect();
         // On a path much longer than its error the two paths coincide: the error beside it.
         let error = tracking_error(first, *last, end, what);
-        return Figure::new(format!("{label}: tool path"), 2, (560.0, 520.0), vec![panel, error]).to_svg();
+        return Figure::new(format!("{label}: tool path"), 2, (560.0, 520.0), vec![panel, error]);
     }
-    // No XY pair: each learned axis (those with an estimate) over time.
+    // No XY pair: each task axis over time.
     let t = first.column("t_s").unwrap_or_default().to_vec();
-    let panels = first
-        .group("zhat")
-        .iter()
-        .filter_map(|c| {
-            let r = find(first, "r", c.name)?;
-            let p0 = find(first, what, c.name)?;
-            let pn = find(end, what, c.name)?;
+    let panels = task_axes(first, what)
+        .into_iter()
+        .filter_map(|a| {
+            let r = find(first, "r", a)?;
+            let p0 = find(first, what, a)?;
+            let pn = find(end, what, a)?;
+            let sym = channel_label(a);
             Some(
-                Panel::new(
-                    format!("axis {}", c.name.to_uppercase()),
-                    "time (s)",
-                    format!("{} (mm)", c.name.to_uppercase()),
-                )
-                .line(Line::new("reference r", t.clone(), r).color("black").dashed())
-                .line(Line::new(format!("{name}, k = 0"), t.clone(), p0).color(iteration_color(0, 1)))
-                .line(Line::new(format!("{name}, k = {last}"), t.clone(), pn).color("#d62728")),
+                Panel::new(format!("axis {sym}"), "time (s)", format!("{sym} (mm)"))
+                    .line(reference(t.clone(), r))
+                    .line(Line::new(format!("{name}, k = 0"), t.clone(), p0).color(first_color.clone()))
+                    .line(Line::new(format!("{name}, k = {last}"), t.clone(), pn).color(last_color.clone())),
             )
         })
         .collect::<Vec<_>>();
-    let panels = if panels.is_empty() {
-        vec![Panel::default()]
-    } else {
-        panels
-    };
-    Figure::new(format!("{label}: tool path"), 1, (900.0, 300.0), panels).to_svg()
+    Figure::new(format!("{label}: tool path"), 1, (900.0, 300.0), panels)
 }
 
-/// `r − z` per learned axis (those with an estimate) over time, iterations 0 and `last`.
+/// `r − z` per task axis over time, iterations 0 and `last`.
 fn tracking_error(first: &SignalTable, last: usize, end: &SignalTable, what: &str) -> Panel {
     let t = first.column("t_s").unwrap_or_default().to_vec();
     let err = |tab: &SignalTable, a: &str| -> Option<Vec<f64>> {
@@ -462,10 +613,9 @@ fn tracking_error(first: &SignalTable, last: usize, end: &SignalTable, what: &st
         let z = tab.column(&format!("{what}.{a} [m]"))?;
         Some(r.iter().zip(z).map(|(r, z)| r - z).collect())
     };
-    let axes: Vec<(String, Vec<f64>, Vec<f64>)> = first
-        .group("zhat")
-        .iter()
-        .filter_map(|c| Some((c.name.to_uppercase(), err(first, c.name)?, err(end, c.name)?)))
+    let axes: Vec<(String, Vec<f64>, Vec<f64>)> = task_axes(first, what)
+        .into_iter()
+        .filter_map(|a| Some((channel_label(a), err(first, a)?, err(end, a)?)))
         .collect();
     let (scale, unit) = prefixed(peak(axes.iter().flat_map(|(_, a, b)| a.iter().chain(b))), "m");
     let source = if what == "truth" { "truth" } else { "estimate" };
@@ -475,7 +625,7 @@ fn tracking_error(first: &SignalTable, last: usize, end: &SignalTable, what: &st
         format!("error ({unit})"),
     );
     for (i, (a, e0, en)) in axes.into_iter().enumerate() {
-        let color = ilc_core::svg::PALETTE[i % ilc_core::svg::PALETTE.len()];
+        let color = PALETTE[i % PALETTE.len()];
         let s = |v: Vec<f64>| v.into_iter().map(|x| x * scale).collect();
         p = p
             .line(Line::new(format!("{a}, k = 0"), t.clone(), s(e0)).color(color).dashed())
@@ -492,15 +642,14 @@ fn mm(v: &[f64]) -> Vec<f64> {
     v.iter().map(|x| x * 1e3).collect()
 }
 
-/// `ẑ − z` per estimated channel that has a truth, iterations 0 and last.
-fn estimation(label: &str, tables: &[(usize, &SignalTable)]) -> String {
-    let title = format!("{label}: estimation error ẑ_k − z_k against the truth (Fig. 8)");
-    let Some((_, first)) = tables.first() else {
-        return Figure::new(title, 1, (900.0, 300.0), vec![Panel::default()]).to_svg();
-    };
+/// `ẑ − z` per estimated channel that has a truth, iterations 0 and last; None where no
+/// estimated channel has one (case 1 estimates the motor angles it measures; hardware has no
+/// truth): no figure rather than an empty one.
+fn estimation(label: &str, tables: &[(usize, &SignalTable)]) -> Option<Figure> {
+    let (_, first) = tables.first()?;
     let t = first.column("t_s").unwrap_or_default().to_vec();
     let ends = [tables.first(), tables.last()];
-    let mut panels = Vec::new();
+    let mut diffs_by_channel = Vec::new();
     for c in first.group("zhat") {
         let truth = format!("truth.{} [{}]", c.name, c.unit);
         if first.column(&truth).is_none() {
@@ -515,42 +664,45 @@ fn estimation(label: &str, tables: &[(usize, &SignalTable)]) -> String {
                 Some((*k, z.iter().zip(truth).map(|(a, b)| a - b).collect()))
             })
             .collect();
-        let (scale, unit) = prefixed(peak(diffs.iter().flat_map(|(_, v)| v.iter())), c.unit);
-        let mut p = Panel::new(format!("channel {}", c.name), "time (s)", format!("ẑ − z ({unit})"));
-        let last = diffs.last().map_or(0, |d| d.0);
-        for (i, (k, d)) in diffs.iter().enumerate() {
-            if i == 1 && *k == diffs[0].0 {
-                continue;
-            }
+        diffs_by_channel.push((c, diffs));
+    }
+    // One unit for the figure, and one range: the paper's Fig. 8 stacks X and Y on ±0.4 mm.
+    let top = peak(diffs_by_channel.iter().flat_map(|(_, d)| d.iter().flat_map(|(_, v)| v.iter())));
+    let unit = diffs_by_channel.first().map_or("m", |(c, _)| c.unit);
+    let (scale, unit) = prefixed(top, unit);
+    let mut panels = Vec::new();
+    for (c, diffs) in &diffs_by_channel {
+        let sym = channel_label(c.name);
+        let mut p = Panel::new(format!("channel {sym}"), "time (s)", format!("ẑ − z, {sym} ({unit})"))
+            .y_range(-1.1 * top * scale, 1.1 * top * scale);
+        let count = if diffs.len() == 2 && diffs[0].0 == diffs[1].0 { 1 } else { diffs.len() };
+        for (rank, (k, d)) in diffs.iter().take(count).enumerate() {
             let rms = (d.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64).sqrt();
             p = p.line(
                 Line::new(
-                    format!("k = {k} (rms {:.1} {unit})", rms * scale),
+                    format!("k = {k} (RMS {:.1} {unit})", rms * scale),
                     t.clone(),
                     d.iter().map(|x| x * scale).collect(),
                 )
-                .color(if *k == last && i > 0 {
-                    "#d62728".into()
-                } else {
-                    iteration_color(0, 1)
-                }),
+                .color(iteration_color(rank, count))
+                .width(iteration_width(rank, count)),
             );
         }
         panels.push(p);
     }
     if panels.is_empty() {
-        // Case 1 estimates what it measures (the motor angles); hardware has no truth.
-        panels.push(Panel::new(
-            "no ground truth for the estimated channels in this run",
-            "time (s)",
-            "",
-        ));
+        return None;
     }
-    Figure::new(title, 1, (900.0, 300.0), panels).to_svg()
+    Some(Figure::new(
+        format!("{label}: estimation error ẑ − z against the truth (Fig. 8)"),
+        1,
+        (900.0, 300.0),
+        panels,
+    ))
 }
 
 /// The plant's diagnostics per iteration: times (`*_ms`) in one panel, counts in another.
-fn link(label: &str, recs: &[IterationRecord]) -> String {
+fn link(label: &str, recs: &[IterationRecord]) -> Figure {
     let keys: std::collections::BTreeSet<&String> = recs.iter().flat_map(|r| r.plant.keys()).collect();
     let k: Vec<f64> = recs.iter().map(|r| r.k as f64).collect();
     let series = |key: &str| {
@@ -579,13 +731,8 @@ fn link(label: &str, recs: &[IterationRecord]) -> String {
         let label = format!("{} more: 0 throughout", zero.len());
         counts = counts.line(Line::new(label, k.clone(), vec![0.0; k.len()]).color("#aaa"));
     }
-    Figure::new(
-        format!("{label}: plant link statistics"),
-        2,
-        (560.0, 380.0),
-        vec![counts, times],
-    )
-    .to_svg()
+    let panels: Vec<Panel> = [counts, times].into_iter().filter(Panel::has_data).collect();
+    Figure::new(format!("{label}: plant link statistics"), 2, (560.0, 380.0), panels)
 }
 
 /// The per-iteration table the examples and `ilc run` print (eqs. 17 and 18, like the paper's
