@@ -1,13 +1,13 @@
 //! The subcommands, generic over the registered robots.
 
 use crate::{Command, Failure, Registry, progress, step};
-use ilc_plot::Format as FigureFormat;
 use ilc_core::folder::RunFolder;
 use ilc_core::report::{Report, write_json};
 use ilc_core::{IterationView, Observer, ObserverError, Plant, RunResult, RunStart};
 use ilc_experiment::{
     Design, ExperimentError, Loaded, RobotPlugin, RunOptions, compare_estimators, compare_table, load, plots,
 };
+use ilc_plot::Format as FigureFormat;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -691,10 +691,15 @@ fn report_run(dir: &Path, export: &[crate::ExportFormat], figure_formats: &[Figu
     }
     say_summary(&report);
     let names: Vec<&str> = std::iter::once("SVG")
-        .chain(figure_formats.iter().filter(|f| **f != FigureFormat::Svg).map(|f| match f {
-            FigureFormat::Png => "PNG",
-            _ => "PDF",
-        }))
+        .chain(
+            figure_formats
+                .iter()
+                .filter(|f| **f != FigureFormat::Svg)
+                .map(|f| match f {
+                    FigureFormat::Png => "PNG",
+                    _ => "PDF",
+                }),
+        )
         .collect();
     say!("figures: {} {} in {}", files.len(), names.join(" + "), dir.display());
     say!("page: {}", page.display());

@@ -1,6 +1,9 @@
 //! `report.html` in a real headless browser (Chromium through ChromeDriver's WebDriver API):
 //! it loads with no console error, every figure renders at a non-zero size, a screenshot is not
-//! blank, and the index over a folder of runs links each run's page.
+//! blank, and the index over a folder of runs links each run's page. The figures' geometry as
+//! the browser lays it out: no legend box over a drawn point, three labels or more on every log
+//! axis, equal aspect where a panel asks for it, no empty panel. And every PDF figure rendered
+//! by poppler's `pdftoppm` to a page that is not blank.
 //!
 //! Needs `chromium` and `chromedriver` (Debian's packages; `.ci/run` installs them and sets
 //! `ILC_REQUIRE_BROWSER=1`, so CI fails rather than skips). Elsewhere, without them, the test
@@ -127,6 +130,109 @@ return {
   height: document.documentElement.scrollHeight,
 };";
 
+/// Per figure of the page, what a reader would see wrong, measured on the laid-out SVG: data
+/// points (sampled every 2 px along each drawn path and level line, in the SVG's own units)
+/// inside a legend box; a log axis with fewer than three labels; an equal-aspect panel whose
+/// units per pixel differ between x and y (from the labelled ticks' positions and values); a
+/// panel without data.
+const GEOMETRY: &str = "const out = [];
+for (const fig of document.querySelectorAll('figure')) {
+  const id = fig.id;
+  for (const [i, p] of [...fig.querySelectorAll('g.panel')].entries()) {
+    const where = id + ' panel ' + i;
+    const data = [...p.querySelectorAll('path.data')];
+    if (data.length === 0 || p.querySelector('.empty')) out.push(where + ': no data');
+    const pts = [];
+    for (const d of data) {
+      const n = d.getTotalLength();
+      for (let s = 0; s <= n; s += 2) { const q = d.getPointAtLength(s); pts.push([q.x, q.y]); }
+    }
+    for (const l of p.querySelectorAll('line.level')) {
+      const [x1, x2, y] = [+l.getAttribute('x1'), +l.getAttribute('x2'), +l.getAttribute('y1')];
+      for (let x = x1; x <= x2; x += 2) pts.push([x, y]);
+    }
+    const box = p.querySelector('g.legend rect');
+    if (box) {
+      const b = box.getBBox();
+      const hidden = pts.filter(([x, y]) => x > b.x && x < b.x + b.width && y > b.y && y < b.y + b.height).length;
+      if (hidden > 0) out.push(where + ': legend covers ' + hidden + ' points');
+    }
+    for (const axis of ['x', 'y']) {
+      const ticks = [...p.querySelectorAll('text.tick.' + axis)];
+      if (p.dataset[axis + 'Scale'] === 'log' && ticks.length < 3)
+        out.push(where + ': log ' + axis + ' axis with ' + ticks.length + ' labels');
+    }
+    if (p.dataset.equalAspect === 'true') {
+      const per = axis => {
+        const t = [...p.querySelectorAll('text.tick.' + axis)];
+        const a = t[0], b = t[t.length - 1];
+        const pos = e => +e.getAttribute(axis);
+        return Math.abs((+b.dataset.v - +a.dataset.v) / (pos(b) - pos(a)));
+      };
+      const [ux, uy] = [per('x'), per('y')];
+      if (!(Math.abs(ux / uy - 1) < 0.01)) out.push(where + ': aspect ' + ux + ' vs ' + uy + ' units/px');
+    }
+  }
+}
+return out;";
+
+/// Renders every PDF in `dir` with poppler's `pdftoppm`: one page each, not blank.
+fn pdfs_render_with_poppler(dir: &Path) {
+    let pdftoppm = binary("ILC_PDFTOPPM", "/usr/bin/pdftoppm");
+    let Some(pdftoppm) = pdftoppm else {
+        assert!(
+            std::env::var_os("ILC_REQUIRE_PDFTOPPM").is_none(),
+            "ILC_REQUIRE_PDFTOPPM is set but /usr/bin/pdftoppm is missing"
+        );
+        eprintln!("skipped: no /usr/bin/pdftoppm (apt-get install poppler-utils)");
+        return;
+    };
+    let pdfs: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "pdf"))
+        .collect();
+    assert!(pdfs.len() >= 6, "{} PDFs in {}", pdfs.len(), dir.display());
+    for pdf in pdfs {
+        let stem = dir.join("poppler").join(pdf.file_stem().unwrap());
+        std::fs::create_dir_all(stem.parent().unwrap()).unwrap();
+        let o = Command::new(&pdftoppm)
+            .args(["-r", "72", "-png", "-singlefile"])
+            .arg(&pdf)
+            .arg(&stem)
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{}: {}",
+            pdf.display(),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let png = std::fs::read(stem.with_extension("png")).unwrap();
+        let (white, total) = whiteness(&png);
+        assert!(
+            white < total * 98 / 100,
+            "{}: a blank page ({white} of {total} white)",
+            pdf.display()
+        );
+    }
+}
+
+/// (white pixels, pixels) of a PNG.
+fn whiteness(png: &[u8]) -> (usize, usize) {
+    let decoder = png::Decoder::new(std::io::Cursor::new(png));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let px = info.color_type.samples();
+    let pixels: Vec<&[u8]> = buf[..info.buffer_size()].chunks(px).collect();
+    let white = pixels
+        .iter()
+        .filter(|p| p[..px.min(3)].iter().all(|c| *c > 245))
+        .count();
+    (white, pixels.len())
+}
+
 #[test]
 fn the_report_page_renders_in_chromium() {
     let (Some(chromium), Some(driver)) = (
@@ -148,8 +254,29 @@ fn the_report_page_renders_in_chromium() {
         let o = Command::new(env!("CARGO_BIN_EXE_ilc")).args(args).output().unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     };
-    ilc(&["run", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    ilc(&[
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--figures",
+        "svg,png,pdf",
+    ]);
+    // Case 1: its tool error panel once drew nothing, and it has no estimation figure.
+    let case1 = runs.join("case1");
+    let file1 = file.with_file_name("case1.toml");
+    ilc(&[
+        "run",
+        file1.to_str().unwrap(),
+        "--out",
+        case1.to_str().unwrap(),
+        "--quiet",
+    ]);
+    ilc(&["report", case1.to_str().unwrap(), "--figures", "pdf"]);
     ilc(&["report", runs.to_str().unwrap()]);
+    pdfs_render_with_poppler(&out);
+    pdfs_render_with_poppler(&case1);
 
     let d = Driver::start(&driver);
     let profile = tmp.path().join("profile");
@@ -168,6 +295,22 @@ fn the_report_page_renders_in_chromium() {
     let session = d.ok("POST", "/session", Some(caps));
     let id = session["sessionId"].as_str().unwrap().to_owned();
     let url = |p: &Path| format!("file://{}", p.canonicalize().unwrap().display());
+
+    for (run, figures) in [(&case1, 6), (&out, 7)] {
+        d.open(&id, &url(&run.join("report.html")));
+        let geometry = d.ok(
+            "POST",
+            &format!("/session/{id}/execute/sync"),
+            Some(json!({"script": GEOMETRY, "args": []})),
+        );
+        assert_eq!(geometry, json!([]), "{}", run.display());
+        let n = d.ok(
+            "POST",
+            &format!("/session/{id}/execute/sync"),
+            Some(json!({"script": "return document.querySelectorAll('figure > svg').length;", "args": []})),
+        );
+        assert_eq!(n, figures, "{}", run.display());
+    }
 
     d.open(&id, &url(&out.join("report.html")));
     let page = d.ok(
@@ -211,13 +354,13 @@ fn the_report_page_renders_in_chromium() {
     let png = base64::engine::general_purpose::STANDARD
         .decode(shot.as_str().unwrap())
         .unwrap();
+    let (white, total) = whiteness(&png);
     let decoder = png::Decoder::new(std::io::Cursor::new(png));
     let mut reader = decoder.read_info().unwrap();
     let mut buf = vec![0; reader.output_buffer_size()];
     let info = reader.next_frame(&mut buf).unwrap();
-    let px = info.color_type.samples();
-    let pixels: Vec<&[u8]> = buf[..info.buffer_size()].chunks(px).collect();
-    let white = pixels.iter().filter(|p| p[..3].iter().all(|c| *c > 245)).count();
+    let pixels: Vec<&[u8]> = buf[..info.buffer_size()].chunks(info.color_type.samples()).collect();
+    assert_eq!(pixels.len(), total);
     let colours: std::collections::BTreeSet<&[u8]> = pixels.iter().copied().collect();
     assert!(
         white < pixels.len() * 97 / 100 && colours.len() > 20,
@@ -233,6 +376,10 @@ fn the_report_page_renders_in_chromium() {
         &format!("/session/{id}/execute/sync"),
         Some(json!({"script": SCRIPT, "args": []})),
     );
-    assert_eq!(index["links"], json!(["./case2/report.html"]), "{index}");
+    assert_eq!(
+        index["links"],
+        json!(["./case1/report.html", "./case2/report.html"]),
+        "{index}"
+    );
     d.ok("DELETE", &format!("/session/{id}"), None);
 }

@@ -376,7 +376,16 @@ fn check_ident_and_compare_estimators_run() {
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("estimators.json")).unwrap()).unwrap();
     assert_eq!(summary["estimators"].as_array().unwrap().len(), 6);
-    assert!(out.join("estimation_error_y.png").exists());
+    assert!(out.join("estimation_error.svg").exists() && out.join("estimation_error.png").exists());
+    // A typo in the figure formats names the option and the word.
+    let typo = run(&[
+        "compare-estimators",
+        "--out",
+        out.to_str().unwrap(),
+        "--figures",
+        "png,pfd",
+    ]);
+    assert_clean_failure(&typo, "--figures", "\"pfd\"");
     for sub in ["run", "check", "compare-estimators", "ident", "report"] {
         let h = run(&[sub, "--help"]);
         assert!(

@@ -8,9 +8,9 @@
 use crate::pipeline::{axis_channels, ekf, tool_kalman, tune_complementary};
 use crate::{ExperimentError, Robot};
 use ilc_core::report::{ReportError, write_json, write_signals_csv};
-use ilc_plot::{Figure, Line, Panel, channel_label};
 use ilc_core::*;
 use ilc_estimate::ComplementaryFilter;
+use ilc_plot::{Figure, Line, Panel, channel_label};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;

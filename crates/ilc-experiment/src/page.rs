@@ -8,10 +8,10 @@
 use crate::plots::FigureCache;
 use crate::{Design, ExperimentError};
 use ilc_core::report::{Report, ReportError, RunLabels, Stability, table3};
-use ilc_plot::escape as esc;
 use ilc_core::{
     Checkpoint, IterationRecord, IterationView, Observer, ObserverError, PerChannel, Problem, RunStart, StopReason,
 };
+use ilc_plot::escape as esc;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt::Write;

@@ -4,8 +4,8 @@
 
 use crate::{Design, ExperimentError, RunOutcome};
 use ilc_core::report::{Report, ReportError, SignalTable, TableChannel, table3};
-use ilc_plot::{Figure, Line, PALETTE, Panel, Scale, channel_label, iteration_color, iteration_width};
 use ilc_core::{IterationRecord, PerChannel, StopReason};
+use ilc_plot::{Figure, Line, PALETTE, Panel, Scale, channel_label, iteration_color, iteration_width};
 use std::path::{Path, PathBuf};
 
 /// The figures a run's folder may hold (SVG; `ilc` renders PNG and PDF beside each on request):
@@ -110,7 +110,10 @@ impl FigureCache {
         let mut out = vec![("error_reduction.svg", error_reduction(&label, recs))];
         out.extend([
             ("error_time.svg", error_time(&label, &tables)),
-            ("input.svg", over_time(&label, &tables, "u", "the learned input u by iteration")),
+            (
+                "input.svg",
+                over_time(&label, &tables, "u", "the learned input u by iteration"),
+            ),
             ("xy_path.svg", path(&label, &tables)),
         ]);
         if let Some(f) = estimation(&label, &tables) {
@@ -136,8 +139,11 @@ impl FigureCache {
                 .map(|(n, f)| (n, f.to_svg()))
                 .collect();
         }
-        let mut out: Vec<(&'static str, String)> =
-            self.run_figures(report).into_iter().map(|(n, f)| (n, f.to_svg())).collect();
+        let mut out: Vec<(&'static str, String)> = self
+            .run_figures(report)
+            .into_iter()
+            .map(|(n, f)| (n, f.to_svg()))
+            .collect();
         out.splice(1..1, self.design.iter().cloned());
         Ok(out)
     }
@@ -306,9 +312,10 @@ fn bode(label: &str, design: &Design, fs_hz: f64) -> Figure {
             .map(|(_, c)| c.freq_hz.clone())
             .unwrap_or_default();
         let f = measured.map_or(grid, |m| m.freq_hz.clone());
-        // The Welch bin at the Nyquist frequency has half the averaging of the others (its
-        // coherence and magnitude fall off a cliff there): drawn up to the bin below it.
-        let keep = f.iter().take_while(|v| **v < 0.999 * fs_hz / 2.0).count();
+        // Up to 90 % of the Nyquist frequency: above it the anti-aliasing of the measurement
+        // and the excitation's last spectral null leave the Welch estimate to noise, and its
+        // coherence falls off a cliff that reads as a property of the robot.
+        let keep = f.iter().take_while(|v| **v <= 0.9 * fs_hz / 2.0).count();
         let f: Vec<f64> = f[..keep].to_vec();
         let Some(model) = id.models.get(i).map(|m| m.frequency_response(&f, fs_hz)) else {
             continue;
@@ -347,7 +354,11 @@ fn bode(label: &str, design: &Design, fs_hz: f64) -> Figure {
         if let Some(v) = validation {
             let v_db: Vec<f64> = v.iter().map(db).collect();
             model_db.extend(&v_db);
-            mag = mag.line(Line::new(name("validation model"), f.clone(), v_db).color("#d62728").dashed());
+            mag = mag.line(
+                Line::new(name("validation model"), f.clone(), v_db)
+                    .color("#d62728")
+                    .dashed(),
+            );
             phase = phase.line(
                 Line::new("", f.clone(), unwrap_deg(v.iter().map(deg)))
                     .color("#d62728")
@@ -667,7 +678,11 @@ fn estimation(label: &str, tables: &[(usize, &SignalTable)]) -> Option<Figure> {
         diffs_by_channel.push((c, diffs));
     }
     // One unit for the figure, and one range: the paper's Fig. 8 stacks X and Y on ±0.4 mm.
-    let top = peak(diffs_by_channel.iter().flat_map(|(_, d)| d.iter().flat_map(|(_, v)| v.iter())));
+    let top = peak(
+        diffs_by_channel
+            .iter()
+            .flat_map(|(_, d)| d.iter().flat_map(|(_, v)| v.iter())),
+    );
     let unit = diffs_by_channel.first().map_or("m", |(c, _)| c.unit);
     let (scale, unit) = prefixed(top, unit);
     let mut panels = Vec::new();
@@ -675,7 +690,11 @@ fn estimation(label: &str, tables: &[(usize, &SignalTable)]) -> Option<Figure> {
         let sym = channel_label(c.name);
         let mut p = Panel::new(format!("channel {sym}"), "time (s)", format!("ẑ − z, {sym} ({unit})"))
             .y_range(-1.1 * top * scale, 1.1 * top * scale);
-        let count = if diffs.len() == 2 && diffs[0].0 == diffs[1].0 { 1 } else { diffs.len() };
+        let count = if diffs.len() == 2 && diffs[0].0 == diffs[1].0 {
+            1
+        } else {
+            diffs.len()
+        };
         for (rank, (k, d)) in diffs.iter().take(count).enumerate() {
             let rms = (d.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64).sqrt();
             p = p.line(

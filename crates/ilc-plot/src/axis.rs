@@ -119,11 +119,7 @@ pub(crate) fn log_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>) {
 pub(crate) fn fmt_linear(v: f64) -> String {
     let s = format!("{v:.6}");
     let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s == "-0" {
-        "0".into()
-    } else {
-        s.replace('-', "−")
-    }
+    if s == "-0" { "0".into() } else { s.replace('-', "−") }
 }
 
 /// `10⁻³`-style labels for decades outside 1…1000, plain numbers otherwise.
@@ -215,7 +211,9 @@ impl Axis {
         if self.ticks == Ticks::Integer {
             t.retain(|v| v.fract() == 0.0);
             if t.len() < 2 {
-                t = (self.lo.ceil() as i64..=self.hi.floor() as i64).map(|v| v as f64).collect();
+                t = (self.lo.ceil() as i64..=self.hi.floor() as i64)
+                    .map(|v| v as f64)
+                    .collect();
             }
         }
         (t, Vec::new())
@@ -307,7 +305,11 @@ mod tests {
             for f in [1.05, 1.3, 2.0, 3.7, 9.0, 30.0, 200.0, 1e3, 1e5] {
                 let (major, _) = log_ticks(lo, lo * f);
                 assert!(major.len() >= 3, "{lo} × {f}: {major:?}");
-                assert!(major.iter().all(|v| *v >= lo * (1.0 - 1e-9) && *v <= lo * f * (1.0 + 1e-9)));
+                assert!(
+                    major
+                        .iter()
+                        .all(|v| *v >= lo * (1.0 - 1e-9) && *v <= lo * f * (1.0 + 1e-9))
+                );
             }
         }
     }

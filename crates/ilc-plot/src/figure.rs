@@ -291,8 +291,15 @@ fn axes(p: &Panel, (x0, x1): (f64, f64), (y0, y1): (f64, f64), (l, r, t, b): (f6
 }
 
 /// Pixel runs of every line, and sample points of everything drawn (for the legend's place).
-fn drawn(p: &Panel, xa: &Axis, ya: &Axis, (l, r): (f64, f64)) -> (Vec<Vec<Vec<(f64, f64)>>>, Vec<(f64, f64)>) {
-    let runs: Vec<Vec<Vec<(f64, f64)>>> = p.lines.iter().map(|line| pixel_runs(&line.x, &line.y, xa, ya)).collect();
+/// A line on screen: its runs of pixel points between gaps.
+type Runs = Vec<Vec<(f64, f64)>>;
+
+fn drawn(p: &Panel, xa: &Axis, ya: &Axis, (l, r): (f64, f64)) -> (Vec<Runs>, Vec<(f64, f64)>) {
+    let runs: Vec<Runs> = p
+        .lines
+        .iter()
+        .map(|line| pixel_runs(&line.x, &line.y, xa, ya))
+        .collect();
     let mut pts = Vec::new();
     for r in &runs {
         sample_runs(r, 3.0, &mut pts);
@@ -308,6 +315,7 @@ fn drawn(p: &Panel, xa: &Axis, ya: &Axis, (l, r): (f64, f64)) -> (Vec<Vec<Vec<(f
 fn panel_svg(s: &mut String, p: &Panel, ox: f64, oy: f64, pw: f64, ph: f64) {
     let (ml, mr, mt, mb) = MARGIN;
     let (l, mut r, t, b) = (ox + ml, ox + pw - mr, oy + mt, oy + ph - mb);
+    let title_y = oy + mt - 9.0;
     let _ = writeln!(
         s,
         "<g class=\"panel\" data-x-scale=\"{}\" data-y-scale=\"{}\" data-equal-aspect=\"{}\">",
@@ -341,7 +349,14 @@ fn panel_svg(s: &mut String, p: &Panel, ox: f64, oy: f64, pw: f64, ph: f64) {
     for (k, (_, label)) in p.levels.iter().enumerate() {
         if !label.is_empty() {
             let color = ["#555", "#999"][k % 2].to_owned();
-            legend.push((label.clone(), Glyph::Line { color, dashed: true, width: 1.2 }));
+            legend.push((
+                label.clone(),
+                Glyph::Line {
+                    color,
+                    dashed: true,
+                    width: 1.2,
+                },
+            ));
         }
     }
     for (k, line) in p.lines.iter().enumerate() {
@@ -364,22 +379,32 @@ fn panel_svg(s: &mut String, p: &Panel, ox: f64, oy: f64, pw: f64, ph: f64) {
 
     // The legend inside where it covers nothing; else in a strip right of a narrower plot area
     // (when that leaves the plot most of its width); else where it covers least.
+    // The legend inside where it covers nothing; else in a strip beside (right) or above a
+    // smaller plot area, whichever leaves the plot more of its area.
+    let mut t = t;
     let (mut xa, mut ya) = axes(p, (x0, x1), (y0, y1), (l, r, t, b));
     let (mut runs, pts) = drawn(p, &xa, &ya, (l, r));
     let mut place = None;
     if !legend.is_empty() {
         let (best, covered) = legend_spot(size, &pts, (l, r, t, b));
         place = Some(best);
-        let strip = size.0 + 12.0;
-        if covered > 0 && size.1 <= b - t && r - l - strip >= 0.55 * (r - l) {
-            r -= strip;
+        if covered > 0 {
+            let (w, h) = (r - l, b - t);
+            let right = (w - size.0 - 12.0).max(0.0) * h * f64::from(size.1 <= h);
+            let above = w * (h - size.1 - 8.0).max(0.0) * f64::from(size.0 <= w);
+            if right >= above && right > 0.4 * w * h {
+                r -= size.0 + 12.0;
+                place = Some((r + 8.0, t));
+            } else if above > 0.4 * w * h {
+                place = Some((r - size.0, t));
+                t += size.1 + 8.0;
+            }
             (xa, ya) = axes(p, (x0, x1), (y0, y1), (l, r, t, b));
             runs = drawn(p, &xa, &ya, (l, r)).0;
-            place = Some((r + 8.0, t));
         }
     }
 
-    title_svg(s, p, (l + r) / 2.0, oy + mt - 9.0);
+    title_svg(s, p, (l + r) / 2.0, title_y);
     ticks_svg(s, &xa, &ya, (l, r, t, b));
     let _ = writeln!(
         s,
@@ -448,12 +473,18 @@ fn ticks_svg(s: &mut String, xa: &Axis, ya: &Axis, (l, r, t, b): (f64, f64, f64,
     let (ymaj, ymin) = ya.ticks();
     for v in xmin {
         if let Some(x) = xa.px(v) {
-            let _ = writeln!(s, "<line x1=\"{x:.1}\" y1=\"{t}\" x2=\"{x:.1}\" y2=\"{b}\" stroke=\"#f0f0f0\"/>");
+            let _ = writeln!(
+                s,
+                "<line x1=\"{x:.1}\" y1=\"{t}\" x2=\"{x:.1}\" y2=\"{b}\" stroke=\"#f0f0f0\"/>"
+            );
         }
     }
     for v in ymin {
         if let Some(y) = ya.px(v) {
-            let _ = writeln!(s, "<line x1=\"{l}\" y1=\"{y:.1}\" x2=\"{r}\" y2=\"{y:.1}\" stroke=\"#f0f0f0\"/>");
+            let _ = writeln!(
+                s,
+                "<line x1=\"{l}\" y1=\"{y:.1}\" x2=\"{r}\" y2=\"{y:.1}\" stroke=\"#f0f0f0\"/>"
+            );
         }
     }
     // Labels at least a label's width apart: thin the ticks rather than overlap them.
@@ -463,7 +494,10 @@ fn ticks_svg(s: &mut String, xa: &Axis, ya: &Axis, (l, r, t, b): (f64, f64, f64,
         .max(1.0) as usize;
     for (k, v) in xmaj.iter().enumerate() {
         if let Some(x) = xa.px(*v) {
-            let _ = write!(s, "<line x1=\"{x:.1}\" y1=\"{t}\" x2=\"{x:.1}\" y2=\"{b}\" stroke=\"#ddd\"/>");
+            let _ = write!(
+                s,
+                "<line x1=\"{x:.1}\" y1=\"{t}\" x2=\"{x:.1}\" y2=\"{b}\" stroke=\"#ddd\"/>"
+            );
             if k % step == 0 {
                 let _ = write!(
                     s,
@@ -478,7 +512,10 @@ fn ticks_svg(s: &mut String, xa: &Axis, ya: &Axis, (l, r, t, b): (f64, f64, f64,
     let ystep = ((18.0 / ((b - t) / ymaj.len().max(1) as f64)).ceil().max(1.0)) as usize;
     for (k, v) in ymaj.iter().enumerate() {
         if let Some(y) = ya.px(*v) {
-            let _ = write!(s, "<line x1=\"{l}\" y1=\"{y:.1}\" x2=\"{r}\" y2=\"{y:.1}\" stroke=\"#ddd\"/>");
+            let _ = write!(
+                s,
+                "<line x1=\"{l}\" y1=\"{y:.1}\" x2=\"{r}\" y2=\"{y:.1}\" stroke=\"#ddd\"/>"
+            );
             if k % ystep == 0 {
                 let _ = write!(
                     s,
@@ -503,7 +540,10 @@ fn line_svg(s: &mut String, line: &Line, color: &str, runs: &[Vec<(f64, f64)>]) 
             push_tenths(&mut d, *y);
             d.push(' ');
             if line.markers {
-                let _ = write!(s, "<circle class=\"data\" cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"2.6\" fill=\"{color}\"/>");
+                let _ = write!(
+                    s,
+                    "<circle class=\"data\" cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"2.6\" fill=\"{color}\"/>"
+                );
             }
         }
     }
@@ -525,7 +565,10 @@ fn start_svg(s: &mut String, runs: &[Vec<(f64, f64)>]) {
         return;
     };
     let (x, y) = run[0];
-    let _ = writeln!(s, "<circle class=\"data start\" cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"4\" fill=\"black\"/>");
+    let _ = writeln!(
+        s,
+        "<circle class=\"data start\" cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"4\" fill=\"black\"/>"
+    );
     let total: f64 = run.windows(2).map(|w| (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1)).sum();
     let mut along = 0.0;
     for w in run.windows(2) {
@@ -594,7 +637,12 @@ fn legend_svg(s: &mut String, entries: &[(String, Glyph)], (x, y): (f64, f64), (
                 );
             }
             Glyph::Dot => {
-                let _ = write!(s, "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"4\" fill=\"black\"/>", x + 17.0, ly - 4.0);
+                let _ = write!(
+                    s,
+                    "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"4\" fill=\"black\"/>",
+                    x + 17.0,
+                    ly - 4.0
+                );
             }
         }
         let _ = writeln!(s, "<text x=\"{:.1}\" y=\"{ly:.1}\">{}</text>", x + 32.0, escape(label));
@@ -682,12 +730,19 @@ mod tests {
         let (x, y): (Vec<f64>, Vec<f64>) = (0..=n)
             .map(|i| {
                 let a = i as f64 / n as f64 * std::f64::consts::TAU;
-                (a.cos().signum() * a.cos().abs().powf(0.2), a.sin().signum() * a.sin().abs().powf(0.2))
+                (
+                    a.cos().signum() * a.cos().abs().powf(0.2),
+                    a.sin().signum() * a.sin().abs().powf(0.2),
+                )
             })
             .unzip();
         let p = Panel::new("square-ish loop", "X (mm)", "Y (mm)")
             .line(Line::new("reference", x.clone(), y.clone()).color("#888"))
-            .line(Line::new("k = 0", x.iter().map(|v| 0.9 * v).collect(), y.iter().map(|v| 0.9 * v).collect()))
+            .line(Line::new(
+                "k = 0",
+                x.iter().map(|v| 0.9 * v).collect(),
+                y.iter().map(|v| 0.9 * v).collect(),
+            ))
             .level(0.0, "zero");
         let svg = Figure::new("t", 1, (700.0, 500.0), vec![p]).to_svg();
         let (lx, ly, w, h) = legend_box(&svg, 0);
@@ -696,11 +751,21 @@ mod tests {
             .filter(|p| p.0 >= lx && p.0 <= lx + w && p.1 >= ly && p.1 <= ly + h)
             .count();
         assert_eq!(hidden, 0, "legend at {lx} {ly} {w} {h}");
-        // Outside the plot area, whose frame moved left to make room.
-        let area = svg.split("<rect class=\"plot-area\" x=\"").nth(1).unwrap();
-        let (al, rest) = area.split_once('"').unwrap();
-        let aw: f64 = rest.split("width=\"").nth(1).unwrap().split('"').next().unwrap().parse().unwrap();
-        assert!(lx > al.parse::<f64>().unwrap() + aw, "{lx} inside {al} + {aw}");
+        // Outside the plot area, which shrank to make room.
+        let area = svg.split("<rect class=\"plot-area\" ").nth(1).unwrap();
+        let attr = |n: &str| -> f64 {
+            area.split(&format!(" {n}=\""))
+                .nth(1)
+                .unwrap()
+                .split('"')
+                .next()
+                .unwrap()
+                .parse()
+                .unwrap()
+        };
+        let (ax, ay, aw, ah) = (attr("x"), attr("y"), attr("width"), attr("height"));
+        let apart = lx >= ax + aw || lx + w <= ax || ly >= ay + ah || ly + h <= ay;
+        assert!(apart, "legend {lx} {ly} {w} {h} on the plot area {ax} {ay} {aw} {ah}");
     }
 
     #[test]
@@ -717,9 +782,18 @@ mod tests {
                 .equal_aspect();
             let svg = Figure::new("t", 1, size, vec![p]).to_svg();
             let v = vertices(&svg);
-            let (x0, x1) = v.iter().fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.0), b.max(p.0)));
-            let (y0, y1) = v.iter().fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.1), b.max(p.1)));
-            assert!(((x1 - x0) / (y1 - y0) - 1.0).abs() < 0.01, "{size:?}: {} × {}", x1 - x0, y1 - y0);
+            let (x0, x1) = v
+                .iter()
+                .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.0), b.max(p.0)));
+            let (y0, y1) = v
+                .iter()
+                .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.1), b.max(p.1)));
+            assert!(
+                ((x1 - x0) / (y1 - y0) - 1.0).abs() < 0.01,
+                "{size:?}: {} × {}",
+                x1 - x0,
+                y1 - y0
+            );
             assert!(svg.contains("data-equal-aspect=\"true\""));
         }
     }
@@ -733,14 +807,30 @@ mod tests {
                 (a.cos(), a.sin())
             })
             .unzip();
-        let p = Panel::new("p", "X", "Y").line(Line::new("path", x, y).start()).equal_aspect();
+        let p = Panel::new("p", "X", "Y")
+            .line(Line::new("path", x, y).start())
+            .equal_aspect();
         let svg = Figure::new("t", 1, (500.0, 500.0), vec![p]).to_svg();
         assert_eq!(svg.matches("class=\"data start\"").count(), 1);
         let arrow = svg.split("class=\"data arrow\" d=\"M").nth(1).unwrap();
-        let tip: Vec<f64> = arrow.split(' ').next().unwrap().split(',').map(|v| v.parse().unwrap()).collect();
+        let tip: Vec<f64> = arrow
+            .split(' ')
+            .next()
+            .unwrap()
+            .split(',')
+            .map(|v| v.parse().unwrap())
+            .collect();
         let start = svg.split("class=\"data start\" cx=\"").nth(1).unwrap();
         let sx: f64 = start.split('"').next().unwrap().parse().unwrap();
-        let sy: f64 = start.split("cy=\"").nth(1).unwrap().split('"').next().unwrap().parse().unwrap();
+        let sy: f64 = start
+            .split("cy=\"")
+            .nth(1)
+            .unwrap()
+            .split('"')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
         assert!(tip[1] < sy && tip[0] < sx, "tip {tip:?}, start {sx} {sy}");
         assert!(svg.contains("start; arrow: direction"));
     }
@@ -750,9 +840,15 @@ mod tests {
         let p = || Panel::new("p", "x", "y").line(Line::new("", vec![0.0, 1.0], vec![0.0, 1.0]));
         let one = Figure::new("t", 1, (800.0, 400.0), vec![p()]);
         assert_eq!(one.print_width(), PrintWidth::OneColumn);
-        assert!(one.to_print_svg().contains(&format!("width=\"{}\"", 3.5 * PRINT_PX_PER_INCH)));
+        assert!(
+            one.to_print_svg()
+                .contains(&format!("width=\"{}\"", 3.5 * PRINT_PX_PER_INCH))
+        );
         let two = Figure::new("t", 2, (560.0, 400.0), vec![p(), p()]);
         assert_eq!(two.print_width(), PrintWidth::TwoColumn);
-        assert!(two.to_print_svg().contains(&format!("width=\"{}\"", 7.0 * PRINT_PX_PER_INCH)));
+        assert!(
+            two.to_print_svg()
+                .contains(&format!("width=\"{}\"", 7.0 * PRINT_PX_PER_INCH))
+        );
     }
 }

@@ -53,7 +53,10 @@ mod tests {
 
     #[test]
     fn formats_parse_from_a_list() {
-        assert_eq!(Format::parse_list("pdf,png,svg"), Ok(vec![Format::Svg, Format::Png, Format::Pdf]));
+        assert_eq!(
+            Format::parse_list("pdf,png,svg"),
+            Ok(vec![Format::Svg, Format::Png, Format::Pdf])
+        );
         assert_eq!(Format::parse_list(" PDF "), Ok(vec![Format::Pdf]));
         assert!(Format::parse_list("pdf,eps").unwrap_err().contains("\"eps\""));
         assert!(Format::parse_list(",").is_err());

@@ -60,7 +60,10 @@ pub(crate) fn inside(p: (f64, f64), (x0, x1, y0, y1): (f64, f64, f64, f64)) -> b
 /// The part of segment `a → b` inside the rectangle (Liang–Barsky), or None. Lines are clipped
 /// here rather than by an SVG clip: a clip path needs an id, and ids collide when figures are
 /// inlined side by side into one page (a nested `<svg>` clips too, at a renderer's layer cost).
-pub(crate) fn clip((a, b): ((f64, f64), (f64, f64)), (x0, x1, y0, y1): (f64, f64, f64, f64)) -> Option<((f64, f64), (f64, f64))> {
+pub(crate) fn clip(
+    (a, b): ((f64, f64), (f64, f64)),
+    (x0, x1, y0, y1): (f64, f64, f64, f64),
+) -> Option<((f64, f64), (f64, f64))> {
     let (dx, dy) = (b.0 - a.0, b.1 - a.1);
     let (mut t0, mut t1) = (0.0f64, 1.0f64);
     for (p, q) in [(-dx, a.0 - x0), (dx, x1 - a.0), (-dy, a.1 - y0), (dy, y1 - a.1)] {

@@ -93,7 +93,12 @@ pub fn write_all(figures: &[(PathBuf, Figure)], formats: &[Format]) -> Result<Ve
             .collect();
         let mut out = Vec::with_capacity(figures.len() * formats.len());
         for h in handles {
-            out.extend(h.join().map_err(|_| "a figure renderer panicked".to_owned())??.into_iter().flatten());
+            out.extend(
+                h.join()
+                    .map_err(|_| "a figure renderer panicked".to_owned())??
+                    .into_iter()
+                    .flatten(),
+            );
         }
         Ok(out)
     })
@@ -106,16 +111,29 @@ mod tests {
 
     #[test]
     fn a_pdf_is_a_one_column_page_with_the_font_embedded() {
-        let p = Panel::new("a panel", "time (s)", "error (µm)").line(Line::new("k = 0", vec![0.0, 1.0, 2.0], vec![1.0, -1.0, 0.5]));
+        let p = Panel::new("a panel", "time (s)", "error (µm)").line(Line::new(
+            "k = 0",
+            vec![0.0, 1.0, 2.0],
+            vec![1.0, -1.0, 0.5],
+        ));
         let fig = Figure::new("gantry-tau · case1: error", 1, (800.0, 400.0), vec![p]);
         let pdf = pdf_bytes(&fig, Path::new("t.pdf")).unwrap();
         assert!(pdf.starts_with(b"%PDF-"));
         let text = String::from_utf8_lossy(&pdf);
         // 3.5 in = 252 pt wide.
         let media = text.split("/MediaBox [").nth(1).unwrap();
-        let nums: Vec<f64> = media.split(']').next().unwrap().split_whitespace().map(|v| v.parse().unwrap()).collect();
+        let nums: Vec<f64> = media
+            .split(']')
+            .next()
+            .unwrap()
+            .split_whitespace()
+            .map(|v| v.parse().unwrap())
+            .collect();
         assert!((nums[2] - nums[0] - 252.0).abs() < 0.5, "{nums:?}");
-        assert!(text.contains("/FontFile2") && text.contains("DejaVuSans"), "no embedded TrueType font");
+        assert!(
+            text.contains("/FontFile2") && text.contains("DejaVuSans"),
+            "no embedded TrueType font"
+        );
         let dir = tempfile::tempdir().unwrap();
         let files = write_all(&[(dir.path().join("f"), fig)], &[Format::Svg, Format::Png, Format::Pdf]).unwrap();
         assert_eq!(files.len(), 3);
