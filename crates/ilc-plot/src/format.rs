@@ -7,7 +7,7 @@ pub enum Format {
     Svg,
     /// A PNG of the screen layout at twice its size.
     Png,
-    /// A vector PDF of the print layout ([`Figure::to_print_svg`]), fonts embedded.
+    /// A vector PDF of the print layout ([`crate::Figure::to_print_svg`]), fonts embedded.
     Pdf,
 }
 

@@ -72,7 +72,7 @@ pub fn write(figure: &Figure, stem: &Path, formats: &[Format]) -> Result<Vec<Pat
     Ok(out)
 }
 
-/// [`write`] for each figure, on as many threads as the machine has cores (a run's figures
+/// [`write()`] for each figure, on as many threads as the machine has cores (a run's figures
 /// are independent; rendering them is most of what `ilc run` does after the run). The first
 /// error, if any.
 pub fn write_all(figures: &[(PathBuf, Figure)], formats: &[Format]) -> Result<Vec<PathBuf>, String> {
