@@ -101,7 +101,7 @@ fn run_writes_the_report_plots_and_json_progress() {
     assert!(out.join("signals/iter_10.csv").exists() && out.join("iterations.csv").exists());
     // The page: finished, every figure inline, the paper's Table 3 row beside the run's.
     let page = std::fs::read_to_string(out.join("report.html")).unwrap();
-    assert!(page.contains("completed after 11 iterations") && !page.contains("http-equiv=\"refresh\""));
+    assert!(page.contains("completed: iterations 0–10 (11 trials)") && !page.contains("http-equiv=\"refresh\""));
     assert_eq!(page.matches("<figure").count(), 7);
     assert!(page.contains("the paper, case2 (Table 3)</th><td>12.6 %</td><td>23.9 %</td>"));
     assert!(page.contains(&format!("ilc run {} --out {}", file.display(), out.display())));

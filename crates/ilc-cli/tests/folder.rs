@@ -167,7 +167,7 @@ fn the_page_shows_a_run_in_progress() {
     // Resumed, it ends as a finished run's page.
     assert!(run(&file, &out, &["--resume"]).status.success());
     let page = std::fs::read_to_string(out.join("report.html")).unwrap();
-    assert!(page.contains("completed after 3 iterations") && !page.contains("refresh"));
+    assert!(page.contains("completed: iterations 0–2 (3 trials)") && !page.contains("refresh"));
 }
 
 /// Item 5: a crash at every write of `ilc run` (each temporary durable, then each rename), then

@@ -79,7 +79,7 @@ fn the_file_loop_equals_the_in_process_loop() {
     let o = ilc(&["report", state.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let page = std::fs::read_to_string(state.join("report.html")).unwrap();
-    assert!(page.contains("completed after 5 iterations") && page.contains("given, not identified"));
+    assert!(page.contains("completed: iterations 0–4 (5 trials)") && page.contains("given, not identified"));
     assert_eq!(page.matches("<figure").count(), 7);
     let bode = std::fs::read_to_string(state.join("bode.svg")).unwrap();
     assert!(bode.contains("no identification trials") && bode.contains("design model"));

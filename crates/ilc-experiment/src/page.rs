@@ -51,7 +51,10 @@ h1{font-size:24px;margin:18px 0 4px}h2{font-size:19px;margin:28px 0 8px;border-b
 nav a{margin-right:14px}table{border-collapse:collapse;margin:6px 0;font-size:13px}\
 td,th{border:1px solid #ccc;padding:3px 8px;text-align:right}th{background:#f3f3f3}td.l,th.l{text-align:left}\
 figure{margin:12px 0}figure svg{max-width:100%;height:auto;border:1px solid #eee}figcaption{font-size:13px;color:#555}\
-pre{background:#f6f6f6;padding:8px;overflow-x:auto;font-size:12px}";
+pre{background:#f6f6f6;padding:8px;overflow-x:auto;font-size:12px}\
+table{display:block;overflow-x:auto;max-width:100%}figure{overflow-x:auto}\
+@media (max-width:700px){figure svg{max-width:none;width:680px}}\
+.headline td,.headline th{font-size:14px}details{margin:6px 0}summary{cursor:pointer}";
 
 /// The HTML of the page of the run in `dir` (figures from [`crate::plots::figures`]).
 pub fn render(
@@ -100,12 +103,20 @@ pub fn render_with(
                 format!("diverged after {n} iterations; best k = {}", report.best_k),
             ),
             StopReason::AwaitingTrial => ("run", format!("{n} iterations; waiting for the next trial")),
-            s => ("ok", format!("{s} after {n} iterations; best k = {}", report.best_k)),
+            s => (
+                "ok",
+                format!(
+                    "{s}: iterations 0–{} ({n} trials); best k = {}",
+                    n.saturating_sub(1),
+                    report.best_k
+                ),
+            ),
         },
     };
     let _ = writeln!(h, "<p class=\"status {class}\">{}</p>", esc(&status));
     h.push_str("<nav><a href=\"#summary\">summary</a><a href=\"#design\">identification and design</a><a href=\"#learning\">learning</a><a href=\"#estimation\">estimation</a><a href=\"#iterations\">iterations</a><a href=\"#source\">source</a></nav>\n");
 
+    headline(&mut h, report, cache);
     summary(&mut h, report, design);
     let fig = |h: &mut String, name: &str, caption: &str| {
         if let Some((_, svg)) = figs.iter().find(|(n, _)| *n == name) {
@@ -168,10 +179,65 @@ pub fn render_with(
             "What the plant reported per trial (an EGM link: messages lost and late, the period's and the reply's 99th percentiles).",
         );
     }
-    iterations_table(&mut h, &report.iterations);
+    iterations_table(&mut h, &report.iterations, &cache.units("u"));
     source(&mut h, design, dir);
     h.push_str("</body></html>\n");
     Ok(h)
+}
+
+/// What a reader looks for first: the tool error in µm at the start and the end, beside the
+/// estimator's own error at the end (learning cannot see below it).
+fn headline(h: &mut String, report: &Report, cache: &FigureCache) {
+    let (mut errors, source) = cache.tool_errors();
+    // The axes eq. 18 reports: those the run learns (a Z the run does not learn is not its result).
+    if let Some(first) = report.iterations.first() {
+        errors.retain(|e| first.tool_error_percent.contains_key(&e.axis));
+    }
+    if errors.is_empty() {
+        return;
+    }
+    let last = report.iterations.last();
+    let _ = write!(
+        h,
+        "<table class=\"headline\"><tr><th class=\"l\">tool error r − z ({source})</th><th>k = 0 RMS (µm)</th><th>k = 0 peak (µm)</th><th>k = {k} RMS (µm)</th><th>k = {k} peak (µm)</th><th>estimation error at k = {k}, RMS (µm)</th></tr>",
+        k = errors[0].last_k
+    );
+    let mut floor = Vec::new();
+    for e in &errors {
+        let est = last
+            .and_then(|r| r.estimate_error_rms.get(&e.axis))
+            .copied()
+            .unwrap_or(f64::NAN);
+        let um = |v: f64| {
+            if v.is_finite() {
+                format!("{:.1}", v * 1e6)
+            } else {
+                "–".into()
+            }
+        };
+        let _ = write!(
+            h,
+            "<tr><th class=\"l\">{}</th><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            esc(&e.axis.to_uppercase()),
+            um(e.first.0),
+            um(e.first.1),
+            um(e.last.0),
+            um(e.last.1),
+            um(est)
+        );
+        // Within 1.5× of what the estimate gets wrong: the rest is invisible to the learning.
+        if est.is_finite() && e.last.0 <= 1.5 * est {
+            floor.push(e.axis.to_uppercase());
+        }
+    }
+    h.push_str("</table>\n");
+    if !floor.is_empty() {
+        let _ = writeln!(
+            h,
+            "<p>{}: the final tool error is within 1.5× of the estimation error — learning has reached the estimator's floor; a better estimate, not more iterations, would lower it.</p>",
+            esc(&floor.join(", "))
+        );
+    }
 }
 
 fn summary(h: &mut String, report: &Report, design: &Design) {
@@ -193,6 +259,7 @@ fn summary(h: &mut String, report: &Report, design: &Design) {
         ),
         ("stop", report.stop.to_string()),
         ("best iteration", report.best_k.to_string()),
+        ("ilc version", env!("CARGO_PKG_VERSION").to_owned()),
     ];
     for (k, v) in rows {
         let _ = write!(h, "<tr><th class=\"l\">{k}</th><td class=\"l\">{}</td></tr>", esc(&v));
@@ -312,7 +379,7 @@ fn design_section(h: &mut String, design: &Design) {
     );
 }
 
-fn iterations_table(h: &mut String, recs: &[IterationRecord]) {
+fn iterations_table(h: &mut String, recs: &[IterationRecord], input_units: &BTreeMap<String, String>) {
     h.push_str("<h2 id=\"iterations\">Iterations</h2>\n");
     let Some(first) = recs.first() else {
         h.push_str("<p>No iteration has finished yet.</p>\n");
@@ -321,7 +388,7 @@ fn iterations_table(h: &mut String, recs: &[IterationRecord]) {
     let axes: Vec<&String> = first.tool_error_percent.keys().collect();
     let inputs: Vec<&String> = first.input_rms.keys().collect();
     let plant: std::collections::BTreeSet<&String> = recs.iter().flat_map(|r| r.plant.keys()).collect();
-    h.push_str("<table><tr><th>k</th>");
+    h.push_str("<table><tr><th>k (-)</th>");
     for c in 0..first.motor_error_percent.len() {
         let _ = write!(h, "<th>motor {} (%)</th>", c + 1);
     }
@@ -329,14 +396,16 @@ fn iterations_table(h: &mut String, recs: &[IterationRecord]) {
         let _ = write!(h, "<th>tool {} (%)</th>", esc(&a.to_uppercase()));
     }
     for a in &axes {
-        let _ = write!(h, "<th>est. error {} (µm rms)</th>", esc(&a.to_uppercase()));
+        let _ = write!(h, "<th>est. error {} RMS (µm)</th>", esc(&a.to_uppercase()));
     }
     for c in &inputs {
-        let _ = write!(h, "<th>u {} (rms)</th>", esc(c));
+        let unit = input_units.get(c.as_str()).map_or("SI", String::as_str);
+        let _ = write!(h, "<th>u {} RMS ({})</th>", esc(c), esc(unit));
     }
-    h.push_str("<th>limited samples</th>");
+    h.push_str("<th>limited samples (-)</th>");
     for k in &plant {
-        let _ = write!(h, "<th>{}</th>", esc(k));
+        let unit = if k.ends_with("_ms") { "ms" } else { "-" };
+        let _ = write!(h, "<th>{} ({unit})</th>", esc(k));
     }
     h.push_str("</tr>\n");
     let num = |v: Option<&f64>, scale: f64, digits: usize| match v {
@@ -377,10 +446,20 @@ fn source(h: &mut String, design: &Design, dir: &Path) {
         let _ = writeln!(h, "<p>Command:</p><pre>{}</pre>", esc(c));
     }
     for (path, text) in &p.files {
-        let _ = writeln!(h, "<p>{}:</p><pre>{}</pre>", esc(path), esc(text));
+        let _ = writeln!(
+            h,
+            "<details><summary>{} ({} lines)</summary><pre>{}</pre></details>",
+            esc(path),
+            text.lines().count(),
+            esc(text)
+        );
     }
     if !p.identity.is_empty() {
-        h.push_str("<p>What defines the run (a resume that differs in any of it is refused):</p><table>");
+        let _ = write!(
+            h,
+            "<details><summary>What defines the run ({} keys; a resume that differs in any of them is refused)</summary><table>",
+            p.identity.len()
+        );
         for (k, v) in &p.identity {
             let _ = write!(
                 h,
@@ -389,7 +468,7 @@ fn source(h: &mut String, design: &Design, dir: &Path) {
                 esc(v)
             );
         }
-        h.push_str("</table>\n");
+        h.push_str("</table></details>\n");
     }
     h.push_str("<p>Files of the run: ");
     let files = ["report.json", "design.json", "iterations.csv", "checkpoint.json"];
@@ -601,7 +680,7 @@ pub fn render_index(title: &str, runs: &[IndexEntry]) -> String {
     for a in &axes {
         let _ = write!(h, "<th>Table 3 {} (%)</th>", esc(&a.to_uppercase()));
     }
-    h.push_str("</tr>\n");
+    h.push_str("<th>eq. 8 max |Q(1 − L T)| (-)</th></tr>\n");
     for r in runs {
         let rep = &r.report;
         let _ = write!(
@@ -620,11 +699,113 @@ pub fn render_index(title: &str, runs: &[IndexEntry]) -> String {
         for a in &axes {
             let _ = write!(h, "<td>{}</td>", rep.table3.get(*a).map_or("–".into(), |v| pct(*v)));
         }
+        let eq8 = rep.stability.map_or("–".into(), |s| {
+            format!(
+                "{:.3} {} {}",
+                s.max_magnitude,
+                if s.satisfied { "<" } else { "≥" },
+                s.threshold
+            )
+        });
+        let _ = write!(h, "<td>{}</td>", esc(&eq8));
         h.push_str("</tr>\n");
     }
-    h.push_str("</table></body></html>\n");
+    h.push_str("</table>\n");
+    if let Some(fig) = comparison_figure(title, runs) {
+        let _ = writeln!(
+            h,
+            "<figure id=\"fig-comparison\">{}<figcaption>The tool error of every run over its iterations, % of its iteration 0 (eq. 18; the paper's Fig. 14).</figcaption></figure>",
+            fig.to_svg()
+        );
+    }
+    h.push_str("</body></html>\n");
     h
 }
+
+/// The paper's Fig. 14 over a folder of runs: eq. 18 per tool axis over the iterations, a line
+/// per run; past [`COMPARED_BY_NAME`] runs, grey lines without names (a sweep) and the median.
+fn comparison_figure(title: &str, runs: &[IndexEntry]) -> Option<ilc_plot::Figure> {
+    use ilc_plot::{Figure, Line, PALETTE, Panel, Scale, channel_label};
+    let axes: std::collections::BTreeSet<&String> = runs
+        .iter()
+        .flat_map(|r| r.report.iterations.iter().flat_map(|i| i.tool_error_percent.keys()))
+        .collect();
+    let named = runs.len() <= COMPARED_BY_NAME;
+    let panels: Vec<Panel> = axes
+        .iter()
+        .enumerate()
+        .map(|(n, a)| {
+            let mut p = Panel::new(
+                format!("tool {}", channel_label(a)),
+                "iteration k",
+                "error (% of k = 0)",
+            )
+            .scales(Scale::Linear, Scale::Log)
+            .integer_x();
+            for (i, r) in runs.iter().enumerate() {
+                let recs = &r.report.iterations;
+                let k = recs.iter().map(|x| x.k as f64).collect();
+                let y = recs
+                    .iter()
+                    .map(|x| x.tool_error_percent.get(*a).copied().unwrap_or(f64::NAN))
+                    .collect();
+                let line = if named {
+                    Line::new(r.rel.clone(), k, y)
+                        .color(PALETTE[i % PALETTE.len()])
+                        .markers()
+                } else {
+                    Line::new("", k, y).color("#bbb").width(0.8)
+                };
+                p = p.line(line);
+            }
+            if !named {
+                let last = runs
+                    .iter()
+                    .filter_map(|r| r.report.iterations.last().map(|x| x.k))
+                    .max()
+                    .unwrap_or(0);
+                let median: Vec<f64> = (0..=last)
+                    .map(|k| {
+                        let mut v: Vec<f64> = runs
+                            .iter()
+                            .filter_map(|r| r.report.iterations.iter().find(|x| x.k == k))
+                            .filter_map(|x| x.tool_error_percent.get(*a).copied())
+                            .filter(|v| v.is_finite())
+                            .collect();
+                        v.sort_by(f64::total_cmp);
+                        match v.len() {
+                            0 => f64::NAN,
+                            n if n % 2 == 1 => v[n / 2],
+                            n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+                        }
+                    })
+                    .collect();
+                let k = (0..=last).map(|k| k as f64).collect();
+                p = p.line(
+                    Line::new(format!("median of {} runs", runs.len()), k, median)
+                        .color("black")
+                        .width(2.0)
+                        .markers(),
+                );
+            }
+            p
+        })
+        .filter(Panel::has_data)
+        .collect();
+    if panels.is_empty() {
+        return None;
+    }
+    let cols = panels.len().min(2);
+    Some(Figure::new(
+        format!("{title}: error reduction of each run"),
+        cols,
+        (if cols == 1 { 800.0 } else { 560.0 }, 420.0),
+        panels,
+    ))
+}
+
+/// How many runs the comparison figure of an index names one by one.
+pub const COMPARED_BY_NAME: usize = 10;
 
 #[cfg(test)]
 mod tests {

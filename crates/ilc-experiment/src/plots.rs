@@ -125,6 +125,55 @@ impl FigureCache {
         tidy(out)
     }
 
+    /// Per task axis, the tool error `r − z` of the first and the last iteration held (after
+    /// [`FigureCache::figures`]: iterations 0 and last), against the truth where the run has
+    /// one, else the estimate; and which of the two it is.
+    pub fn tool_errors(&self) -> (Vec<ToolError>, &'static str) {
+        let (Some((_, first)), Some((last, end))) = (self.tables.iter().next(), self.tables.iter().next_back()) else {
+            return (Vec::new(), "truth");
+        };
+        let what = if task_axes(first, "truth").is_empty() {
+            "zhat"
+        } else {
+            "truth"
+        };
+        let stats = |tab: &SignalTable, a: &str| -> Option<(f64, f64)> {
+            let r = tab.column(&format!("r.{a} [m]"))?;
+            let z = tab.column(&format!("{what}.{a} [m]"))?;
+            let e: Vec<f64> = r.iter().zip(z).map(|(r, z)| r - z).collect();
+            let rms = (e.iter().map(|v| v * v).sum::<f64>() / e.len().max(1) as f64).sqrt();
+            Some((rms, peak(e.iter())))
+        };
+        let errors = task_axes(first, what)
+            .into_iter()
+            .filter_map(|a| {
+                let (rms0, peak0) = stats(first, a)?;
+                let (rms, peak) = stats(end, a)?;
+                Some(ToolError {
+                    axis: a.to_owned(),
+                    last_k: *last,
+                    first: (rms0, peak0),
+                    last: (rms, peak),
+                })
+            })
+            .collect();
+        (errors, if what == "truth" { "truth" } else { "estimate" })
+    }
+
+    /// The unit of each channel of `group` in the signals held (`u`: the learned input).
+    pub fn units(&self, group: &str) -> std::collections::BTreeMap<String, String> {
+        self.tables
+            .values()
+            .next()
+            .map(|t| {
+                t.group(group)
+                    .into_iter()
+                    .map(|c| (c.name.to_owned(), c.unit.to_owned()))
+                    .collect()
+            })
+            .unwrap_or_default()
+    }
+
     /// [`figures`] as SVG, reusing what this cache read and drew before.
     pub fn figures(
         &mut self,
@@ -147,6 +196,20 @@ impl FigureCache {
         out.splice(1..1, self.design.iter().cloned());
         Ok(out)
     }
+}
+
+/// The tool error `r − z` on one task axis at iterations 0 and last (see
+/// [`FigureCache::tool_errors`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ToolError {
+    /// The task axis (`x`).
+    pub axis: String,
+    /// The last iteration.
+    pub last_k: usize,
+    /// (RMS, peak) at iteration 0, m.
+    pub first: (f64, f64),
+    /// (RMS, peak) at the last iteration, m.
+    pub last: (f64, f64),
 }
 
 /// "robot · case": every title names both (two robots' case 2 figures side by side differ).
