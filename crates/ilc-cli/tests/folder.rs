@@ -163,7 +163,8 @@ fn the_page_shows_a_run_in_progress() {
     assert!(page.contains("running: 2 of 3 iterations done"), "{page}");
     assert!(page.contains("http-equiv=\"refresh\""));
     assert!(page.contains("<tr><td>1</td>") && !page.contains("<tr><td>2</td>"));
-    assert_eq!(page.matches("<figure").count(), 7);
+    // Case 1 estimates the motor angles it measures: no estimation figure.
+    assert_eq!(page.matches("<figure").count(), 6);
     // Resumed, it ends as a finished run's page.
     assert!(run(&file, &out, &["--resume"]).status.success());
     let page = std::fs::read_to_string(out.join("report.html")).unwrap();
@@ -181,7 +182,8 @@ fn a_crash_at_every_write_of_run_resumes_to_the_uninterrupted_report() {
     assert!(run(&file, &whole, &[]).status.success());
     // Every write of a run of iterations 0..=2, in order (`#n`: its n-th time): per iteration its
     // signals, its page, its checkpoint; then the report, the design, the final page; then the
-    // figures, of which the first and the last stand for all (one code path writes them).
+    // figures, of which the first and the last stand for all (one code path writes them); then
+    // the page again, linking the renderings.
     let mut points = vec!["before .ilc/manifest.json".to_string()];
     for k in 0..=2 {
         for when in ["before", "after"] {
@@ -193,13 +195,14 @@ fn a_crash_at_every_write_of_run_resumes_to_the_uninterrupted_report() {
     for f in ["design.json", "report.json", "iterations.csv", "report.html#4"] {
         points.extend([format!("before {f}"), format!("after {f}")]);
     }
-    for f in ["error_reduction", "estimation"] {
+    for f in ["error_reduction", "xy_path"] {
         for ext in ["svg", "png"] {
             points.extend([format!("before {f}.{ext}"), format!("after {f}.{ext}")]);
         }
     }
+    points.extend(["before report.html#5".to_string(), "after report.html#5".to_string()]);
     let chunks: Vec<Vec<String>> = points.chunks(points.len().div_ceil(2)).map(|c| c.to_vec()).collect();
-    assert_eq!(points.len(), 35);
+    assert_eq!(points.len(), 37);
     std::thread::scope(|s| {
         for (i, chunk) in chunks.iter().enumerate() {
             let (tmp, file, whole) = (tmp.path(), &file, &whole);

@@ -82,7 +82,9 @@ fn the_file_loop_equals_the_in_process_loop() {
     assert!(page.contains("completed: iterations 0–4 (5 trials)") && page.contains("given, not identified"));
     assert_eq!(page.matches("<figure").count(), 7);
     let bode = std::fs::read_to_string(state.join("bode.svg")).unwrap();
-    assert!(bode.contains("no identification trials") && bode.contains("design model"));
+    // The model given, drawn; no coherence panel without trials to measure it on.
+    assert!(bode.contains("the model given, not identified") && bode.contains("design model"));
+    assert!(!bode.contains("coherence") && !bode.contains("no data to show"));
 }
 
 fn lab_missing(logs: &Path) -> PathBuf {

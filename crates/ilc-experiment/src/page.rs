@@ -749,10 +749,10 @@ fn comparison_figure(title: &str, runs: &[IndexEntry]) -> Option<ilc_plot::Figur
                     .iter()
                     .map(|x| x.tool_error_percent.get(*a).copied().unwrap_or(f64::NAN))
                     .collect();
+                // One legend, in the first panel: the runs' colours are the same in each.
+                let label = if n == 0 { r.rel.clone() } else { String::new() };
                 let line = if named {
-                    Line::new(r.rel.clone(), k, y)
-                        .color(PALETTE[i % PALETTE.len()])
-                        .markers()
+                    Line::new(label, k, y).color(PALETTE[i % PALETTE.len()]).markers()
                 } else {
                     Line::new("", k, y).color("#bbb").width(0.8)
                 };
@@ -775,18 +775,18 @@ fn comparison_figure(title: &str, runs: &[IndexEntry]) -> Option<ilc_plot::Figur
                         v.sort_by(f64::total_cmp);
                         match v.len() {
                             0 => f64::NAN,
-                            n if n % 2 == 1 => v[n / 2],
-                            n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+                            len if len % 2 == 1 => v[len / 2],
+                            len => 0.5 * (v[len / 2 - 1] + v[len / 2]),
                         }
                     })
                     .collect();
                 let k = (0..=last).map(|k| k as f64).collect();
-                p = p.line(
-                    Line::new(format!("median of {} runs", runs.len()), k, median)
-                        .color("black")
-                        .width(2.0)
-                        .markers(),
-                );
+                let label = if n == 0 {
+                    format!("median of {} runs", runs.len())
+                } else {
+                    String::new()
+                };
+                p = p.line(Line::new(label, k, median).color("black").width(2.0).markers());
             }
             p
         })

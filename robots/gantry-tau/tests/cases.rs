@@ -14,7 +14,24 @@ fn run(spec: &ExperimentSpec) -> CaseRun {
     let dir = tempfile::tempdir().unwrap();
     let r = run_case(spec, dir.path(), RunOptions::default()).unwrap();
     assert!(dir.path().join("report.json").exists() && dir.path().join("design.json").exists());
-    assert_eq!(write_plots(&r, dir.path()).unwrap().len(), 7);
+    let names: Vec<String> = write_plots(&r, dir.path())
+        .unwrap()
+        .into_iter()
+        .map(|(p, _)| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    for f in ["error_reduction", "criterion", "bode", "error_time", "input", "xy_path"] {
+        assert!(names.contains(&format!("{f}.svg")), "{names:?}");
+    }
+    // The estimation figure exactly where the run estimates what it has the truth of.
+    let estimates_tool = r.report.iterations[0]
+        .estimate_error_rms
+        .values()
+        .any(|v| v.is_finite());
+    assert_eq!(
+        names.contains(&"estimation.svg".to_owned()),
+        estimates_tool,
+        "{names:?}"
+    );
     r
 }
 
