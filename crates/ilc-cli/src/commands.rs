@@ -649,6 +649,7 @@ fn report_run(dir: &Path, export: &[crate::ExportFormat], figure_formats: &[Figu
         .map(|f| match f {
             crate::ExportFormat::Mat => Format::Mat,
             crate::ExportFormat::Npz => Format::Npz,
+            crate::ExportFormat::Long => Format::Long,
         })
         .collect();
     let mut folder = match RunFolder::open(dir, &format!("ilc report {}", dir.display())) {

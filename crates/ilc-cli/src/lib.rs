@@ -188,7 +188,8 @@ pub enum Command {
     Report {
         /// The run's output folder.
         dir: PathBuf,
-        /// Also write the run as `run.mat` (MATLAB level 5) and/or `run.npz` (NumPy).
+        /// Also write the run as `run.mat` (MATLAB level 5), `run.npz` (NumPy) and/or
+        /// `run_long.csv` (one long table: pandas, R).
         #[arg(long, value_enum, value_delimiter = ',')]
         export: Vec<ExportFormat>,
         /// Figure formats beside the SVG the page inlines: `png`, `pdf` (vector, fonts
@@ -346,4 +347,6 @@ pub enum ExportFormat {
     Mat,
     /// NumPy archive (`numpy.load`).
     Npz,
+    /// One long-format table, `run_long.csv` (`pandas.read_csv`).
+    Long,
 }

@@ -11,7 +11,7 @@ use std::process::Command;
 
 const SCRIPT: &str = r#"
 import json, sys
-import numpy as np, scipy.io
+import numpy as np, scipy.io, pandas as pd
 d = sys.argv[1]
 bits = lambda a: np.asarray(a, dtype=np.float64).reshape(-1).view(np.uint64).tolist()
 m = scipy.io.loadmat(d + "/run.mat", simplify_cells=True)
@@ -30,12 +30,19 @@ for name in z.files:
 ch = m["design"]["channels"]
 out["design_b"] = {c: bits(v["b"]) for c, v in ch.items()}
 out["run"] = {"robot": m["run"]["robot"], "case": m["run"]["case_label"], "stop": m["run"]["stop"]}
+out["k_dtype"] = z["k"].dtype.kind
+# The long table: pandas reads it as it is; iteration an integer column, one value per row.
+df = pd.read_csv(d + "/run_long.csv")
+out["long_columns"] = list(df.columns)
+out["long_dtypes"] = {c: df[c].dtype.kind for c in df.columns}
+out["long"] = {f"{k}/{g}.{c}": bits(v.sort_values("t_s")["value"]) for (k, g, c), v in df.groupby(["iteration", "group", "channel"])}
+out["long_units"] = {f"{g}.{c}": u for (g, c, u) in df[["group", "channel", "unit"]].drop_duplicates().itertuples(index=False)}
 print(json.dumps(out))
 "#;
 
 fn python_ok() -> bool {
     Command::new("python3")
-        .args(["-c", "import numpy, scipy.io"])
+        .args(["-c", "import numpy, scipy.io, pandas"])
         .output()
         .is_ok_and(|o| o.status.success())
 }
@@ -57,8 +64,11 @@ fn exports_load_in_scipy_and_numpy_to_the_bit() {
         String::from_utf8_lossy(&o.stdout).into_owned()
     };
     ilc(&["run", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
-    let said = ilc(&["report", out.to_str().unwrap(), "--export", "mat,npz"]);
-    assert!(said.contains("run.mat") && said.contains("run.npz"), "{said}");
+    let said = ilc(&["report", out.to_str().unwrap(), "--export", "mat,npz,long"]);
+    assert!(
+        said.contains("run.mat") && said.contains("run.npz") && said.contains("run_long.csv"),
+        "{said}"
+    );
     let mat = std::fs::read(out.join("run.mat")).unwrap();
     assert!(mat.starts_with(b"MATLAB 5.0 MAT-file"));
     // The same folder exports the same bytes (no clock in either file).
@@ -76,9 +86,9 @@ fn exports_load_in_scipy_and_numpy_to_the_bit() {
     if !python_ok() {
         assert!(
             std::env::var_os("ILC_REQUIRE_PYTHON").is_none(),
-            "ILC_REQUIRE_PYTHON is set but python3 with numpy and scipy is missing"
+            "ILC_REQUIRE_PYTHON is set but python3 with numpy, scipy and pandas is missing"
         );
-        eprintln!("skipped the SciPy / NumPy half: no python3 with numpy and scipy");
+        eprintln!("skipped the SciPy / NumPy / pandas half: no python3 with numpy, scipy and pandas");
         return;
     }
     let o = Command::new("python3")
@@ -107,6 +117,12 @@ fn exports_load_in_scipy_and_numpy_to_the_bit() {
             let key = format!("{k}/{name}");
             assert_eq!(bits(&v["mat"][&key]), want, "run.mat {key}");
             assert_eq!(bits(&v["npz"][format!("iter_{k}/{name}")]), want, "run.npz {key}");
+            assert_eq!(bits(&v["long"][&key]), want, "run_long.csv {key}");
+            assert_eq!(
+                v["long_units"][name],
+                unit.trim_end_matches(']'),
+                "run_long.csv unit of {key}"
+            );
             assert_eq!(v["units"][&key], unit.trim_end_matches(']'), "run.mat unit of {key}");
             assert_eq!(
                 v["meta"]["units"][name],
@@ -134,6 +150,14 @@ fn exports_load_in_scipy_and_numpy_to_the_bit() {
     assert_eq!(v["run"]["stop"], "completed");
     let k = bits(&v["npz"]["k"]);
     assert_eq!(k, [0.0f64, 1.0, 2.0].map(f64::to_bits));
+    // Iteration numbers are integers in NumPy and pandas, not floats.
+    assert_eq!(v["k_dtype"], "i");
+    assert_eq!(
+        v["long_columns"],
+        serde_json::json!(["iteration", "t_s", "group", "channel", "unit", "value"])
+    );
+    assert_eq!(v["long_dtypes"]["iteration"], "i");
+    assert_eq!(v["long_dtypes"]["value"], "f");
 }
 
 /// The Octave half: GNU Octave's own MAT reader (stricter than SciPy's: it refused the long

@@ -244,6 +244,8 @@ pub fn mat_file(description: &str, vars: &[(String, MatValue)]) -> Result<Vec<u8
 pub enum NpyArray {
     /// A 1-D float64 array.
     F64(Vec<f64>),
+    /// A 1-D int64 array (iteration numbers: integers in NumPy and pandas, not floats).
+    I64(Vec<i64>),
     /// A 0-d unicode string (dtype `<U`), e.g. JSON metadata: loads without pickle.
     Text(String),
 }
@@ -253,6 +255,11 @@ pub fn npy(a: &NpyArray) -> Vec<u8> {
     let (descr, shape, data): (String, String, Vec<u8>) = match a {
         NpyArray::F64(v) => (
             "<f8".into(),
+            format!("({},)", v.len()),
+            v.iter().flat_map(|x| x.to_le_bytes()).collect(),
+        ),
+        NpyArray::I64(v) => (
+            "<i8".into(),
             format!("({},)", v.len()),
             v.iter().flat_map(|x| x.to_le_bytes()).collect(),
         ),

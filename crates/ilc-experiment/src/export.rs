@@ -18,6 +18,10 @@ pub enum Format {
     /// per iteration (`tool_error_percent.x`, …), `iter_K/GROUP.CHANNEL` per signal, and the
     /// design's curves (`design/CHANNEL/freq_hz`, …).
     Npz,
+    /// One long-format table, `run_long.csv`: a row per iteration, sample and channel —
+    /// `iteration,t_s,group,channel,unit,value` — what `pandas.read_csv` and R's `read.csv`
+    /// take as they are (`df.pivot_table`, `groupby`).
+    Long,
 }
 
 impl Format {
@@ -26,6 +30,7 @@ impl Format {
         match self {
             Self::Mat => "run.mat",
             Self::Npz => "run.npz",
+            Self::Long => "run_long.csv",
         }
     }
 }
@@ -62,7 +67,45 @@ pub fn export(dir: &Path, report: &Report, design: &Design, format: Format) -> R
             let arrays = npz_arrays(report, design, &tables).map_err(|e| err(dir, format, e))?;
             npz(&arrays).map_err(|e| err(dir, format, e))
         }
+        Format::Long => Ok(long_csv(&tables)),
     }
+}
+
+/// `s` as a CSV field: quoted (quotes doubled) only where it must be.
+fn csv_field(s: &str) -> std::borrow::Cow<'_, str> {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\"")).into()
+    } else {
+        s.into()
+    }
+}
+
+/// The long-format table of every iteration's signals (numbers as shortest round-trip text).
+fn long_csv(tables: &[(usize, SignalTable)]) -> Vec<u8> {
+    let rows: usize = tables
+        .iter()
+        .map(|(_, t)| t.columns.len() * t.columns.first().map_or(0, Vec::len))
+        .sum();
+    let mut out = Vec::with_capacity(40 * rows + 64);
+    out.extend_from_slice(b"iteration,t_s,group,channel,unit,value\n");
+    let mut num = zmij::Buffer::new();
+    for (k, t) in tables {
+        let time = t.column("t_s").unwrap_or_default();
+        for (g, c) in t.channels() {
+            let head = format!("{},{},{}", csv_field(g), csv_field(c.name), csv_field(c.unit));
+            for (ts, v) in time.iter().zip(c.values) {
+                out.extend_from_slice(k.to_string().as_bytes());
+                out.push(b',');
+                out.extend_from_slice(num.format(*ts).as_bytes());
+                out.push(b',');
+                out.extend_from_slice(head.as_bytes());
+                out.push(b',');
+                out.extend_from_slice(num.format(*v).as_bytes());
+                out.push(b'\n');
+            }
+        }
+    }
+    out
 }
 
 /// How to read a model's `b`, `a` and `shift`, in the file itself (a reader of the file alone
@@ -231,7 +274,7 @@ fn npz_arrays(
     });
     let mut out = vec![
         ("meta".to_owned(), NpyArray::Text(serde_json::to_string(&meta)?)),
-        ("k".to_owned(), NpyArray::F64(recs.iter().map(|r| r.k as f64).collect())),
+        ("k".to_owned(), NpyArray::I64(recs.iter().map(|r| r.k as i64).collect())),
     ];
     let over = |f: Field| -> Vec<String> { recs.first().map(|r| f(r).keys().cloned().collect()).unwrap_or_default() };
     let maps: [(&str, Field); 4] = [
