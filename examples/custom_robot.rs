@@ -8,7 +8,7 @@
 //!
 //! `cargo run --release --example custom_robot -- --out out/custom_robot --seed 1`
 
-use ilc::experiment::plots::{table, write_plots};
+use ilc::experiment::plots::table;
 use ilc::experiment::{Controlled, EstimatorChoice, ExperimentSpec, RobotPlugin, RunOptions};
 use planar_arm::PlanarArmPlugin;
 
@@ -32,13 +32,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         &mut (),
     )?;
     print!("{}", table(&run.result.records, run.result.stop));
-    let plots = write_plots(&run, &out)?;
+    let plots = common::figures(&run, &out)?;
     println!(
         "eq. 8 max {:.3} (Q {:?} Hz); report: {}; {} plots",
         run.design.stability.max_magnitude,
         run.design.q_cutoff_hz,
         out.join("report.json").display(),
-        plots.len()
+        plots
     );
     Ok(())
 }

@@ -15,7 +15,6 @@
 
 use flexible_link::cases::run_cases;
 use ilc::core::report::table3;
-use ilc::experiment::plots::write_plots;
 
 mod common;
 
@@ -52,7 +51,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             table3(&c.result.records)["y"],
             c.design.estimator
         );
-        write_plots(c, &out.join(name))?;
+        common::figures(c, &out.join(name))?;
     }
     println!("reports in {}/case{{1,2,3}}/report.json", out.display());
     Ok(())

@@ -25,7 +25,7 @@ pub fn run_gantry_case(
     spec: &ilc::experiment::ExperimentSpec,
     dir: &std::path::Path,
 ) -> Result<ilc::experiment::RunOutcome, Box<dyn std::error::Error>> {
-    use ilc::experiment::plots::{table, write_plots};
+    use ilc::experiment::plots::table;
     let _folder = ilc::experiment::claim_run_folder(dir, &format!("example, {}", spec.label), spec.engine.iterations)?;
     let run = gantry_tau::cases::run_case(spec, dir, Default::default())?;
     let d = &run.design;
@@ -45,9 +45,24 @@ pub fn run_gantry_case(
         d.stability.max_magnitude, d.stability.argmax_hz, d.stability.threshold, d.stability.satisfied
     );
     print!("{}", table(&run.result.records, run.result.stop));
-    let plots = write_plots(&run, dir)?;
-    println!("report: {}; plots: {}", dir.join("report.json").display(), plots.len());
+    let plots = figures(&run, dir)?;
+    println!(
+        "report: {}; figures: {} (SVG, PNG, PDF)",
+        dir.join("report.html").display(),
+        plots
+    );
     Ok(run)
+}
+
+/// Writes the run's figures as SVG, PNG and PDF (vector, 3.5 or 7 in wide: for a paper as they
+/// are) and its page again, now linking them; the number of figures.
+#[allow(dead_code)] // not every example runs a case
+pub fn figures(run: &ilc::experiment::RunOutcome, dir: &std::path::Path) -> Result<usize, Box<dyn std::error::Error>> {
+    use ilc_plot::Format;
+    let plots = ilc::experiment::plots::write_plots(run, dir)?;
+    ilc_plot::render::write_all(&plots, &[Format::Png, Format::Pdf])?;
+    ilc::experiment::page::write(&run.report, &run.design, dir, None)?;
+    Ok(plots.len())
 }
 
 /// A field of `/proc/self/status` in MB (`VmRSS`: resident now, `VmHWM`: its peak; Linux).

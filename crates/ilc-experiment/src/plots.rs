@@ -389,21 +389,16 @@ fn bode(label: &str, design: &Design, fs_hz: f64) -> Figure {
             Some(fit) => format!("{sym}: magnitude (design model fit {fit:.1} %)"),
             None => format!("{sym}: magnitude (the model given, not identified)"),
         };
-        // One legend for the figure, in the first magnitude panel: the rest share its styles.
-        let name = |s: &str| if i == 0 { s.to_owned() } else { String::new() };
+        // One legend for the figure (`with_legend` below): the panels' lines carry no labels.
         let mut mag = Panel::new(title, "frequency (Hz)", "|T| (dB)").scales(Scale::Log, Scale::Linear);
         let mut phase = Panel::new(format!("{sym}: phase"), "frequency (Hz)", "∠T (deg)")
             .scales(Scale::Log, Scale::Linear)
             .degrees_y();
         if let Some(m) = measured {
             mag = mag.line(
-                Line::new(
-                    name("Welch estimate (validation)"),
-                    f.clone(),
-                    m.response[..keep].iter().map(db).collect(),
-                )
-                .color("#999")
-                .width(2.5),
+                Line::new("", f.clone(), m.response[..keep].iter().map(db).collect())
+                    .color("#999")
+                    .width(2.5),
             );
             phase = phase.line(
                 Line::new("", f.clone(), unwrap_deg(m.response[..keep].iter().map(deg)))
@@ -411,17 +406,13 @@ fn bode(label: &str, design: &Design, fs_hz: f64) -> Figure {
                     .width(2.5),
             );
         }
-        mag = mag.line(Line::new(name("design model"), f.clone(), model.iter().map(db).collect()).color("#1f77b4"));
+        mag = mag.line(Line::new("", f.clone(), model.iter().map(db).collect()).color("#1f77b4"));
         phase = phase.line(Line::new("", f.clone(), unwrap_deg(model.iter().map(deg))).color("#1f77b4"));
         let mut model_db: Vec<f64> = model.iter().map(db).collect();
         if let Some(v) = validation {
             let v_db: Vec<f64> = v.iter().map(db).collect();
             model_db.extend(&v_db);
-            mag = mag.line(
-                Line::new(name("validation model"), f.clone(), v_db)
-                    .color("#d62728")
-                    .dashed(),
-            );
+            mag = mag.line(Line::new("", f.clone(), v_db).color("#d62728").dashed());
             phase = phase.line(
                 Line::new("", f.clone(), unwrap_deg(v.iter().map(deg)))
                     .color("#d62728")
@@ -451,9 +442,22 @@ fn bode(label: &str, design: &Design, fs_hz: f64) -> Figure {
             );
         }
     }
+    let measured = !id.measured.is_empty();
     panels.extend(mags);
     panels.extend(phases);
     panels.extend(cohs);
+    let mut legend = Vec::new();
+    if measured {
+        legend.push(
+            Line::new("Welch estimate (validation trials)", vec![], vec![])
+                .color("#999")
+                .width(2.5),
+        );
+    }
+    legend.push(Line::new("design model", vec![], vec![]).color("#1f77b4"));
+    if !id.validation.is_empty() {
+        legend.push(Line::new("validation model", vec![], vec![]).color("#d62728").dashed());
+    }
     Figure::new(
         format!("{label}: identified T (ILC input → controlled variable) against the measured response"),
         n.max(1),
@@ -467,6 +471,7 @@ fn bode(label: &str, design: &Design, fs_hz: f64) -> Figure {
         ),
         panels,
     )
+    .with_legend(legend)
 }
 
 /// Phase in degrees made continuous along frequency (jumps of 360° removed).

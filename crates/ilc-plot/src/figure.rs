@@ -198,6 +198,9 @@ pub struct Figure {
     pub panel_size: (f64, f64),
     /// The panels.
     pub panels: Vec<Panel>,
+    /// One legend for the whole figure, in a row under its title (the lines' labels and
+    /// styles; their data are not drawn): for panels that share their lines' meaning.
+    pub legend: Vec<Line>,
 }
 
 const MARGIN: (f64, f64, f64, f64) = (72.0, 16.0, 30.0, 46.0); // left, right, top, bottom
@@ -213,7 +216,15 @@ impl Figure {
             columns: columns.max(1),
             panel_size,
             panels,
+            legend: Vec::new(),
         }
+    }
+
+    /// The same figure with one legend for all its panels: an entry per line (label, colour,
+    /// dash, width; the data are ignored).
+    pub fn with_legend(mut self, entries: Vec<Line>) -> Self {
+        self.legend = entries;
+        self
     }
 
     /// The width this figure prints at: one column for a single column of panels.
@@ -237,14 +248,30 @@ impl Figure {
         let cols = self.columns.min(self.panels.len().max(1)) as f64;
         let w = self.print_width().inches() * PRINT_PX_PER_INCH / cols;
         let (pw, ph) = self.panel_size;
-        let h = (ph * w / pw).clamp(0.62 * w, 1.0 * w).max(200.0);
+        let h = (ph * w / pw).clamp(0.75 * w, 1.0 * w).max(200.0);
         self.svg_with((w, h))
     }
 
     fn svg_with(&self, (pw, ph): (f64, f64)) -> String {
         let cols = self.columns.min(self.panels.len().max(1));
         let rows = self.panels.len().div_ceil(cols).max(1);
-        let (w, h) = (pw * cols as f64, TITLE_H + ph * rows as f64);
+        let w = pw * cols as f64;
+        // The figure's legend in rows under the title, entries left to right.
+        let entry_w = |l: &Line| 36.0 + l.label.chars().count() as f64 * CHAR_W;
+        let mut legend_rows: Vec<Vec<&Line>> = Vec::new();
+        let mut used = f64::INFINITY;
+        for l in self.legend.iter().filter(|l| !l.label.is_empty()) {
+            if used + entry_w(l) > w - 16.0 {
+                legend_rows.push(Vec::new());
+                used = 0.0;
+            }
+            used += entry_w(l);
+            if let Some(row) = legend_rows.last_mut() {
+                row.push(l);
+            }
+        }
+        let top = TITLE_H + ROW_H * legend_rows.len() as f64 + if legend_rows.is_empty() { 0.0 } else { 4.0 };
+        let h = top + ph * rows as f64;
         let mut s = String::new();
         let _ = writeln!(
             s,
@@ -259,8 +286,32 @@ impl Figure {
             w / 2.0,
             escape(&self.title)
         );
+        for (r, row) in legend_rows.iter().enumerate() {
+            let width: f64 = row.iter().map(|l| entry_w(l)).sum();
+            let mut x = (w - width) / 2.0;
+            let y = TITLE_H + 8.0 + ROW_H * r as f64;
+            s.push_str("<g class=\"figure-legend\">");
+            for l in row {
+                let dash = if l.dashed { " stroke-dasharray=\"6 3\"" } else { "" };
+                let color = color_of(l, 0);
+                let _ = write!(
+                    s,
+                    "<line x1=\"{:.1}\" y1=\"{:.1}\" x2=\"{:.1}\" y2=\"{:.1}\" stroke=\"{color}\" stroke-width=\"{}\"{dash}/><text x=\"{:.1}\" y=\"{:.1}\">{}</text>",
+                    x,
+                    y - 4.0,
+                    x + 22.0,
+                    y - 4.0,
+                    l.width.max(2.0),
+                    x + 26.0,
+                    y,
+                    escape(&l.label)
+                );
+                x += entry_w(l);
+            }
+            s.push_str("</g>\n");
+        }
         for (i, panel) in self.panels.iter().enumerate() {
-            let (x, y) = ((i % cols) as f64 * pw, TITLE_H + (i / cols) as f64 * ph);
+            let (x, y) = ((i % cols) as f64 * pw, top + (i / cols) as f64 * ph);
             panel_svg(&mut s, panel, x, y, pw, ph);
         }
         s.push_str("</svg>\n");
@@ -332,7 +383,7 @@ fn panel_svg(s: &mut String, p: &Panel, ox: f64, oy: f64, pw: f64, ph: f64) {
         .chain(p.levels.iter().map(|(v, _)| *v));
     let yr = p.y_range.or_else(|| range(ys, p.y_scale, 0.05));
     let (Some((x0, x1)), Some((y0, y1))) = (xr, yr) else {
-        title_svg(s, p, (l + r) / 2.0, oy + mt - 9.0);
+        title_svg(s, p, oy + mt - 9.0, (ox, pw));
         let _ = writeln!(
             s,
             "<rect class=\"plot-area empty\" x=\"{l}\" y=\"{t}\" width=\"{}\" height=\"{}\" fill=\"#f6f6f6\" stroke=\"#999\"/><text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\" fill=\"#666\">no data to show</text>\n</g>",
@@ -391,12 +442,13 @@ fn panel_svg(s: &mut String, p: &Panel, ox: f64, oy: f64, pw: f64, ph: f64) {
         if covered > 0 {
             let (w, h) = (r - l, b - t);
             let right = (w - size.0 - 12.0).max(0.0) * h * f64::from(size.1 <= h);
-            let above = w * (h - size.1 - 8.0).max(0.0) * f64::from(size.0 <= w);
+            // Above, the strip may reach left over the ordinate's labels (a narrow print panel).
+            let above = w * (h - size.1 - 8.0).max(0.0) * f64::from(size.0 <= pw - 8.0);
             if right >= above && right > 0.4 * w * h {
                 r -= size.0 + 12.0;
                 place = Some((r + 8.0, t));
             } else if above > 0.4 * w * h {
-                place = Some((r - size.0, t));
+                place = Some(((r - size.0).max(ox + 4.0), t));
                 t += size.1 + 8.0;
             }
             (xa, ya) = axes(p, (x0, x1), (y0, y1), (l, r, t, b));
@@ -404,7 +456,7 @@ fn panel_svg(s: &mut String, p: &Panel, ox: f64, oy: f64, pw: f64, ph: f64) {
         }
     }
 
-    title_svg(s, p, (l + r) / 2.0, title_y);
+    title_svg(s, p, title_y, (ox, pw));
     ticks_svg(s, &xa, &ya, (l, r, t, b));
     let _ = writeln!(
         s,
@@ -460,10 +512,15 @@ fn color_of(line: &Line, k: usize) -> String {
     line.color.clone().unwrap_or_else(|| PALETTE[k % PALETTE.len()].into())
 }
 
-fn title_svg(s: &mut String, p: &Panel, x: f64, y: f64) {
+/// The panel's title centred over the panel at `ox`, `pw` px wide, shrunk to fit it (glyphs
+/// ≈ 0.55 em) rather than run into the next panel's.
+fn title_svg(s: &mut String, p: &Panel, y: f64, (ox, pw): (f64, f64)) {
+    let (x, width) = (ox + pw / 2.0, pw - 8.0);
+    let chars = p.title.chars().count().max(1) as f64;
+    let size = (width / (0.55 * chars)).clamp(8.0, 13.0).floor();
     let _ = writeln!(
         s,
-        "<text x=\"{x:.1}\" y=\"{y:.1}\" text-anchor=\"middle\" font-size=\"13\">{}</text>",
+        "<text x=\"{x:.1}\" y=\"{y:.1}\" text-anchor=\"middle\" font-size=\"{size}\">{}</text>",
         escape(&p.title)
     );
 }
