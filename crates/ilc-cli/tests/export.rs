@@ -150,6 +150,31 @@ fn exports_load_in_scipy_and_numpy_to_the_bit() {
     assert_eq!(v["run"]["stop"], "completed");
     let k = bits(&v["npz"]["k"]);
     assert_eq!(k, [0.0f64, 1.0, 2.0].map(f64::to_bits));
+    // Every record of report.json is an array of run.npz, with its unit in meta.
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let record = |name: &str, key: &str| -> Vec<u64> {
+        report["iterations"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r[name][key].as_f64().unwrap().to_bits())
+            .collect()
+    };
+    for (name, key, unit) in [
+        ("tool_error_norm", "x", "m"),
+        ("tool_error_percent", "y", "%"),
+        ("control_error_norm", "x", "m"),
+        ("input_rms", "y", "m"),
+    ] {
+        assert_eq!(
+            bits(&v["npz"][format!("{name}.{key}")]),
+            record(name, key),
+            "run.npz {name}.{key}"
+        );
+        assert_eq!(v["meta"]["record_units"][format!("{name}.{key}")], unit, "{name}.{key}");
+    }
+    assert_eq!(bits(&v["npz"]["limited_samples"]), [0.0f64; 3].map(f64::to_bits));
     // Iteration numbers are integers in NumPy and pandas, not floats.
     assert_eq!(v["k_dtype"], "i");
     assert_eq!(

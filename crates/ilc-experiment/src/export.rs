@@ -242,6 +242,43 @@ fn mat_iterations(recs: &[IterationRecord], tables: &[(usize, SignalTable)]) -> 
     }
 }
 
+/// The unit of each record array of `run.npz` (norms in the unit of their signal: the error
+/// `eps`, the input `u`, the truth's tool axes in m).
+fn record_units(units: &serde_json::Map<String, serde_json::Value>, recs: &[IterationRecord]) -> serde_json::Value {
+    let mut out = serde_json::Map::new();
+    let Some(first) = recs.first() else {
+        return out.into();
+    };
+    let unit_of = |g: &str, c: &str| units.get(&format!("{g}.{c}")).cloned().unwrap_or_else(|| "-".into());
+    for a in first.tool_error_percent.keys() {
+        out.insert(format!("tool_error_percent.{a}"), "%".into());
+        out.insert(format!("tool_error_norm.{a}"), "m".into());
+    }
+    for a in first.estimate_error_rms.keys() {
+        out.insert(format!("estimate_error_rms_m.{a}"), "m".into());
+    }
+    for c in first.control_error_percent.keys() {
+        out.insert(format!("control_error_percent.{c}"), "%".into());
+        out.insert(format!("control_error_norm.{c}"), unit_of("eps", c));
+    }
+    for c in first.input_rms.keys() {
+        out.insert(format!("input_rms.{c}"), unit_of("u", c));
+    }
+    for m in 0..first.motor_error_percent.len() {
+        out.insert(format!("motor_error_percent.{}", m + 1), "%".into());
+        out.insert(
+            format!("motor_error_norm.{}", m + 1),
+            "the motor reference's (rad for a rotary motor, m for a linear one)".into(),
+        );
+    }
+    for key in recs.iter().flat_map(|r| r.plant.keys()) {
+        let unit = if key.ends_with("_ms") { "ms" } else { "-" };
+        out.insert(format!("plant.{key}"), unit.into());
+    }
+    out.insert("limited_samples".into(), "-".into());
+    out.into()
+}
+
 /// One per-channel field of a record.
 type Field<'a> = &'a dyn Fn(&IterationRecord) -> &PerChannel;
 
@@ -269,6 +306,7 @@ fn npz_arrays(
         "best_k": report.best_k,
         "table3_percent": report.table3,
         "units": units,
+        "record_units": record_units(&units, recs),
         "design": design,
         "model_convention": MODEL_CONVENTION,
     });
@@ -277,11 +315,16 @@ fn npz_arrays(
         ("k".to_owned(), NpyArray::I64(recs.iter().map(|r| r.k as i64).collect())),
     ];
     let over = |f: Field| -> Vec<String> { recs.first().map(|r| f(r).keys().cloned().collect()).unwrap_or_default() };
-    let maps: [(&str, Field); 4] = [
+    // Every record of report.json, a float64 array over the iterations each (the unit of
+    // each in `meta["record_units"]`).
+    let maps: [(&str, Field); 7] = [
         ("tool_error_percent", &|r| &r.tool_error_percent),
+        ("tool_error_norm", &|r| &r.tool_error_norm),
         ("estimate_error_rms_m", &|r| &r.estimate_error_rms),
         ("control_error_percent", &|r| &r.control_error_percent),
+        ("control_error_norm", &|r| &r.control_error_norm),
         ("input_rms", &|r| &r.input_rms),
+        ("plant", &|r| &r.plant),
     ];
     for (name, f) in maps {
         for key in over(f) {
@@ -295,7 +338,16 @@ fn npz_arrays(
     for m in 0..recs.first().map_or(0, |r| r.motor_error_percent.len()) {
         let v = recs.iter().map(|r| r.motor_error_percent[m]).collect();
         out.push((format!("motor_error_percent.{}", m + 1), NpyArray::F64(v)));
+        let v = recs
+            .iter()
+            .map(|r| r.motor_error_norm.get(m).copied().unwrap_or(f64::NAN))
+            .collect();
+        out.push((format!("motor_error_norm.{}", m + 1), NpyArray::F64(v)));
     }
+    out.push((
+        "limited_samples".to_owned(),
+        NpyArray::I64(recs.iter().map(|r| r.limited_samples as i64).collect()),
+    ));
     for (k, t) in tables {
         out.push((
             format!("iter_{k}/t_s"),

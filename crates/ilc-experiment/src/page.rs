@@ -723,7 +723,8 @@ pub fn render_index(title: &str, runs: &[IndexEntry]) -> String {
 }
 
 /// The paper's Fig. 14 over a folder of runs: eq. 18 per tool axis over the iterations, a line
-/// per run; past [`COMPARED_BY_NAME`] runs, grey lines without names (a sweep) and the median.
+/// per run; past [`COMPARED_BY_NAME`] runs (a sweep over seeds: the paper's Fig. 11) the
+/// median and the band from the smallest to the largest of the runs at each iteration.
 fn comparison_figure(title: &str, runs: &[IndexEntry]) -> Option<ilc_plot::Figure> {
     use ilc_plot::{Figure, Line, PALETTE, Panel, Scale, channel_label};
     let axes: std::collections::BTreeSet<&String> = runs
@@ -742,53 +743,37 @@ fn comparison_figure(title: &str, runs: &[IndexEntry]) -> Option<ilc_plot::Figur
             )
             .scales(Scale::Linear, Scale::Log)
             .integer_x();
-            for (i, r) in runs.iter().enumerate() {
-                let recs = &r.report.iterations;
-                let k = recs.iter().map(|x| x.k as f64).collect();
-                let y = recs
-                    .iter()
-                    .map(|x| x.tool_error_percent.get(*a).copied().unwrap_or(f64::NAN))
-                    .collect();
-                // One legend, in the first panel: the runs' colours are the same in each.
-                let label = if n == 0 { r.rel.clone() } else { String::new() };
-                let line = if named {
-                    Line::new(label, k, y).color(PALETTE[i % PALETTE.len()]).markers()
-                } else {
-                    Line::new("", k, y).color("#bbb").width(0.8)
-                };
-                p = p.line(line);
+            // One legend, in the first panel: the runs' colours are the same in each.
+            let label = |s: String| if n == 0 { s } else { String::new() };
+            if named {
+                for (i, r) in runs.iter().enumerate() {
+                    let recs = &r.report.iterations;
+                    let k = recs.iter().map(|x| x.k as f64).collect();
+                    let y = recs
+                        .iter()
+                        .map(|x| x.tool_error_percent.get(*a).copied().unwrap_or(f64::NAN))
+                        .collect();
+                    p = p.line(
+                        Line::new(label(r.rel.clone()), k, y)
+                            .color(PALETTE[i % PALETTE.len()])
+                            .markers(),
+                    );
+                }
+                return p;
             }
-            if !named {
-                let last = runs
-                    .iter()
-                    .filter_map(|r| r.report.iterations.last().map(|x| x.k))
-                    .max()
-                    .unwrap_or(0);
-                let median: Vec<f64> = (0..=last)
-                    .map(|k| {
-                        let mut v: Vec<f64> = runs
-                            .iter()
-                            .filter_map(|r| r.report.iterations.iter().find(|x| x.k == k))
-                            .filter_map(|x| x.tool_error_percent.get(*a).copied())
-                            .filter(|v| v.is_finite())
-                            .collect();
-                        v.sort_by(f64::total_cmp);
-                        match v.len() {
-                            0 => f64::NAN,
-                            len if len % 2 == 1 => v[len / 2],
-                            len => 0.5 * (v[len / 2 - 1] + v[len / 2]),
-                        }
-                    })
-                    .collect();
-                let k = (0..=last).map(|k| k as f64).collect();
-                let label = if n == 0 {
-                    format!("median of {} runs", runs.len())
-                } else {
-                    String::new()
-                };
-                p = p.line(Line::new(label, k, median).color("black").width(2.0).markers());
-            }
-            p
+            let (k, (lo, median, hi)) = spread(runs, a);
+            p.band(
+                label(format!("range of {} runs", runs.len())),
+                k.clone(),
+                (lo, hi),
+                "#1f77b4",
+            )
+            .line(
+                Line::new(label("median".into()), k, median)
+                    .color("#1f77b4")
+                    .width(2.0)
+                    .markers(),
+            )
         })
         .filter(Panel::has_data)
         .collect();
@@ -804,6 +789,38 @@ fn comparison_figure(title: &str, runs: &[IndexEntry]) -> Option<ilc_plot::Figur
     ))
 }
 
+/// Per iteration k = 0 … the last of any run: the smallest, the median and the largest eq. 18
+/// value on `axis` over the runs that have it (NaN where none has).
+type Spread = (Vec<f64>, (Vec<f64>, Vec<f64>, Vec<f64>));
+
+fn spread(runs: &[IndexEntry], axis: &str) -> Spread {
+    let last = runs
+        .iter()
+        .filter_map(|r| r.report.iterations.last().map(|x| x.k))
+        .max()
+        .unwrap_or(0);
+    let (mut lo, mut mid, mut hi) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..=last {
+        let mut v: Vec<f64> = runs
+            .iter()
+            .filter_map(|r| r.report.iterations.iter().find(|x| x.k == k))
+            .filter_map(|x| x.tool_error_percent.get(axis).copied())
+            .filter(|v| v.is_finite())
+            .collect();
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        let median = match n {
+            0 => f64::NAN,
+            n if n % 2 == 1 => v[n / 2],
+            n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+        };
+        lo.push(v.first().copied().unwrap_or(f64::NAN));
+        mid.push(median);
+        hi.push(v.last().copied().unwrap_or(f64::NAN));
+    }
+    ((0..=last).map(|k| k as f64).collect(), (lo, mid, hi))
+}
+
 /// How many runs the comparison figure of an index names one by one.
 pub const COMPARED_BY_NAME: usize = 10;
 
@@ -817,6 +834,48 @@ mod tests {
         std::os::unix::fs::symlink(".", tmp.path().join("loop2")).unwrap();
         std::fs::create_dir_all(tmp.path().join("a/b")).unwrap();
         assert!(super::find_runs(tmp.path()).unwrap().is_empty());
+    }
+
+    /// The spread of a sweep: smallest, median and largest per iteration, runs of any length.
+    #[test]
+    fn the_spread_over_runs_is_min_median_max_per_iteration() {
+        use ilc_core::IterationRecord;
+        let run = |vals: &[f64]| super::IndexEntry {
+            rel: String::new(),
+            report: ilc_core::report::Report {
+                robot: String::new(),
+                case: String::new(),
+                estimator: String::new(),
+                learning: String::new(),
+                sample_time: 0.004,
+                samples: 1,
+                seed: 1,
+                iterations: vals
+                    .iter()
+                    .enumerate()
+                    .map(|(k, v)| IterationRecord {
+                        k,
+                        tool_error_percent: [("x".to_owned(), *v)].into_iter().collect(),
+                        ..IterationRecord::default()
+                    })
+                    .collect(),
+                table3: Default::default(),
+                stability: None,
+                stop: ilc_core::StopReason::Completed,
+                best_k: 0,
+            },
+        };
+        let runs = [
+            run(&[100.0, 10.0, 2.0]),
+            run(&[100.0, 30.0]),
+            run(&[100.0, 20.0, 4.0]),
+            run(&[100.0, f64::NAN, 3.0]),
+        ];
+        let (k, (lo, mid, hi)) = super::spread(&runs, "x");
+        assert_eq!(k, vec![0.0, 1.0, 2.0]);
+        assert_eq!(lo, vec![100.0, 10.0, 2.0]);
+        assert_eq!(mid, vec![100.0, 20.0, 3.0]);
+        assert_eq!(hi, vec![100.0, 30.0, 4.0]);
     }
 
     #[test]

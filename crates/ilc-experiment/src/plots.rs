@@ -522,35 +522,60 @@ fn prefixes(series: &Series<'_>) -> std::collections::BTreeMap<String, (f64, Str
     peaks.into_iter().map(|(u, p)| (u.clone(), prefixed(p, &u))).collect()
 }
 
-/// A panel per channel of `group`, the chosen iterations overlaid, coloured by iteration; the
-/// legend in the first panel only.
-fn over_time(label: &str, tables: &[(usize, &SignalTable)], group: &str, what: &str) -> Figure {
-    let t = tables
+/// The time axis of the first table held, s.
+fn time_axis(tables: &[(usize, &SignalTable)]) -> Vec<f64> {
+    tables
         .first()
         .and_then(|(_, f)| f.column("t_s"))
         .unwrap_or_default()
-        .to_vec();
+        .to_vec()
+}
+
+/// A panel per channel of `group`, the chosen iterations overlaid light to dark, each series
+/// drawn as `f` makes it (in the figure's unit prefix); `y_label(symbol, unit)`; the legend in
+/// the first panel only (the colours are the same in each).
+fn iteration_panels(
+    tables: &[(usize, &SignalTable)],
+    group: &str,
+    y_label: impl Fn(&str, &str) -> String,
+    y_scale: Scale,
+    f: impl Fn(&[f64]) -> Vec<f64>,
+) -> Vec<Panel> {
+    let t = time_axis(tables);
     let series = series(tables, group);
     let units = prefixes(&series);
-    let panels = series
+    series
         .iter()
         .enumerate()
         .map(|(i, (c, s))| {
             let (scale, unit) = units[c.unit].clone();
             let sym = channel_label(c.name);
-            let mut p = Panel::new(format!("channel {sym}"), "time (s)", format!("{sym} ({unit})"));
+            let mut p =
+                Panel::new(format!("channel {sym}"), "time (s)", y_label(&sym, &unit)).scales(Scale::Linear, y_scale);
             let count = s.len();
             for (rank, (k, v)) in s.iter().enumerate() {
                 let name = if i == 0 { format!("k = {k}") } else { String::new() };
+                let y = f(v).into_iter().map(|x| x * scale).collect();
                 p = p.line(
-                    Line::new(name, t.clone(), v.iter().map(|x| x * scale).collect())
+                    Line::new(name, t.clone(), y)
                         .color(iteration_color(rank, count))
                         .width(iteration_width(rank, count)),
                 );
             }
             p
         })
-        .collect();
+        .collect()
+}
+
+/// `group` over the trial for the chosen iterations, a panel per channel.
+fn over_time(label: &str, tables: &[(usize, &SignalTable)], group: &str, what: &str) -> Figure {
+    let panels = iteration_panels(
+        tables,
+        group,
+        |sym, unit| format!("{sym} ({unit})"),
+        Scale::Linear,
+        <[f64]>::to_vec,
+    );
     Figure::new(format!("{label}: {what}"), 1, (900.0, 300.0), panels)
 }
 
@@ -573,37 +598,17 @@ fn running_rms(v: &[f64], w: usize) -> Vec<f64> {
 /// `ε = r − ẑ` per channel over the trial as a running RMS on a log axis: from the second
 /// iteration on, a linear axis draws every curve on zero.
 fn error_time(label: &str, tables: &[(usize, &SignalTable)]) -> Figure {
-    let t = tables
-        .first()
-        .and_then(|(_, f)| f.column("t_s"))
-        .unwrap_or_default()
-        .to_vec();
+    let t = time_axis(tables);
     let dt = if t.len() > 1 { t[1] - t[0] } else { 1.0 };
     // 1 % of the trial, at least 5 samples: fast enough to follow a corner of the path.
     let w = (t.len() / 100).max(5) | 1;
-    let series = series(tables, "eps");
-    let units = prefixes(&series);
-    let panels = series
-        .iter()
-        .enumerate()
-        .map(|(i, (c, s))| {
-            let (scale, unit) = units[c.unit].clone();
-            let sym = channel_label(c.name);
-            let mut p = Panel::new(format!("channel {sym}"), "time (s)", format!("RMS of ε {sym} ({unit})"))
-                .scales(Scale::Linear, Scale::Log);
-            let count = s.len();
-            for (rank, (k, v)) in s.iter().enumerate() {
-                let name = if i == 0 { format!("k = {k}") } else { String::new() };
-                let rms: Vec<f64> = running_rms(v, w).into_iter().map(|x| x * scale).collect();
-                p = p.line(
-                    Line::new(name, t.clone(), rms)
-                        .color(iteration_color(rank, count))
-                        .width(iteration_width(rank, count)),
-                );
-            }
-            p
-        })
-        .collect();
+    let panels = iteration_panels(
+        tables,
+        "eps",
+        |sym, unit| format!("RMS of ε {sym} ({unit})"),
+        Scale::Log,
+        |v| running_rms(v, w),
+    );
     Figure::new(
         format!(
             "{label}: tracking error ε = r − ẑ (what ILC learns from), RMS over {:.0} ms",
@@ -900,6 +905,21 @@ mod tests {
         assert_eq!(chosen_iterations(&recs(3)), vec![0, 1, 2]);
         assert_eq!(chosen_iterations(&recs(11)), vec![0, 1, 2, 4, 8, 10]);
         assert_eq!(chosen_iterations(&recs(9)), vec![0, 1, 2, 4, 8]);
+    }
+
+    #[test]
+    fn the_running_rms_is_exact_on_constant_alternating_and_spike_signals() {
+        assert_eq!(running_rms(&[2.0; 9], 3), vec![2.0; 9]);
+        let alt: Vec<f64> = (0..10).map(|i| if i % 2 == 0 { 1.0 } else { -1.0 }).collect();
+        assert!(running_rms(&alt, 5).iter().all(|v| (v - 1.0).abs() < 1e-15));
+        // A spike spreads over its window only: energy 9 over 3 samples around it.
+        let mut spike = vec![0.0; 7];
+        spike[3] = 3.0;
+        let r = running_rms(&spike, 3);
+        assert!((r[3] - 3f64.sqrt()).abs() < 1e-12 && (r[2] - r[4]).abs() < 1e-15);
+        assert_eq!((r[1], r[5]), (0.0, 0.0));
+        // NaN samples count as zero energy rather than blank the whole window.
+        assert!(running_rms(&[f64::NAN, 1.0, 1.0], 3).iter().all(|v| v.is_finite()));
     }
 
     #[test]

@@ -76,6 +76,21 @@ impl Line {
     }
 }
 
+/// A shaded band between two curves over the same abscissae (a spread over seeds or runs).
+#[derive(Debug, Clone, Default)]
+pub struct Band {
+    /// Legend label (empty: not in the legend).
+    pub label: String,
+    /// Abscissae.
+    pub x: Vec<f64>,
+    /// Lower edge (same length as `x`); a non-finite value on either edge is a gap.
+    pub lo: Vec<f64>,
+    /// Upper edge.
+    pub hi: Vec<f64>,
+    /// CSS colour of the fill (drawn at 25 % opacity).
+    pub color: String,
+}
+
 /// One plot of a [`Figure`].
 #[derive(Debug, Clone, Default)]
 pub struct Panel {
@@ -97,6 +112,8 @@ pub struct Panel {
     pub lines: Vec<Line>,
     /// Horizontal reference levels (value, legend label), drawn dashed grey.
     pub levels: Vec<(f64, String)>,
+    /// Shaded bands, drawn under the lines.
+    pub bands: Vec<Band>,
     /// Fixed ordinate range (None: the data's, padded).
     pub y_range: Option<(f64, f64)>,
     /// One unit of x as long as one unit of y on screen (both axes the same quantity: a path).
@@ -124,6 +141,24 @@ impl Panel {
     /// The same panel with a line added.
     pub fn line(mut self, line: Line) -> Self {
         self.lines.push(line);
+        self
+    }
+
+    /// The same panel with a shaded band between `lo` and `hi` over `x`.
+    pub fn band(
+        mut self,
+        label: impl Into<String>,
+        x: Vec<f64>,
+        (lo, hi): (Vec<f64>, Vec<f64>),
+        color: impl Into<String>,
+    ) -> Self {
+        self.bands.push(Band {
+            label: label.into(),
+            x,
+            lo,
+            hi,
+            color: color.into(),
+        });
         self
     }
 
@@ -162,6 +197,7 @@ impl Panel {
         self.lines
             .iter()
             .any(|l| l.x.iter().zip(&l.y).any(|(x, y)| x.is_finite() && y.is_finite()))
+            || self.bands.iter().any(|b| b.x.iter().any(|x| x.is_finite()))
     }
 }
 
@@ -321,6 +357,7 @@ impl Figure {
 
 /// How a legend entry is drawn.
 enum Glyph {
+    Band(String),
     Line { color: String, dashed: bool, width: f64 },
     Dot,
 }
@@ -360,7 +397,50 @@ fn drawn(p: &Panel, xa: &Axis, ya: &Axis, (l, r): (f64, f64)) -> (Vec<Runs>, Vec
             sample_runs(&[vec![(l, y), (r, y)]], 3.0, &mut pts);
         }
     }
+    for band in &p.bands {
+        for edge in [&band.lo, &band.hi] {
+            sample_runs(&pixel_runs(&band.x, edge, xa, ya), 3.0, &mut pts);
+        }
+    }
     (runs, pts)
+}
+
+/// A band as filled polygons, one per stretch where both edges have a pixel.
+fn band_svg(s: &mut String, band: &Band, xa: &Axis, ya: &Axis, (t, b): (f64, f64)) {
+    let mut stretches: Vec<Vec<(f64, f64, f64)>> = vec![Vec::new()];
+    for ((x, lo), hi) in band.x.iter().zip(&band.lo).zip(&band.hi) {
+        match (xa.px(*x), ya.px(*lo), ya.px(*hi)) {
+            (Some(x), Some(lo), Some(hi)) => {
+                let clamp = |v: f64| v.clamp(t.min(b), t.max(b));
+                if let Some(st) = stretches.last_mut() {
+                    st.push((x, clamp(lo), clamp(hi)));
+                }
+            }
+            _ => stretches.push(Vec::new()),
+        }
+    }
+    for st in stretches.iter().filter(|st| st.len() >= 2) {
+        let mut d = String::new();
+        for (i, (x, _, hi)) in st.iter().enumerate() {
+            d.push(if i == 0 { 'M' } else { 'L' });
+            push_tenths(&mut d, *x);
+            d.push(',');
+            push_tenths(&mut d, *hi);
+            d.push(' ');
+        }
+        for (x, lo, _) in st.iter().rev() {
+            d.push('L');
+            push_tenths(&mut d, *x);
+            d.push(',');
+            push_tenths(&mut d, *lo);
+            d.push(' ');
+        }
+        let _ = writeln!(
+            s,
+            "<path class=\"band\" d=\"{}Z\" fill=\"{}\" fill-opacity=\"0.25\" stroke=\"none\"/>",
+            d, band.color
+        );
+    }
 }
 
 fn panel_svg(s: &mut String, p: &Panel, ox: f64, oy: f64, pw: f64, ph: f64) {
@@ -375,12 +455,18 @@ fn panel_svg(s: &mut String, p: &Panel, ox: f64, oy: f64, pw: f64, ph: f64) {
         p.equal_aspect
     );
     let pad = if p.equal_aspect { 0.04 } else { 0.0 };
-    let xr = range(p.lines.iter().flat_map(|l| l.x.iter().copied()), p.x_scale, pad);
+    let xs = p.lines.iter().flat_map(|l| l.x.iter().copied());
+    let xr = range(
+        xs.chain(p.bands.iter().flat_map(|b| b.x.iter().copied())),
+        p.x_scale,
+        pad,
+    );
     let ys = p
         .lines
         .iter()
         .flat_map(|l| l.y.iter().copied())
-        .chain(p.levels.iter().map(|(v, _)| *v));
+        .chain(p.levels.iter().map(|(v, _)| *v))
+        .chain(p.bands.iter().flat_map(|b| b.lo.iter().chain(&b.hi).copied()));
     let yr = p.y_range.or_else(|| range(ys, p.y_scale, 0.05));
     let (Some((x0, x1)), Some((y0, y1))) = (xr, yr) else {
         title_svg(s, p, oy + mt - 9.0, (ox, pw));
@@ -421,6 +507,9 @@ fn panel_svg(s: &mut String, p: &Panel, ox: f64, oy: f64, pw: f64, ph: f64) {
                 },
             ));
         }
+    }
+    for band in p.bands.iter().filter(|b| !b.label.is_empty()) {
+        legend.push((band.label.clone(), Glyph::Band(band.color.clone())));
     }
     if p.lines.iter().any(|l| l.start) {
         legend.push(("start; arrow: direction".into(), Glyph::Dot));
@@ -472,6 +561,9 @@ fn panel_svg(s: &mut String, p: &Panel, ox: f64, oy: f64, pw: f64, ph: f64) {
         (t + b) / 2.0,
         escape(&p.y_label)
     );
+    for band in &p.bands {
+        band_svg(s, band, &xa, &ya, (t, b));
+    }
     for (k, (v, _)) in p.levels.iter().enumerate() {
         if let Some(y) = ya.px(*v) {
             let color = ["#555", "#999"][k % 2];
@@ -693,6 +785,14 @@ fn legend_svg(s: &mut String, entries: &[(String, Glyph)], (x, y): (f64, f64), (
                     width.max(2.0)
                 );
             }
+            Glyph::Band(color) => {
+                let _ = write!(
+                    s,
+                    "<rect x=\"{:.1}\" y=\"{:.1}\" width=\"22\" height=\"10\" fill=\"{color}\" fill-opacity=\"0.25\"/>",
+                    x + 6.0,
+                    ly - 9.0
+                );
+            }
             Glyph::Dot => {
                 let _ = write!(
                     s,
@@ -890,6 +990,32 @@ mod tests {
             .unwrap();
         assert!(tip[1] < sy && tip[0] < sx, "tip {tip:?}, start {sx} {sy}");
         assert!(svg.contains("start; arrow: direction"));
+    }
+
+    #[test]
+    fn a_band_fills_between_its_edges_and_its_range_is_shown() {
+        let x: Vec<f64> = (0..5).map(f64::from).collect();
+        let p = Panel::new("spread", "k", "e (%)")
+            .band(
+                "range",
+                x.clone(),
+                (vec![1.0; 5], vec![3.0, 3.0, f64::NAN, 3.0, 3.0]),
+                "#888",
+            )
+            .line(Line::new("median", x, vec![2.0; 5]));
+        let svg = Figure::new("t", 1, (600.0, 400.0), vec![p]).to_svg();
+        // The gap at k = 2 splits the band in two polygons; the range reaches the edges.
+        assert_eq!(svg.matches("class=\"band\"").count(), 2);
+        let ticks: Vec<f64> = svg
+            .split("class=\"tick y\" data-v=\"")
+            .skip(1)
+            .map(|t| t.split('"').next().unwrap().parse().unwrap())
+            .collect();
+        assert!(
+            ticks.first().unwrap() <= &1.0 && ticks.last().unwrap() >= &3.0,
+            "{ticks:?}"
+        );
+        assert!(svg.contains(">range</text>"));
     }
 
     #[test]

@@ -28,6 +28,6 @@ mod text;
 
 pub use axis::{Scale, Ticks};
 pub use color::{PALETTE, iteration_color, iteration_width, luminance, ramp};
-pub use figure::{Figure, Line, PRINT_PX_PER_INCH, Panel, PrintWidth, line_plot};
+pub use figure::{Band, Figure, Line, PRINT_PX_PER_INCH, Panel, PrintWidth, line_plot};
 pub use format::Format;
 pub use text::{channel_label, escape};
