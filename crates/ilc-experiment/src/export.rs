@@ -91,11 +91,11 @@ fn long_csv(tables: &[(usize, SignalTable)]) -> Vec<u8> {
     let mut num = zmij::Buffer::new();
     for (k, t) in tables {
         let time = t.column("t_s").unwrap_or_default();
+        let k = format!("{k},");
         for (g, c) in t.channels() {
             let head = format!("{},{},{}", csv_field(g), csv_field(c.name), csv_field(c.unit));
             for (ts, v) in time.iter().zip(c.values) {
-                out.extend_from_slice(k.to_string().as_bytes());
-                out.push(b',');
+                out.extend_from_slice(k.as_bytes());
                 out.extend_from_slice(num.format(*ts).as_bytes());
                 out.push(b',');
                 out.extend_from_slice(head.as_bytes());

@@ -789,36 +789,33 @@ fn comparison_figure(title: &str, runs: &[IndexEntry]) -> Option<ilc_plot::Figur
     ))
 }
 
-/// Per iteration k = 0 … the last of any run: the smallest, the median and the largest eq. 18
-/// value on `axis` over the runs that have it (NaN where none has).
+/// Per iteration number any run has: the smallest, the median and the largest eq. 18 value on
+/// `axis` over the runs that have it (NaN where none has). Over the numbers present, not
+/// 0 … the largest: a `report.json` from someone else's folder may claim any `k`.
 type Spread = (Vec<f64>, (Vec<f64>, Vec<f64>, Vec<f64>));
 
 fn spread(runs: &[IndexEntry], axis: &str) -> Spread {
-    let last = runs
-        .iter()
-        .filter_map(|r| r.report.iterations.last().map(|x| x.k))
-        .max()
-        .unwrap_or(0);
-    let (mut lo, mut mid, mut hi) = (Vec::new(), Vec::new(), Vec::new());
-    for k in 0..=last {
-        let mut v: Vec<f64> = runs
-            .iter()
-            .filter_map(|r| r.report.iterations.iter().find(|x| x.k == k))
-            .filter_map(|x| x.tool_error_percent.get(axis).copied())
-            .filter(|v| v.is_finite())
-            .collect();
+    let mut at: std::collections::BTreeMap<usize, Vec<f64>> = Default::default();
+    for r in runs {
+        for x in &r.report.iterations {
+            let v = at.entry(x.k).or_default();
+            v.extend(x.tool_error_percent.get(axis).copied().filter(|v| v.is_finite()));
+        }
+    }
+    let (mut k, mut lo, mut mid, mut hi) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for (n, mut v) in at {
         v.sort_by(f64::total_cmp);
-        let n = v.len();
-        let median = match n {
+        let median = match v.len() {
             0 => f64::NAN,
-            n if n % 2 == 1 => v[n / 2],
-            n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+            len if len % 2 == 1 => v[len / 2],
+            len => 0.5 * (v[len / 2 - 1] + v[len / 2]),
         };
+        k.push(n as f64);
         lo.push(v.first().copied().unwrap_or(f64::NAN));
         mid.push(median);
         hi.push(v.last().copied().unwrap_or(f64::NAN));
     }
-    ((0..=last).map(|k| k as f64).collect(), (lo, mid, hi))
+    (k, (lo, mid, hi))
 }
 
 /// How many runs the comparison figure of an index names one by one.
@@ -876,6 +873,12 @@ mod tests {
         assert_eq!(lo, vec![100.0, 10.0, 2.0]);
         assert_eq!(mid, vec![100.0, 20.0, 3.0]);
         assert_eq!(hi, vec![100.0, 30.0, 4.0]);
+        // A report claiming k = usize::MAX costs one point, not a loop up to it.
+        let mut huge = run(&[100.0, 5.0]);
+        huge.report.iterations[1].k = usize::MAX;
+        let (k, (lo, _, _)) = super::spread(&[huge], "x");
+        assert_eq!(k, vec![0.0, usize::MAX as f64]);
+        assert_eq!(lo, vec![100.0, 5.0]);
     }
 
     #[test]
