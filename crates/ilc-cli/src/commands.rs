@@ -240,7 +240,8 @@ pub(crate) fn run(
     });
     let text = match spec {
         Some(t) => t.to_owned(),
-        None => std::fs::read_to_string(file).map_err(|e| format!("{}: {e}", file.display()))?,
+        None => ilc_core::config::read_text_limited(file, ilc_core::config::MAX_CONFIG_BYTES)
+            .map_err(|e| format!("{}: {e}", file.display()))?,
     };
     let parameters = loaded.robot.parameters();
     let parameters = serde_json::from_str::<serde_json::Value>(&parameters)
@@ -419,41 +420,25 @@ fn check(registry: &Registry, file: &Path, seed: Option<u64>) -> Result<ExitCode
     let n = loaded.path.len();
     let fs = 1.0 / robot.sample_time_s();
     match ilc_experiment::lifted_check(loaded.spec.law, &design, n, fs)? {
-        Some(lifted) => {
-            for (ch, c) in lifted {
+        ilc_experiment::LiftedSummary::Checked { channels, .. } => {
+            for c in channels {
                 say!(
-                    "  {ch}: lifted ‖Q(I - L T)‖₂ over {n} samples = {:.6} (at most {:.6}: {})",
-                    c.norm.spectral_norm,
-                    c.norm.upper_bound,
-                    if c.norm.monotone() {
-                        "monotone"
-                    } else if c.norm.spectral_norm < 1.0 {
-                        "not shown monotone: the bound reaches 1"
-                    } else {
-                        "not monotone from every start: a padded zero-phase Q is no contraction"
-                    }
+                    "  {}: lifted ‖Q(I - L T)‖₂ over {n} samples = {:.6} (at most {:.6}: {})",
+                    c.channel,
+                    c.norm,
+                    c.norm_upper,
+                    c.norm_verdict()
                 );
-                let verdict = if c.radius < 1.0 {
-                    "converges from every start".to_owned()
-                } else {
-                    format!(
-                        "one input direction grows {:.2} % per iteration in the end, doubling in ≈ {:.0} iterations",
-                        100.0 * (c.radius - 1.0),
-                        std::f64::consts::LN_2 / c.radius.ln().max(f64::MIN_POSITIVE)
-                    )
-                };
                 say!(
-                    "  {ch}: lifted ρ(Q(I - L T)) = {:.4}{} ({verdict})",
+                    "  {}: lifted ρ(Q(I - L T)) = {:.4} ({})",
+                    c.channel,
                     c.radius,
-                    if c.radius_converged {
-                        ""
-                    } else {
-                        ", Arnoldi not converged"
-                    },
+                    c.radius_verdict()
                 );
             }
         }
-        None => say!("  norm-optimal ILC: monotone on its model by construction"),
+        ilc_experiment::LiftedSummary::Failed(why) => say!("  lifted check: not computed: {why}"),
+        _ => say!("  norm-optimal ILC: monotone on its model by construction"),
     }
     if design.stability.satisfied {
         Ok(ExitCode::SUCCESS)
@@ -606,14 +591,7 @@ fn report(dir: &Path, export: &[crate::ExportFormat], figures: &[FigureFormat]) 
         };
         let mut entries = runs;
         if is_run {
-            let report = Report::load(&dir.join("report.json"))?;
-            entries.insert(
-                0,
-                ilc_experiment::page::IndexEntry {
-                    rel: ".".into(),
-                    report,
-                },
-            );
+            entries.insert(0, ilc_experiment::page::IndexEntry::read(dir, ".".into())?);
         }
         let title = format!("runs under {}", dir.display());
         let html = ilc_experiment::page::render_index(&title, &entries);
@@ -673,14 +651,8 @@ fn report_run(dir: &Path, export: &[crate::ExportFormat], figure_formats: &[Figu
         .chain([ilc_experiment::page::PAGE_FILE.to_string()])
         .chain(formats.iter().map(|f| f.file_name().to_string()));
     folder.claim(figures)?;
-    let read = |name: &str| -> Result<String, Failure> {
-        let p = dir.join(name);
-        std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()).into())
-    };
-    let report: Report = serde_json::from_str(&read("report.json")?)
-        .map_err(|e| format!("{}: {e}", dir.join("report.json").display()))?;
-    let design: Design = serde_json::from_str(&read("design.json")?)
-        .map_err(|e| format!("{}: {e}", dir.join("design.json").display()))?;
+    let report = Report::load(&dir.join("report.json"))?;
+    let design = Design::load(&dir.join("design.json"))?;
     verify(dir, &report)?;
     let files = plots::plots_from(&report, &design, dir)?;
     render_figures(&files, figure_formats)?;

@@ -124,12 +124,15 @@ pub fn step(registry: &Registry, file: &Path, state: &Path, o: StepOptions<'_>) 
         let logs = state.join("logs");
         let mut bytes = Vec::new();
         if let Some(log) = o.trial {
-            bytes = std::fs::read(log).map_err(|e| format!("{}: {e}", log.display()))?;
+            bytes = ilc_core::config::read_limited(log, ilc_core::config::MAX_DATA_BYTES)
+                .map_err(|e| format!("{}: {e}", log.display()))?;
             let fp = fnv1a(&bytes);
             // The logs of the committed iterations, and nothing else in the folder.
             for j in 0..next_k {
                 let used = logs.join(format!("log_{j}.csv"));
-                if std::fs::read(&used).is_ok_and(|b| fnv1a(&b) == fp) {
+                if ilc_core::config::read_limited(&used, ilc_core::config::MAX_DATA_BYTES)
+                    .is_ok_and(|b| fnv1a(&b) == fp)
+                {
                     return Err(format!(
                         "{}: this log was already used ({}): a repeated log",
                         log.display(),
@@ -191,7 +194,7 @@ pub fn step(registry: &Registry, file: &Path, state: &Path, o: StepOptions<'_>) 
             // for the identification (there is none), with no validation data.
             let channels = ilc_experiment::learning_channels(robot, spec.controlled);
             let n = channels.len();
-            let design = Design {
+            let mut design = Design {
                 learning: law.name(),
                 estimator: estimator.name(),
                 criteria: criteria.clone(),
@@ -214,12 +217,18 @@ pub fn step(registry: &Registry, file: &Path, state: &Path, o: StepOptions<'_>) 
                     )),
                     files: vec![(
                         file.display().to_string(),
-                        std::fs::read_to_string(file).unwrap_or_default(),
+                        ilc_core::config::read_text_limited(file, ilc_core::config::MAX_CONFIG_BYTES)
+                            .unwrap_or_default(),
                     )],
                     identity: identity.clone(),
                     published_table3: robot.published_table3(spec.controlled),
+                    channel_labels: robot.channel_descriptions(),
                 },
+                lifted: ilc_experiment::LiftedSummary::NotRecorded,
             };
+            design.lifted =
+                ilc_experiment::lifted_check(spec.law, &design, problem.reference.len(), 1.0 / info.sample_time_s)
+                    .unwrap_or_else(|e| ilc_experiment::LiftedSummary::Failed(e.to_string()));
             write_json(&stage.join("design.json"), &design)?;
             recorded = result.records.last().cloned();
         }
@@ -263,7 +272,7 @@ pub fn step(registry: &Registry, file: &Path, state: &Path, o: StepOptions<'_>) 
 /// Whether the experiment file sets `table.key` (the spec holds the defaults filled in, so
 /// whether a key was written is read from the file itself).
 fn given_key(file: &Path, table: &str, key: &str) -> bool {
-    std::fs::read_to_string(file)
+    ilc_core::config::read_text_limited(file, ilc_core::config::MAX_CONFIG_BYTES)
         .ok()
         .and_then(|t| t.parse::<toml::Table>().ok())
         .and_then(|t| t.get(table).and_then(|v| v.as_table()).map(|t| t.contains_key(key)))

@@ -138,7 +138,8 @@ fn short(v: &Value, index: usize) -> String {
 }
 
 fn read_table(path: &Path) -> Result<Table, Failure> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let text = ilc_core::config::read_text_limited(path, ilc_core::config::MAX_CONFIG_BYTES)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
     Ok(text.parse::<Table>().map_err(|e| format!("{}: {e}", path.display()))?)
 }
 
@@ -150,7 +151,8 @@ impl Sweep {
     /// Reads `file` and expands its grid; every key is checked against the base experiment
     /// ([`Sweep::prepare`] loads each run's experiment as `ilc run` would).
     pub fn read(file: &Path) -> Result<Self, Failure> {
-        let text = std::fs::read_to_string(file).map_err(|e| format!("{}: {e}", file.display()))?;
+        let text = ilc_core::config::read_text_limited(file, ilc_core::config::MAX_CONFIG_BYTES)
+            .map_err(|e| format!("{}: {e}", file.display()))?;
         let sweep: SweepFile = toml::from_str(&text).map_err(|e| format!("{}: {e}", file.display()))?;
         let dir = file.parent().unwrap_or(Path::new("."));
         let base_path = dir.join(&sweep.experiment);
@@ -293,7 +295,8 @@ impl Sweep {
             ]
             .into_iter()
             .find(|(path, new)| match new {
-                Some(new) => std::fs::read_to_string(path).is_ok_and(|t| t != *new),
+                Some(new) => ilc_core::config::read_text_limited(path, ilc_core::config::MAX_CONFIG_BYTES)
+                    .is_ok_and(|t| t != *new),
                 None => false,
             });
             if let Some((path, _)) = changed {
@@ -365,7 +368,11 @@ impl Sweep {
             if let Some(cfg) = &r.robot_config {
                 folder.write(&format!("configs/{}.toml", r.name), cfg.as_bytes())?;
             }
-            if std::fs::read_to_string(&r.experiment).ok().as_deref() != Some(r.text.as_str()) {
+            if ilc_core::config::read_text_limited(&r.experiment, ilc_core::config::MAX_CONFIG_BYTES)
+                .ok()
+                .as_deref()
+                != Some(r.text.as_str())
+            {
                 folder.write(&rel(&r.experiment), r.text.as_bytes())?;
             }
         }

@@ -814,3 +814,42 @@ fn ilc_report_refuses_data_that_is_not_what_ilc_wrote() {
     }
     assert!(run(&["report", out.to_str().unwrap()]).status.success());
 }
+
+/// A folder from someone else: a `report.json` or `design.json` far past what a run writes is
+/// refused unread, naming the file (a sparse file: the test costs no disk), by `ilc report` on
+/// the run and on a folder of runs; a FIFO in their place does not block it.
+#[test]
+fn oversized_run_files_are_refused_unread() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (_, out) = short_case2_run(tmp.path(), 1, "run");
+    for (file, bytes) in [("report.json", 65u64 << 20), ("design.json", 257 << 20)] {
+        let path = out.join(file);
+        let original = std::fs::read(&path).unwrap();
+        std::fs::File::options()
+            .write(true)
+            .open(&path)
+            .unwrap()
+            .set_len(bytes)
+            .unwrap();
+        for dir in [&out, &tmp.path().to_path_buf()] {
+            let o = run(&["report", dir.to_str().unwrap()]);
+            let err = stderr(&o);
+            assert!(!o.status.success(), "{file}: accepted");
+            assert!(err.contains(file) && err.contains("more than"), "{file}: {err}");
+        }
+        std::fs::write(&path, original).unwrap();
+    }
+    #[cfg(unix)]
+    {
+        let path = out.join("report.json");
+        let original = std::fs::read(&path).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        assert!(Command::new("mkfifo").arg(&path).status().unwrap().success());
+        let o = run(&["report", out.to_str().unwrap()]);
+        assert!(!o.status.success());
+        assert!(stderr(&o).contains("not a regular file"), "{}", stderr(&o));
+        std::fs::remove_file(&path).unwrap();
+        std::fs::write(&path, original).unwrap();
+    }
+    assert!(run(&["report", out.to_str().unwrap()]).status.success());
+}

@@ -25,8 +25,20 @@ for e in it:
             out["mat"][f"{k}/{g}.{c}"] = bits(v)
             out["units"][f"{k}/{g}.{c}"] = e["units"][g][c]
 for name in z.files:
-    if name != "meta":
+    if z[name].dtype.kind != "U":
         out["npz"][name] = bits(z[name])
+# The scalars of meta as typed 0-d arrays: numbers compute, strings compare, no JSON.
+out["typed"] = {
+    "seed_plus_one": int(z["meta.seed"] + 1),
+    "kinds": [z[n].dtype.kind for n in ["meta.seed", "meta.samples", "meta.best_k", "meta.sample_time_s", "meta.robot"]],
+    "shapes": [list(z[n].shape) for n in ["meta.seed", "meta.robot", "meta.sample_time_s"]],
+    "table3": {n.removeprefix("table3_percent."): float(z[n]) for n in z.files if n.startswith("table3_percent.")},
+    "duration_s": float(z["meta.sample_time_s"] * z["meta.samples"]),
+    "robot_is_gantry_tau": bool(z["meta.robot"] == "gantry-tau"),
+    "stop": str(z["meta.stop"]),
+    "unit_eps_x": str(z["unit.eps.x"]),
+    "unit_tool_error_norm_x": str(z["unit.tool_error_norm.x"]),
+}
 ch = m["design"]["channels"]
 out["design_b"] = {c: bits(v["b"]) for c, v in ch.items()}
 out["run"] = {"robot": m["run"]["robot"], "case": m["run"]["case_label"], "stop": m["run"]["stop"]}
@@ -175,6 +187,21 @@ fn exports_load_in_scipy_and_numpy_to_the_bit() {
         assert_eq!(v["meta"]["record_units"][format!("{name}.{key}")], unit, "{name}.{key}");
     }
     assert_eq!(bits(&v["npz"]["limited_samples"]), [0.0f64; 3].map(f64::to_bits));
+    // meta's scalars as NumPy gives them back, typed.
+    let t = &v["typed"];
+    assert_eq!(t["seed_plus_one"], report["seed"].as_u64().unwrap() + 1);
+    assert_eq!(t["kinds"], serde_json::json!(["i", "i", "i", "f", "U"]));
+    assert_eq!(t["shapes"], serde_json::json!([[], [], []]));
+    let duration = report["sample_time"].as_f64().unwrap() * report["samples"].as_f64().unwrap();
+    assert_eq!(t["duration_s"].as_f64().unwrap().to_bits(), duration.to_bits());
+    assert_eq!(t["robot_is_gantry_tau"], true);
+    assert_eq!(t["stop"], "completed");
+    assert_eq!(t["unit_eps_x"], "m");
+    assert_eq!(t["unit_tool_error_norm_x"], "m");
+    assert_eq!(
+        t["table3"], report["table3"],
+        "table3_percent.AXIS as report.json's table3"
+    );
     // Iteration numbers are integers in NumPy and pandas, not floats.
     assert_eq!(v["k_dtype"], "i");
     assert_eq!(

@@ -96,6 +96,32 @@ pub fn read_limited(file: &Path, max_bytes: u64) -> Result<Vec<u8>, String> {
     Ok(bytes)
 }
 
+/// The largest data file read (a signal table, a lab log, a checkpoint, a recording): 4 GiB,
+/// a trial of 10⁷ samples; a larger one is refused unread.
+pub const MAX_DATA_BYTES: u64 = 4 << 30;
+
+/// [`read_limited`] as UTF-8 text.
+pub fn read_text_limited(file: &Path, max_bytes: u64) -> Result<String, String> {
+    String::from_utf8(read_limited(file, max_bytes)?).map_err(|e| format!("not UTF-8: {e}"))
+}
+
+/// `file` opened to be streamed, refused as [`read_limited`] refuses it; the reader ends after
+/// `max_bytes` even if the file grows while it is read.
+pub fn open_limited(file: &Path, max_bytes: u64) -> Result<std::io::Take<std::fs::File>, String> {
+    use std::io::Read;
+    let meta = std::fs::metadata(file).map_err(|e| e.to_string())?;
+    if !meta.is_file() {
+        return Err("not a regular file".into());
+    }
+    if meta.len() > max_bytes {
+        return Err(format!(
+            "{} bytes, more than the {max_bytes} this file may have",
+            meta.len()
+        ));
+    }
+    Ok(std::fs::File::open(file).map_err(|e| e.to_string())?.take(max_bytes))
+}
+
 /// Reads and parses a TOML file; an unreadable, non-regular or oversized file
 /// ([`MAX_CONFIG_BYTES`]) is a [`ConfigError`] too.
 pub fn read_toml<T: DeserializeOwned>(file: &Path) -> Result<T, ConfigError> {

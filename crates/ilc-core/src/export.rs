@@ -248,6 +248,10 @@ pub enum NpyArray {
     I64(Vec<i64>),
     /// A 0-d unicode string (dtype `<U`), e.g. JSON metadata: loads without pickle.
     Text(String),
+    /// A 0-d float64: NumPy hands it back as a scalar array that computes as a number.
+    F64Scalar(f64),
+    /// A 0-d int64 (a seed, a sample count).
+    I64Scalar(i64),
 }
 
 /// One `.npy` file (format 1.0).
@@ -263,6 +267,8 @@ pub fn npy(a: &NpyArray) -> Vec<u8> {
             format!("({},)", v.len()),
             v.iter().flat_map(|x| x.to_le_bytes()).collect(),
         ),
+        NpyArray::F64Scalar(x) => ("<f8".into(), "()".into(), x.to_le_bytes().to_vec()),
+        NpyArray::I64Scalar(x) => ("<i8".into(), "()".into(), x.to_le_bytes().to_vec()),
         NpyArray::Text(s) => {
             let n = s.chars().count().max(1);
             let mut d: Vec<u8> = s.chars().flat_map(|c| (c as u32).to_le_bytes()).collect();

@@ -194,7 +194,8 @@ struct Table {
 }
 
 fn parse_table(path: &Path) -> Result<Table, FileError> {
-    let text = std::fs::read_to_string(path).map_err(|e| FileError::new(path, 0, None, e.to_string()))?;
+    let text = crate::config::read_text_limited(path, crate::config::MAX_DATA_BYTES)
+        .map_err(|e| FileError::new(path, 0, None, e))?;
     // Spreadsheet exports start with a byte-order mark.
     let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
     let mut meta = BTreeMap::new();

@@ -196,8 +196,8 @@ const STAGE: &str = "stage";
 const COMMIT: &str = "COMMIT";
 /// Digests of the run's data files, written when a run or step has finished.
 const DIGESTS: &str = "digests.json";
-/// The largest data file whose digest is checked: 4 GiB (a trial of 10⁷ samples).
-const MAX_DATA_BYTES: u64 = 4 << 30;
+/// The largest data file whose digest is checked.
+use crate::config::MAX_DATA_BYTES;
 /// Where `--replace` puts the run it replaces until the new one has finished.
 const REPLACED: &str = "replaced";
 /// Present while the replaced run's files are being moved aside: the next command moves them

@@ -4,7 +4,8 @@
 //! checkpoints and reports round-trip every value bit for bit (NaN as the canonical quiet NaN).
 //!
 //! Use on fields: `#[serde(with = "ilc_core::nonfinite::vec")]` for `Vec<f64>`,
-//! `#[serde(with = "ilc_core::nonfinite::map")]` for `BTreeMap<String, f64>`.
+//! `#[serde(with = "ilc_core::nonfinite::map")]` for `BTreeMap<String, f64>`,
+//! `#[serde(with = "ilc_core::nonfinite::scalar")]` for one `f64`.
 
 use serde::de::{self, Visitor};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
@@ -61,6 +62,21 @@ impl<'de> Deserialize<'de> for Float {
     }
 }
 
+/// `f64` fields.
+pub mod scalar {
+    use super::*;
+
+    /// Writes the value as [`Float`].
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        Float(*v).serialize(s)
+    }
+
+    /// Reads a number or a non-finite string.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Float::deserialize(d)?.0)
+    }
+}
+
 /// `Vec<f64>` fields.
 pub mod vec {
     use super::*;
@@ -104,6 +120,29 @@ mod tests {
         v: Vec<f64>,
         #[serde(with = "map")]
         m: BTreeMap<String, f64>,
+    }
+
+    #[derive(Debug, PartialEq, Serialize, Deserialize)]
+    struct One {
+        #[serde(with = "scalar")]
+        x: f64,
+    }
+
+    #[test]
+    fn one_value_round_trips_bit_for_bit() {
+        for x in [1.25, -0.0, 5e-324, f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let json = serde_json::to_string(&One { x }).unwrap();
+            let back: One = serde_json::from_str(&json).unwrap();
+            assert_eq!(
+                back.x.to_bits(),
+                if x.is_nan() { f64::NAN.to_bits() } else { x.to_bits() },
+                "{json}"
+            );
+        }
+        assert_eq!(
+            serde_json::to_string(&One { x: f64::INFINITY }).unwrap(),
+            r#"{"x":"inf"}"#
+        );
     }
 
     #[test]

@@ -138,9 +138,19 @@ impl Report {
 
     /// Reads a `report.json`.
     pub fn load(path: &Path) -> Result<Self, ReportError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ReportError::at(path, e))?;
-        serde_json::from_str(&text).map_err(|e| ReportError::at(path, e))
+        read_json(path, MAX_REPORT_BYTES)
     }
+}
+
+/// The largest `report.json` read: 64 MiB. A run has at most 1001 iterations of a few kB each
+/// (16 channels: ≈ 5 kB), so this is ten times any real report; a larger one is refused unread.
+pub const MAX_REPORT_BYTES: u64 = 64 << 20;
+
+/// A JSON file of a run (which may come from someone else's folder), refused unread when it is
+/// no regular file or longer than `max_bytes`; errors name the file.
+pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path, max_bytes: u64) -> Result<T, ReportError> {
+    let text = crate::config::read_text_limited(path, max_bytes).map_err(|e| ReportError::at(path, e))?;
+    serde_json::from_str(&text).map_err(|e| ReportError::at(path, e))
 }
 
 /// Paper Table 3: per tool axis, the mean of eq. 18 over the iterations 5..=10 that exist.
@@ -278,7 +288,9 @@ pub struct TableChannel<'a> {
 impl SignalTable {
     /// Reads `path`; errors name the file and the bad line and column.
     pub fn read(path: &Path) -> Result<Self, ReportError> {
-        let mut r = csv::Reader::from_path(path).map_err(|e| ReportError::at(path, e))?;
+        let file =
+            crate::config::open_limited(path, crate::config::MAX_DATA_BYTES).map_err(|e| ReportError::at(path, e))?;
+        let mut r = csv::Reader::from_reader(file);
         let header: Vec<String> = r
             .headers()
             .map_err(|e| ReportError::at(path, e))?

@@ -355,7 +355,8 @@ fn get_addr(b: &[u8]) -> Option<(SocketAddr, &[u8])> {
 /// Reads a recording: its events with their times. A truncated last record is dropped (the
 /// recording of a crashed run); anything else malformed is an error naming the byte offset.
 pub(crate) fn read_recording(path: &Path) -> Result<Vec<(Duration, Event)>, String> {
-    let data = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let data = ilc_core::config::read_limited(path, ilc_core::config::MAX_DATA_BYTES)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
     if data.len() < MAGIC.len() || &data[..MAGIC.len()] != MAGIC {
         return Err(format!(
             "{}: not an ilc EGM recording (no ILCEGMR1 magic)",

@@ -14,9 +14,12 @@ pub enum Format {
     /// MATLAB level-5 MAT-file, `run.mat`: variables `run`, `design`, `iterations` (a 1 × K
     /// struct array: `iterations(k+1).signals.eps.x`, `iterations(k+1).units.eps.x`, …).
     Mat,
-    /// NumPy archive, `run.npz`: `meta` (JSON: labels, units, the whole design), `k`, the records
-    /// per iteration (`tool_error_percent.x`, …), `iter_K/GROUP.CHANNEL` per signal, and the
-    /// design's curves (`design/CHANNEL/freq_hz`, …).
+    /// NumPy archive, `run.npz`: `meta` (JSON: labels, units, the whole design) and its scalars
+    /// as typed 0-d arrays (`meta.seed` int64, `meta.sample_time_s` float64, `meta.robot`, …),
+    /// `k`, the records per iteration (`tool_error_percent.x`, …), `table3_percent.AXIS`,
+    /// `iter_K/GROUP.CHANNEL` per signal, `unit.NAME` (the unit of the record `NAME` or of
+    /// the signal `GROUP.CHANNEL` in every iteration), and the design's curves
+    /// (`design/CHANNEL/freq_hz`, …).
     Npz,
     /// One long-format table, `run_long.csv`: a row per iteration, sample and channel —
     /// `iteration,t_s,group,channel,unit,value` — what `pandas.read_csv` and R's `read.csv`
@@ -310,10 +313,34 @@ fn npz_arrays(
         "design": design,
         "model_convention": MODEL_CONVENTION,
     });
+    let record_units = record_units(&units, recs);
     let mut out = vec![
         ("meta".to_owned(), NpyArray::Text(serde_json::to_string(&meta)?)),
         ("k".to_owned(), NpyArray::I64(recs.iter().map(|r| r.k as i64).collect())),
     ];
+    // The scalars of `meta` once more as typed 0-d arrays, so NumPy reads each as it is
+    // (`z["meta.seed"] + 1`, `z["meta.robot"] == "gantry-tau"`) without parsing JSON.
+    let int = |v: usize| NpyArray::I64Scalar(i64::try_from(v).unwrap_or(i64::MAX));
+    out.extend([
+        ("meta.robot".to_owned(), NpyArray::Text(report.robot.clone())),
+        ("meta.case".to_owned(), NpyArray::Text(report.case.clone())),
+        ("meta.estimator".to_owned(), NpyArray::Text(report.estimator.clone())),
+        ("meta.learning".to_owned(), NpyArray::Text(report.learning.clone())),
+        ("meta.seed".to_owned(), NpyArray::I64Scalar(report.seed as i64)),
+        ("meta.sample_time_s".to_owned(), NpyArray::F64Scalar(report.sample_time)),
+        ("meta.samples".to_owned(), int(report.samples)),
+        ("meta.stop".to_owned(), NpyArray::Text(report.stop.to_string())),
+        ("meta.best_k".to_owned(), int(report.best_k)),
+    ]);
+    for (axis, v) in &report.table3 {
+        out.push((format!("table3_percent.{axis}"), NpyArray::F64Scalar(*v)));
+    }
+    // The unit of every array that has one, under the array's name.
+    for (name, unit) in units.iter().chain(record_units.as_object().into_iter().flatten()) {
+        if let Some(u) = unit.as_str() {
+            out.push((format!("unit.{name}"), NpyArray::Text(u.to_owned())));
+        }
+    }
     let over = |f: Field| -> Vec<String> { recs.first().map(|r| f(r).keys().cloned().collect()).unwrap_or_default() };
     // Every record of report.json, a float64 array over the iterations each (the unit of
     // each in `meta["record_units"]`).

@@ -34,6 +34,9 @@ pub struct Provenance {
     /// The robot's published result for this case, per tool axis, % (the paper's Table 3 row
     /// for the Gantry-Tau), with where it is from.
     pub published_table3: Option<(String, PerChannel)>,
+    /// What each channel is, by name ([`crate::Robot::channel_descriptions`]), for figure titles.
+    #[serde(default)]
+    pub channel_labels: BTreeMap<String, String>,
 }
 
 /// A run still under way: the last iteration finished and the last planned.
@@ -377,6 +380,43 @@ fn design_section(h: &mut String, design: &Design) {
             .q_cutoff_hz
             .map_or("none".into(), |f| format!("zero-phase Butterworth, cutoff {f} Hz"))
     );
+    lifted_section(h, &design.lifted);
+}
+
+/// The finite-trial check beside eq. 8: eq. 8 is for infinitely long trials, this one for the
+/// trial that ran (on the validation models).
+fn lifted_section(h: &mut String, lifted: &crate::LiftedSummary) {
+    use crate::LiftedSummary as L;
+    match lifted {
+        L::NotRecorded => {}
+        L::ByConstruction => {
+            h.push_str("<p>Finite-trial check: norm-optimal ILC is monotone on its model by construction.</p>\n");
+        }
+        L::Failed(why) => {
+            let _ = writeln!(h, "<p class=\"bad\">Finite-trial check: not computed: {}</p>", esc(why));
+        }
+        L::Checked { samples, channels } => {
+            let _ = write!(
+                h,
+                "<p>Finite-trial check over the {samples} samples of the trial, on the validation models (lifted Q(I − L T)):</p><table><tr><th class=\"l\">channel</th><th>‖Q(I − L T)‖₂ (-)</th><th>upper bound (-)</th><th class=\"l\">2-norm</th><th>ρ(Q(I − L T)) (-)</th><th class=\"l\">in the end</th></tr>"
+            );
+            for c in channels {
+                let _ = write!(
+                    h,
+                    "<tr><td class=\"l\">{}</td><td>{:.4}</td><td>{:.4}</td><td class=\"l {}\">{}</td><td>{:.4}</td><td class=\"l {}\">{}</td></tr>",
+                    esc(&c.channel),
+                    c.norm,
+                    c.norm_upper,
+                    if c.monotone() { "ok" } else { "" },
+                    esc(c.norm_verdict()),
+                    c.radius,
+                    if c.radius < 1.0 { "ok" } else { "bad" },
+                    esc(&c.radius_verdict())
+                );
+            }
+            h.push_str("</table>\n");
+        }
+    }
 }
 
 fn iterations_table(h: &mut String, recs: &[IterationRecord], input_units: &BTreeMap<String, String>) {
@@ -597,6 +637,49 @@ pub struct IndexEntry {
     pub rel: String,
     /// Its report.
     pub report: Report,
+    /// What its `design.json` says of the set-up (None: the folder has none).
+    pub design: Option<IndexDesign>,
+}
+
+/// The set-up of a run as its experiment file named it, from its `design.json`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IndexDesign {
+    /// The estimator as the experiment file names it (`complementary`, `rts`, `eks`), or what
+    /// stands for it in the cases without one (`motor angles`, `tool sensor`).
+    pub estimator: String,
+    /// The Q cutoff the design chose, Hz (None: no Q).
+    pub q_cutoff_hz: Option<f64>,
+}
+
+impl IndexEntry {
+    /// The run in `dir` (its `report.json`, and its `design.json` when there is one), shown as
+    /// `rel` in the index; a file that does not parse is an error naming it.
+    pub fn read(dir: &Path, rel: String) -> Result<Self, ExperimentError> {
+        let report = Report::load(&dir.join("report.json"))?;
+        let design_file = dir.join("design.json");
+        let design = if design_file.is_file() {
+            let d = Design::load(&design_file)?;
+            // The identity holds the experiment's `controlled` as the file gave it.
+            let controlled = d
+                .provenance
+                .identity
+                .get("controlled")
+                .and_then(|c| serde_json::from_str::<crate::Controlled>(c).ok());
+            let estimator = match controlled {
+                Some(crate::Controlled::Estimate { estimator }) => estimator.key().to_owned(),
+                Some(crate::Controlled::MotorAngles) => "motor angles".to_owned(),
+                Some(crate::Controlled::ToolMeasurement) => "tool sensor".to_owned(),
+                None => "–".to_owned(),
+            };
+            Some(IndexDesign {
+                estimator,
+                q_cutoff_hz: d.q_cutoff_hz,
+            })
+        } else {
+            None
+        };
+        Ok(Self { rel, report, design })
+    }
 }
 
 /// How deep [`find_runs`] looks below its root, and how many folders it visits at most: a
@@ -630,9 +713,8 @@ pub fn find_runs(root: &Path) -> Result<Vec<IndexEntry>, ExperimentError> {
             let is_dir = e.file_type().is_ok_and(|t| t.is_dir());
             if is_dir && depth < MAX_DEPTH && e.file_name() != ".ilc" && e.file_name() != "signals" {
                 if p.join("report.json").is_file() {
-                    let report = Report::load(&p.join("report.json"))?;
                     let rel = p.strip_prefix(root).unwrap_or(&p).to_string_lossy().replace('\\', "/");
-                    out.push(IndexEntry { rel, report });
+                    out.push(IndexEntry::read(&p, rel)?);
                 }
                 stack.push((p, depth + 1));
             }
@@ -674,7 +756,7 @@ pub fn render_index(title: &str, runs: &[IndexEntry]) -> String {
     let axes: std::collections::BTreeSet<&String> = runs.iter().flat_map(|r| r.report.table3.keys()).collect();
     let _ = write!(
         h,
-        "<p>{} runs.</p><table><tr><th class=\"l\">run</th><th class=\"l\">robot</th><th class=\"l\">case</th><th class=\"l\">estimator</th><th class=\"l\">learning</th><th>seed</th><th>iterations</th><th class=\"l\">stop</th>",
+        "<p>{} runs.</p><table><tr><th class=\"l\">run</th><th class=\"l\">robot</th><th class=\"l\">case</th><th class=\"l\">estimator</th><th class=\"l\">learning</th><th>Q cutoff (Hz)</th><th>seed</th><th>iterations</th><th class=\"l\">stop</th>",
         runs.len()
     );
     for a in &axes {
@@ -685,13 +767,20 @@ pub fn render_index(title: &str, runs: &[IndexEntry]) -> String {
         let rep = &r.report;
         let _ = write!(
             h,
-            "<tr><td class=\"l\"><a href=\"{}\">{}</a></td><td class=\"l\">{}</td><td class=\"l\">{}</td><td class=\"l\">{}</td><td class=\"l\">{}</td><td>{}</td><td>{}</td><td class=\"l\">{}</td>",
+            "<tr><td class=\"l\"><a href=\"{}\">{}</a></td><td class=\"l\">{}</td><td class=\"l\">{}</td><td class=\"l\" title=\"{}\">{}</td><td class=\"l\">{}</td><td>{}</td><td>{}</td><td>{}</td><td class=\"l\">{}</td>",
             esc(&relative_href(&r.rel, PAGE_FILE)),
             esc(&r.rel),
             esc(&rep.robot),
             esc(&rep.case),
             esc(&rep.estimator),
+            esc(r
+                .design
+                .as_ref()
+                .map_or(rep.estimator.as_str(), |d| d.estimator.as_str())),
             esc(&rep.learning),
+            r.design.as_ref().map_or("–".into(), |d| d
+                .q_cutoff_hz
+                .map_or("none".into(), |f| format!("{f}"))),
             rep.seed,
             rep.iterations.len(),
             rep.stop
@@ -714,7 +803,7 @@ pub fn render_index(title: &str, runs: &[IndexEntry]) -> String {
     if let Some(fig) = comparison_figure(title, runs) {
         let _ = writeln!(
             h,
-            "<figure id=\"fig-comparison\">{}<figcaption>The tool error of every run over its iterations, % of its iteration 0 (eq. 18; the paper's Fig. 14).</figcaption></figure>",
+            "<figure id=\"fig-comparison\">{}<figcaption>The error of every run over its iterations, % of its iteration 0: the tool error per axis (eq. 18; the paper's Fig. 14) and the motor error per motor (eq. 17; its Fig. 11 for repeated runs).</figcaption></figure>",
             fig.to_svg()
         );
     }
@@ -731,75 +820,96 @@ fn comparison_figure(title: &str, runs: &[IndexEntry]) -> Option<ilc_plot::Figur
         .iter()
         .flat_map(|r| r.report.iterations.iter().flat_map(|i| i.tool_error_percent.keys()))
         .collect();
-    let named = runs.len() <= COMPARED_BY_NAME;
-    let panels: Vec<Panel> = axes
+    let motors = runs
         .iter()
-        .enumerate()
-        .map(|(n, a)| {
-            let mut p = Panel::new(
-                format!("tool {}", channel_label(a)),
-                "iteration k",
-                "error (% of k = 0)",
-            )
-            .scales(Scale::Linear, Scale::Log)
-            .integer_x();
-            // One legend, in the first panel: the runs' colours are the same in each.
-            let label = |s: String| if n == 0 { s } else { String::new() };
-            if named {
-                for (i, r) in runs.iter().enumerate() {
-                    let recs = &r.report.iterations;
-                    let k = recs.iter().map(|x| x.k as f64).collect();
-                    let y = recs
-                        .iter()
-                        .map(|x| x.tool_error_percent.get(*a).copied().unwrap_or(f64::NAN))
-                        .collect();
-                    p = p.line(
-                        Line::new(label(r.rel.clone()), k, y)
-                            .color(PALETTE[i % PALETTE.len()])
-                            .markers(),
-                    );
-                }
-                return p;
-            }
-            let (k, (lo, median, hi)) = spread(runs, a);
-            p.band(
-                label(format!("range of {} runs", runs.len())),
-                k.clone(),
-                (lo, hi),
-                "#1f77b4",
-            )
-            .line(
-                Line::new(label("median".into()), k, median)
-                    .color("#1f77b4")
-                    .width(2.0)
-                    .markers(),
+        .flat_map(|r| r.report.iterations.iter().map(|i| i.motor_error_percent.len()))
+        .max()
+        .unwrap_or(0);
+    // eq. 18 per tool axis (the paper's Fig. 14), then eq. 17 per motor (its Fig. 11).
+    let mut measures: Vec<(String, Measure)> = axes
+        .iter()
+        .map(|a| {
+            let a = (*a).clone();
+            let title = format!("tool {} (eq. 18)", channel_label(&a));
+            (
+                title,
+                Box::new(move |r: &IterationRecord| r.tool_error_percent.get(&a).copied()) as Measure,
             )
         })
-        .filter(Panel::has_data)
         .collect();
+    for m in 0..motors {
+        measures.push((
+            format!("motor {} (eq. 17)", m + 1),
+            Box::new(move |r: &IterationRecord| r.motor_error_percent.get(m).copied()),
+        ));
+    }
+    let named = runs.len() <= COMPARED_BY_NAME;
+    let mut first = true;
+    let mut panels = Vec::new();
+    for (title, value) in &measures {
+        let mut p = Panel::new(title.clone(), "iteration k", "error (% of k = 0)")
+            .scales(Scale::Linear, Scale::Log)
+            .integer_x();
+        // One legend, in the first panel drawn: the runs' colours are the same in each.
+        let label = |s: String| if first { s } else { String::new() };
+        if named {
+            for (i, r) in runs.iter().enumerate() {
+                let recs = &r.report.iterations;
+                let k = recs.iter().map(|x| x.k as f64).collect();
+                let y = recs.iter().map(|x| value(x).unwrap_or(f64::NAN)).collect();
+                p = p.line(
+                    Line::new(label(r.rel.clone()), k, y)
+                        .color(PALETTE[i % PALETTE.len()])
+                        .markers(),
+                );
+            }
+        } else {
+            let (k, (lo, median, hi)) = spread(runs, value.as_ref());
+            p = p
+                .band(
+                    label(format!("range of {} runs", runs.len())),
+                    k.clone(),
+                    (lo, hi),
+                    "#1f77b4",
+                )
+                .line(
+                    Line::new(label("median".into()), k, median)
+                        .color("#1f77b4")
+                        .width(2.0)
+                        .markers(),
+                );
+        }
+        if p.has_data() {
+            first = false;
+            panels.push(p);
+        }
+    }
     if panels.is_empty() {
         return None;
     }
-    let cols = panels.len().min(2);
+    let cols = panels.len().min(if panels.len() % 3 == 0 { 3 } else { 2 });
     Some(Figure::new(
         format!("{title}: error reduction of each run"),
         cols,
-        (if cols == 1 { 800.0 } else { 560.0 }, 420.0),
+        (if cols == 1 { 800.0 } else { 1120.0 / cols as f64 }, 420.0),
         panels,
     ))
 }
 
-/// Per iteration number any run has: the smallest, the median and the largest eq. 18 value on
-/// `axis` over the runs that have it (NaN where none has). Over the numbers present, not
+/// One error measure of an iteration record, % of iteration 0 (None: the record has none).
+type Measure = Box<dyn Fn(&IterationRecord) -> Option<f64>>;
+
+/// Per iteration number any run has: the smallest, the median and the largest `value` over
+/// the runs that have it (NaN where none has). Over the numbers present, not
 /// 0 … the largest: a `report.json` from someone else's folder may claim any `k`.
 type Spread = (Vec<f64>, (Vec<f64>, Vec<f64>, Vec<f64>));
 
-fn spread(runs: &[IndexEntry], axis: &str) -> Spread {
+fn spread(runs: &[IndexEntry], value: &dyn Fn(&IterationRecord) -> Option<f64>) -> Spread {
     let mut at: std::collections::BTreeMap<usize, Vec<f64>> = Default::default();
     for r in runs {
         for x in &r.report.iterations {
             let v = at.entry(x.k).or_default();
-            v.extend(x.tool_error_percent.get(axis).copied().filter(|v| v.is_finite()));
+            v.extend(value(x).filter(|v| v.is_finite()));
         }
     }
     let (mut k, mut lo, mut mid, mut hi) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
@@ -839,6 +949,7 @@ mod tests {
         use ilc_core::IterationRecord;
         let run = |vals: &[f64]| super::IndexEntry {
             rel: String::new(),
+            design: None,
             report: ilc_core::report::Report {
                 robot: String::new(),
                 case: String::new(),
@@ -868,7 +979,7 @@ mod tests {
             run(&[100.0, 20.0, 4.0]),
             run(&[100.0, f64::NAN, 3.0]),
         ];
-        let (k, (lo, mid, hi)) = super::spread(&runs, "x");
+        let (k, (lo, mid, hi)) = super::spread(&runs, &|r| r.tool_error_percent.get("x").copied());
         assert_eq!(k, vec![0.0, 1.0, 2.0]);
         assert_eq!(lo, vec![100.0, 10.0, 2.0]);
         assert_eq!(mid, vec![100.0, 20.0, 3.0]);
@@ -876,7 +987,7 @@ mod tests {
         // A report claiming k = usize::MAX costs one point, not a loop up to it.
         let mut huge = run(&[100.0, 5.0]);
         huge.report.iterations[1].k = usize::MAX;
-        let (k, (lo, _, _)) = super::spread(&[huge], "x");
+        let (k, (lo, _, _)) = super::spread(&[huge], &|r| r.tool_error_percent.get("x").copied());
         assert_eq!(k, vec![0.0, usize::MAX as f64]);
         assert_eq!(lo, vec![100.0, 5.0]);
     }

@@ -57,6 +57,22 @@ pub struct Design {
     /// Where the run came from, for its page (empty in a `design.json` of an older run).
     #[serde(default)]
     pub provenance: crate::page::Provenance,
+    /// The finite-trial check over the whole trial ([`lifted_check`]).
+    #[serde(default)]
+    pub lifted: LiftedSummary,
+}
+
+/// The largest `design.json` read: 256 MiB. Its bulk is the frequency grid (≤
+/// [`crate::file::MAX_GRID_POINTS`] points, ≈ 150 bytes per point and channel in JSON): 16
+/// channels on the largest grid; a larger one is refused unread.
+pub const MAX_DESIGN_BYTES: u64 = 256 << 20;
+
+impl Design {
+    /// Reads a run's `design.json` (which may come from someone else's folder: refused unread
+    /// past [`MAX_DESIGN_BYTES`] or when no regular file); errors name the file.
+    pub fn load(path: &Path) -> Result<Self, ilc_core::report::ReportError> {
+        ilc_core::report::read_json(path, MAX_DESIGN_BYTES)
+    }
 }
 
 /// A law designed on identified models.
@@ -731,6 +747,7 @@ fn design(
             q_cutoff_hz: designed.q_cutoff_hz,
             identified,
             provenance: Default::default(),
+            lifted: LiftedSummary::NotRecorded,
         },
         designed.law,
     ))
@@ -872,7 +889,11 @@ pub fn run_on(
         files: options.files.clone(),
         identity: identity.clone(),
         published_table3: robot.published_table3(spec.controlled),
+        channel_labels: robot.channel_descriptions(),
     };
+    // A report, not a gate (eq. 8 is the gate): a check that cannot be computed is said so.
+    design.lifted = lifted_check(spec.law, &design, path.len(), 1.0 / robot.sample_time_s())
+        .unwrap_or_else(|e| LiftedSummary::Failed(e.to_string()));
     let config = EngineConfig {
         iterations: spec.engine.iterations,
         divergence_factor: Some(spec.engine.divergence_factor),
@@ -916,49 +937,118 @@ pub fn run_on(
     })
 }
 
-/// The finite-trial checks of a Q/L design on one channel's validation model.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// The finite-trial checks of a Q/L design on one channel's validation model (dimensionless).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrialCheck {
-    /// `‖Q(I − L T)‖₂`: below 1, monotone convergence in the 2-norm from every start.
-    pub norm: ilc_learn::lifted::LiftedCheck,
+    /// The learning channel.
+    pub channel: String,
+    /// `‖Q(I − L T)‖₂`, the Lanczos estimate (never above the norm).
+    #[serde(with = "ilc_core::nonfinite::scalar")]
+    pub norm: f64,
+    /// An upper bound of `‖Q(I − L T)‖₂`: below 1, monotone convergence in the 2-norm from
+    /// every start.
+    #[serde(with = "ilc_core::nonfinite::scalar")]
+    pub norm_upper: f64,
     /// `ρ(Q(I − L T))` (restarted Arnoldi): below 1, convergence from every start, possibly
     /// after a transient; above 1, some input grows by this factor per iteration in the end.
+    #[serde(with = "ilc_core::nonfinite::scalar")]
     pub radius: f64,
     /// Whether the Arnoldi estimate of `radius` met its stopping rule.
     pub radius_converged: bool,
 }
 
+impl TrialCheck {
+    /// Monotone convergence in the 2-norm, decided on the side of caution (the bound, not the
+    /// estimate, below 1).
+    pub fn monotone(&self) -> bool {
+        self.norm_upper < 1.0
+    }
+
+    /// What the norm says, in words.
+    pub fn norm_verdict(&self) -> &'static str {
+        if self.monotone() {
+            "monotone"
+        } else if self.norm < 1.0 {
+            "not shown monotone: the bound reaches 1"
+        } else {
+            "not monotone from every start: a padded zero-phase Q is no contraction"
+        }
+    }
+
+    /// What the spectral radius says, in words: where some input direction ends up.
+    pub fn radius_verdict(&self) -> String {
+        let verdict = if self.radius < 1.0 {
+            "converges from every start".to_owned()
+        } else {
+            format!(
+                "one input direction grows {:.2} % per iteration in the end, doubling in ≈ {:.0} iterations",
+                100.0 * (self.radius - 1.0),
+                std::f64::consts::LN_2 / self.radius.ln().max(f64::MIN_POSITIVE)
+            )
+        };
+        if self.radius_converged {
+            verdict
+        } else {
+            format!("{verdict}; Arnoldi not converged")
+        }
+    }
+}
+
+/// The finite-trial check as a run records it in `design.json`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LiftedSummary {
+    /// Not recorded: a `design.json` written before runs recorded the check.
+    #[default]
+    NotRecorded,
+    /// Norm-optimal ILC: monotone on its model by construction.
+    ByConstruction,
+    /// Per learning channel over the first `samples` samples.
+    Checked {
+        /// Trial length the check ran over, samples.
+        samples: usize,
+        /// One check per learning channel.
+        channels: Vec<TrialCheck>,
+    },
+    /// The check could not be computed (the reason); the run went on without it.
+    Failed(String),
+}
+
 /// The finite-trial check of a Q/L design on the validation models over the first `samples`
 /// samples: `‖Q(I − L T)‖₂` and `ρ(Q(I − L T))` per channel (see [`ilc_learn::lifted`]; a
-/// padded zero-phase Q is never a contraction, so this reports, it does not refuse). `None`
-/// for norm-optimal ILC, which is monotone on its model by construction.
+/// padded zero-phase Q is never a contraction, so this reports, it does not refuse).
+/// [`LiftedSummary::ByConstruction`] for norm-optimal ILC.
 pub fn lifted_check(
     law: LawChoice,
     design: &Design,
     samples: usize,
     fs: f64,
-) -> Result<Option<Vec<(String, TrialCheck)>>, ExperimentError> {
+) -> Result<LiftedSummary, ExperimentError> {
     if let LawChoice::NormOptimal { .. } | LawChoice::ConstrainedNormOptimal { .. } = law {
-        return Ok(None);
+        return Ok(LiftedSummary::ByConstruction);
     }
     let id = &design.identified;
     let ql = q_learning(law, &id.models, design.q_cutoff_hz, fs)?;
-    let mut out = Vec::new();
+    let mut channels = Vec::new();
     for (i, name) in id.channels.iter().enumerate() {
         // Matrix-free: O(N) per product, so the check costs no N×N matrix at any trial length.
-        let t = &id.validation[i];
+        // A design without validation data (a model given in the file) is checked on its model.
+        let t = id.validation.get(i).or(id.models.get(i)).ok_or_else(|| {
+            ExperimentError::Learn(ilc_core::LearnError::Failed(format!(
+                "no model for learning channel {name}"
+            )))
+        })?;
         let norm = ilc_learn::lifted::q_learning_norm_matrix_free(&ql, i, t, samples, 1e-9, 20_000)?;
         let (radius, radius_converged) = ilc_learn::lifted::q_learning_radius_matrix_free(&ql, i, t, samples, 1e-6)?;
-        out.push((
-            name.clone(),
-            TrialCheck {
-                norm,
-                radius,
-                radius_converged,
-            },
-        ));
+        channels.push(TrialCheck {
+            channel: name.clone(),
+            norm: norm.spectral_norm,
+            norm_upper: norm.upper_bound,
+            radius,
+            radius_converged,
+        });
     }
-    Ok(Some(out))
+    Ok(LiftedSummary::Checked { samples, channels })
 }
 
 #[cfg(test)]

@@ -40,6 +40,21 @@ pub fn write_plots(run: &RunOutcome, out: &Path) -> Result<Vec<(PathBuf, Figure)
     plots_from(&run.report, &run.design, out)
 }
 
+/// What the robot calls each channel, by name ([`crate::Robot::channel_descriptions`]).
+type Names = std::collections::BTreeMap<String, String>;
+
+/// A channel's panel title: what the robot calls it and its symbol ("motor 1 (θm1)"), or
+/// "channel θm1" when the robot gave no description.
+fn channel_title(names: &Names, name: &str) -> String {
+    let sym = channel_label(name);
+    match names.get(name) {
+        // "tool position X" names its symbol already.
+        Some(d) if d.split_whitespace().any(|w| w == sym) => d.clone(),
+        Some(d) => format!("{d} ({sym})"),
+        None => format!("channel {sym}"),
+    }
+}
+
 /// Writes [`figures`] into `out` as SVG (atomically, one file each): what `ilc report DIR`
 /// re-renders. Each file with its figure.
 pub fn plots_from(report: &Report, design: &Design, out: &Path) -> Result<Vec<(PathBuf, Figure)>, ExperimentError> {
@@ -58,7 +73,7 @@ pub fn plots_from(report: &Report, design: &Design, out: &Path) -> Result<Vec<(P
 pub fn figures(report: &Report, design: &Design, dir: &Path) -> Result<Vec<(&'static str, Figure)>, ExperimentError> {
     let mut cache = FigureCache::default();
     cache.read(report, dir)?;
-    let mut out = cache.run_figures(report);
+    let mut out = cache.run_figures(report, &design.provenance.channel_labels);
     out.splice(1..1, design_figures(report, design));
     Ok(out)
 }
@@ -103,20 +118,20 @@ impl FigureCache {
     }
 
     /// The figures drawn from the records and signals (not the design's).
-    fn run_figures(&self, report: &Report) -> Vec<(&'static str, Figure)> {
+    fn run_figures(&self, report: &Report, names: &Names) -> Vec<(&'static str, Figure)> {
         let recs = &report.iterations;
         let label = run_label(report);
         let tables: Vec<(usize, &SignalTable)> = self.tables.iter().map(|(k, t)| (*k, t)).collect();
         let mut out = vec![("error_reduction.svg", error_reduction(&label, recs))];
         out.extend([
-            ("error_time.svg", error_time(&label, &tables)),
+            ("error_time.svg", error_time(&label, &tables, names)),
             (
                 "input.svg",
-                over_time(&label, &tables, "u", "the learned input u by iteration"),
+                over_time(&label, &tables, names, "u", "the learned input u by iteration"),
             ),
             ("xy_path.svg", path(&label, &tables)),
         ]);
-        if let Some(f) = estimation(&label, &tables) {
+        if let Some(f) = estimation(&label, &tables, names) {
             out.push(("estimation.svg", f));
         }
         if recs.iter().any(|r| !r.plant.is_empty()) {
@@ -189,7 +204,7 @@ impl FigureCache {
                 .collect();
         }
         let mut out: Vec<(&'static str, String)> = self
-            .run_figures(report)
+            .run_figures(report, &design.provenance.channel_labels)
             .into_iter()
             .map(|(n, f)| (n, f.to_svg()))
             .collect();
@@ -384,7 +399,7 @@ fn bode(label: &str, design: &Design, fs_hz: f64) -> Figure {
             continue;
         };
         let validation = id.validation.get(i).map(|v| v.frequency_response(&f, fs_hz));
-        let sym = channel_label(ch);
+        let sym = channel_title(&design.provenance.channel_labels, ch);
         let title = match id.fit_percent.get(i) {
             Some(fit) => format!("{sym}: magnitude (design model fit {fit:.1} %)"),
             None => format!("{sym}: magnitude (the model given, not identified)"),
@@ -536,6 +551,7 @@ fn time_axis(tables: &[(usize, &SignalTable)]) -> Vec<f64> {
 /// the first panel only (the colours are the same in each).
 fn iteration_panels(
     tables: &[(usize, &SignalTable)],
+    names: &Names,
     group: &str,
     y_label: impl Fn(&str, &str) -> String,
     y_scale: Scale,
@@ -550,8 +566,8 @@ fn iteration_panels(
         .map(|(i, (c, s))| {
             let (scale, unit) = units[c.unit].clone();
             let sym = channel_label(c.name);
-            let mut p =
-                Panel::new(format!("channel {sym}"), "time (s)", y_label(&sym, &unit)).scales(Scale::Linear, y_scale);
+            let mut p = Panel::new(channel_title(names, c.name), "time (s)", y_label(&sym, &unit))
+                .scales(Scale::Linear, y_scale);
             let count = s.len();
             for (rank, (k, v)) in s.iter().enumerate() {
                 let name = if i == 0 { format!("k = {k}") } else { String::new() };
@@ -568,9 +584,10 @@ fn iteration_panels(
 }
 
 /// `group` over the trial for the chosen iterations, a panel per channel.
-fn over_time(label: &str, tables: &[(usize, &SignalTable)], group: &str, what: &str) -> Figure {
+fn over_time(label: &str, tables: &[(usize, &SignalTable)], names: &Names, group: &str, what: &str) -> Figure {
     let panels = iteration_panels(
         tables,
+        names,
         group,
         |sym, unit| format!("{sym} ({unit})"),
         Scale::Linear,
@@ -597,13 +614,14 @@ fn running_rms(v: &[f64], w: usize) -> Vec<f64> {
 
 /// `ε = r − ẑ` per channel over the trial as a running RMS on a log axis: from the second
 /// iteration on, a linear axis draws every curve on zero.
-fn error_time(label: &str, tables: &[(usize, &SignalTable)]) -> Figure {
+fn error_time(label: &str, tables: &[(usize, &SignalTable)], names: &Names) -> Figure {
     let t = time_axis(tables);
     let dt = if t.len() > 1 { t[1] - t[0] } else { 1.0 };
     // 1 % of the trial, at least 5 samples: fast enough to follow a corner of the path.
     let w = (t.len() / 100).max(5) | 1;
     let panels = iteration_panels(
         tables,
+        names,
         "eps",
         |sym, unit| format!("RMS of ε {sym} ({unit})"),
         Scale::Log,
@@ -729,7 +747,7 @@ fn mm(v: &[f64]) -> Vec<f64> {
 /// `ẑ − z` per estimated channel that has a truth, iterations 0 and last; None where no
 /// estimated channel has one (case 1 estimates the motor angles it measures; hardware has no
 /// truth): no figure rather than an empty one.
-fn estimation(label: &str, tables: &[(usize, &SignalTable)]) -> Option<Figure> {
+fn estimation(label: &str, tables: &[(usize, &SignalTable)], names: &Names) -> Option<Figure> {
     let (_, first) = tables.first()?;
     let t = first.column("t_s").unwrap_or_default().to_vec();
     let ends = [tables.first(), tables.last()];
@@ -761,8 +779,12 @@ fn estimation(label: &str, tables: &[(usize, &SignalTable)]) -> Option<Figure> {
     let mut panels = Vec::new();
     for (c, diffs) in &diffs_by_channel {
         let sym = channel_label(c.name);
-        let mut p = Panel::new(format!("channel {sym}"), "time (s)", format!("ẑ − z, {sym} ({unit})"))
-            .y_range(-1.1 * top * scale, 1.1 * top * scale);
+        let mut p = Panel::new(
+            channel_title(names, c.name),
+            "time (s)",
+            format!("ẑ − z, {sym} ({unit})"),
+        )
+        .y_range(-1.1 * top * scale, 1.1 * top * scale);
         let count = if diffs.len() == 2 && diffs[0].0 == diffs[1].0 {
             1
         } else {

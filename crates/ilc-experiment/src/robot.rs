@@ -113,6 +113,12 @@ pub trait Robot {
         let _ = controlled;
         None
     }
+    /// What each channel is, in words a figure's reader knows (`theta_m1` → `motor 1`), by
+    /// channel name: panel titles read "motor 1 (θm1)". Channels left out are titled by their
+    /// symbol alone. Default: none.
+    fn channel_descriptions(&self) -> std::collections::BTreeMap<String, String> {
+        std::collections::BTreeMap::new()
+    }
     /// The adapter that runs this robot's trials of `path` on its ABB controller over EGM, with
     /// the link of `setup` (`ilc run --egm egm.toml`): its channels, limits, motor references
     /// and workspace check (default: refused, naming the robot).

@@ -83,6 +83,19 @@ impl Robot for FlexibleLink {
         })
     }
 
+    fn channel_descriptions(&self) -> std::collections::BTreeMap<String, String> {
+        [
+            ("theta_m", "hub motor"),
+            ("x", "tip position X"),
+            ("y", "tip position Y"),
+            ("tip_angle", "tip angle"),
+            ("hub_angle", "hub angle"),
+        ]
+        .into_iter()
+        .map(|(c, d)| (c.to_owned(), d.to_owned()))
+        .collect()
+    }
+
     fn sensors(&self) -> Sensors {
         let axis = |a: &str| AxisSensors {
             rigid: Some(format!("yc_{a}")),

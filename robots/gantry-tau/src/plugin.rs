@@ -104,6 +104,20 @@ impl Robot for GantryTau {
         Box::new(self.model.nominal_kinematics().clone())
     }
 
+    fn channel_descriptions(&self) -> std::collections::BTreeMap<String, String> {
+        // The paper's words: motors 1-3 drive the three carts; X, Y, Z the tool position.
+        let mut m: std::collections::BTreeMap<String, String> = MOTOR_CHANNELS
+            .iter()
+            .enumerate()
+            .map(|(i, c)| ((*c).to_owned(), format!("motor {}", i + 1)))
+            .collect();
+        for a in ["x", "y", "z"] {
+            m.insert(a.into(), format!("tool position {}", a.to_uppercase()));
+            m.insert(format!("acc_{a}"), format!("tool acceleration {}", a.to_uppercase()));
+        }
+        m
+    }
+
     fn sensors(&self) -> Sensors {
         let eta = self.config().gear_ratio_m_per_rad;
         let axis = |a: &str, mode: Option<AxisMode>| AxisSensors {

@@ -165,6 +165,18 @@ impl Robot for PlanarArm {
     fn kinematics(&self) -> Box<dyn Kinematics> {
         Box::new(self.kin)
     }
+    fn channel_descriptions(&self) -> std::collections::BTreeMap<String, String> {
+        [
+            ("q1", "joint 1"),
+            ("q2", "joint 2"),
+            ("x", "tool position X"),
+            ("y", "tool position Y"),
+        ]
+        .into_iter()
+        .map(|(c, d)| (c.to_owned(), d.to_owned()))
+        .collect()
+    }
+
     fn sensors(&self) -> Sensors {
         let (xy, none) = (AxisSensors::rigid_and_accel, AxisSensors::default());
         let motors = vec![MotorChannel::direct("q1"), MotorChannel::direct("q2")];

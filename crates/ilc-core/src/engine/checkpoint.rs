@@ -76,7 +76,7 @@ impl Checkpoint {
             path: path.to_owned(),
             reason,
         };
-        let text = std::fs::read_to_string(path).map_err(|e| err(e.to_string()))?;
+        let text = crate::config::read_text_limited(path, crate::config::MAX_DATA_BYTES).map_err(err)?;
         let c: Checkpoint = serde_json::from_str(&text).map_err(|e| err(format!("corrupt: {e}")))?;
         if c.format != CHECKPOINT_FORMAT {
             return Err(err(format!(
