@@ -30,13 +30,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             &format!("design_pole = {:.6}", 0.97f64.powf(0.25)),
         )
         .replace(
-            "true_poles = [0.965, 0.970, 0.975]",
-            &format!(
-                "true_poles = [{:.6}, {:.6}, {:.6}]",
-                0.965f64.powf(0.25),
-                0.97f64.powf(0.25),
-                0.975f64.powf(0.25)
-            ),
+            "true_poles = [0.970, 0.970, 0.970]",
+            &format!("true_poles = [{0:.6}, {0:.6}, {0:.6}]", 0.97f64.powf(0.25)),
+        )
+        .replace(
+            "feedforward_pole = 0.96782",
+            &format!("feedforward_pole = {:.6}", 0.96782f64.powf(0.25)),
         );
     let config = dir.path().join("gantry_tau_1khz.toml");
     std::fs::write(&config, text)?;

@@ -93,8 +93,14 @@ pub struct Servo {
     pub delay_samples: usize,
     /// Pole of the paper's identified design model `Gm = q^-d (1 − p)/(1 − p q^-1)` (0.97).
     pub design_pole: f64,
-    /// Poles of the true loops, one per cart (they differ from the design model).
+    /// Poles of the true loops, one per cart.
     pub true_poles: Vec<f64>,
+    /// Pole of the controller's own model of its loops, which its feedforward inverts when it
+    /// plays its planned path (None: no feedforward, the planned path through the bare loop,
+    /// as configurations before it had). The ILC input never gets it: it comes in through the
+    /// external interface after the planner.
+    #[serde(default)]
+    pub feedforward_pole: Option<f64>,
     /// Non-repeatable disturbance on each motor angle: standard deviation, rad.
     pub disturbance_std_rad: f64,
     /// Bandwidth of that disturbance (first-order low-pass of white noise), Hz.
@@ -227,13 +233,14 @@ impl GantryTauConfig {
             .true_poles
             .iter()
             .chain([&self.servo.design_pole])
+            .chain(&self.servo.feedforward_pole)
             .enumerate()
         {
             if !(0.0..1.0).contains(p) {
-                let field = if i < 3 {
-                    format!("servo.true_poles[{i}]")
-                } else {
-                    "servo.design_pole".into()
+                let field = match i {
+                    0..3 => format!("servo.true_poles[{i}]"),
+                    3 => "servo.design_pole".into(),
+                    _ => "servo.feedforward_pole".into(),
                 };
                 return Err((
                     field,
@@ -350,3 +357,7 @@ impl GantryTauConfig {
 
 /// The shipped configuration.
 pub const DEFAULT_TOML: &str = include_str!("../gantry_tau.toml");
+
+/// The parameters shipped before the controller's feedforward was modelled
+/// (`gantry_tau_lag.toml`: the planned path through the bare loop), for studies run on them.
+pub const LAG_TOML: &str = include_str!("../gantry_tau_lag.toml");

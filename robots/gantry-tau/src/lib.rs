@@ -10,11 +10,13 @@
 //!   ([`ilc_experiment`]: every experiment, estimator and `ilc` subcommand).
 //! - [`cases`]: the paper's three experiments as shipped designs.
 //! - [`egm`]: the robot behind ABB EGM (channel map, limits, the simulated controller).
+//! - [`evidence`]: the paper's observations of its robot measured on the simulated one.
 
 pub mod cases;
 mod check;
 mod config;
 pub mod egm;
+pub mod evidence;
 mod kinematics;
 pub mod path;
 mod plugin;
@@ -24,8 +26,8 @@ mod trial;
 pub use check::{CollisionChecker, MotionCheck};
 pub use config::{
     Accelerometer, Collision, ConfigError, DEFAULT_TOML, Deviation, FrameBox, GantryTauConfig, Gauges, Geometry,
-    Limits, Mode, Servo,
+    LAG_TOML, Limits, Mode, Servo,
 };
 pub use kinematics::{Cluster, GantryTauKinematics, SingularityMargins};
-pub use plugin::{DOMINANT_MODES, GantryTau, GantryTauPlugin};
+pub use plugin::{GantryTau, GantryTauPlugin, dominant_mode};
 pub use sim::{GantryTauSim, MOTOR_CHANNELS};

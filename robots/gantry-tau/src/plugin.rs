@@ -43,20 +43,25 @@ pub struct GantryTau {
     model: GantryTauSim,
 }
 
-/// The dominant mode per axis from the hammer tests (paper Table 2): X 10.5 Hz, Y 11.6 Hz, with
-/// the mode's participation along the axis as coupling.
-pub const DOMINANT_MODES: [AxisMode; 2] = [
-    AxisMode {
-        frequency_hz: 10.5,
-        damping: 0.04,
-        coupling: 0.12,
-    },
-    AxisMode {
-        frequency_hz: 11.6,
-        damping: 0.045,
-        coupling: 1.47,
-    },
-];
+/// The dominant mode of the robot's structure along tool axis `axis` (0: X, 1: Y), as the
+/// estimators model it: the mode whose base excitation moves the tool most along the axis
+/// (participation gain × shape component², the coupling from the rigid acceleration), with
+/// its frequency and damping (for the shipped parameters: X 10.5 Hz, Y 11.6 Hz, Table 2).
+/// Read off the configuration, so a recalibrated structure is estimated as it is.
+pub fn dominant_mode(cfg: &GantryTauConfig, axis: usize) -> Option<AxisMode> {
+    cfg.modes
+        .iter()
+        .map(|m| {
+            let norm = m.shape.iter().map(|v| v * v).sum::<f64>().sqrt();
+            let c = m.shape[axis] / norm;
+            AxisMode {
+                frequency_hz: m.frequency_hz,
+                damping: m.damping,
+                coupling: m.gain * c * c,
+            }
+        })
+        .max_by(|a, b| a.coupling.total_cmp(&b.coupling))
+}
 
 impl GantryTau {
     /// The robot with `config` (validated).
@@ -136,8 +141,8 @@ impl Robot for GantryTau {
                 .collect(),
             // Z: the accelerometer reads gravity there, and no gauge measures it.
             tool: [
-                axis("x", Some(DOMINANT_MODES[0])),
-                axis("y", Some(DOMINANT_MODES[1])),
+                axis("x", dominant_mode(self.config(), 0)),
+                axis("y", dominant_mode(self.config(), 1)),
                 AxisSensors {
                     rigid: Some("yc_z".into()),
                     ..AxisSensors::default()

@@ -317,7 +317,16 @@ impl Plant for GantryTauSim {
         let start = Vector3::from_fn(|c, _| start.channels()[c].values[0]);
         let [a, b, c] = [0, 1, 2].map(|c| &rm.channels()[c].values);
         let rm: Vec<Vector3<f64>> = (0..rm.len()).map(|i| Vector3::new(a[i], b[i], c[i])).collect();
+        // The controller plans the path itself and adds the ILC input at its external interface.
+        let planned = match self.cfg.servo.feedforward_pole {
+            Some(_) => {
+                let p = self.motor_reference(&cmd.reference)?;
+                let [a, b, c] = [0, 1, 2].map(|c| &p.channels()[c].values);
+                Some((0..p.len()).map(|i| Vector3::new(a[i], b[i], c[i])).collect::<Vec<_>>())
+            }
+            None => None,
+        };
         // Checked as a whole above, so the per-sample check of a streamed trial is skipped.
-        self.play_checked(cmd.iteration, cmd.injection, start, &rm)
+        self.play_checked(cmd.iteration, cmd.injection, start, &rm, planned.as_deref())
     }
 }

@@ -28,8 +28,14 @@ pub(crate) struct TrialState {
     disturbance: [Vec<f64>; 3],
     /// Sensor noise per sample: accelerometer x, y, z (m/s²), gauges x, y (m), unscaled N(0, 1).
     sensor_noise: Vec<[f64; 5]>,
-    /// The loop recursion's output per motor (before the delay), per fed sample, rad.
+    /// The loop recursion's output per motor (before the delay), per fed sample, rad: the
+    /// correction to the planned path (all of the reference when there is no plan).
     filtered: [Vec<f64>; 3],
+    /// The loop's response to its own planned path through the controller's feedforward (no
+    /// delay: the planner knows its path ahead), per fed sample, rad; empty without a plan.
+    planned: [Vec<f64>; 3],
+    /// The planned path's last sample, relative to `start`, rad (the feedforward's memory).
+    last_planned: Vector3<f64>,
     /// True motor angles through one sample ahead of the last emitted one, rad.
     theta: [Vec<f64>; 3],
     /// Rigid tool point from the true kinematics, per computed `theta` sample, m.
@@ -109,7 +115,8 @@ impl GantryTauSim {
         let mut q = Vector3::zeros();
         for c in 0..3 {
             let rel = if k >= d { st.filtered[c][k - d] } else { 0.0 };
-            let theta = rel + (st.start[c] + st.disturbance[c][k]);
+            let planned = st.planned[c].get(k).copied().unwrap_or(0.0);
+            let theta = rel + planned + (st.start[c] + st.disturbance[c][k]);
             st.theta[c].push(theta);
             q[c] = theta;
         }
@@ -220,6 +227,8 @@ impl GantryTauSim {
             disturbance,
             sensor_noise,
             filtered: std::array::from_fn(|_| Vec::with_capacity(samples)),
+            planned: std::array::from_fn(|_| Vec::new()),
+            last_planned: Vector3::zeros(),
             theta: std::array::from_fn(|_| Vec::with_capacity(samples)),
             rigid: Vec::with_capacity(samples),
             modes: vec![Vector2::zeros(); self.modes.len()],
@@ -230,17 +239,21 @@ impl GantryTauSim {
     }
 
     /// The whole trial for motor references `rm` (rad per sample and motor) already checked:
-    /// all samples fed to the loops, then all emitted.
+    /// all samples fed to the loops, then all emitted. `planned`: the controller's own path
+    /// (the motor references of the path without the ILC input), which its feedforward plays
+    /// when the configuration has one (`servo.feedforward_pole`); `rm − planned` comes in
+    /// through the external interface.
     pub(crate) fn play_checked(
         &self,
         iteration: usize,
         injection: InjectionPoint,
         start: Vector3<f64>,
         rm: &[Vector3<f64>],
+        planned: Option<&[Vector3<f64>]>,
     ) -> Result<TrialData, PlantError> {
         let mut st = self.start_trial(iteration, injection, start, rm.len());
-        for r in rm {
-            self.feed(&mut st, r);
+        for (i, r) in rm.iter().enumerate() {
+            self.feed(&mut st, r, planned.map(|p| &p[i]));
         }
         for _ in rm {
             self.emit(&mut st)?;
@@ -257,18 +270,35 @@ impl GantryTauSim {
         }
         let rm = self.played_motors(st.injection, play, i)?;
         self.check_sample(st.injection, play, &rm, i)?;
-        self.feed(st, &rm);
+        // A streamed reference comes in whole through the external interface: no plan to feed
+        // forward (EGM position guidance).
+        self.feed(st, &rm, None);
         self.emit(st)?;
         Ok(st.measured[i].to_vec())
     }
 
-    /// Runs the next motor references `rm` (rad) through the loops' first-order recursion.
-    fn feed(&self, st: &mut TrialState, rm: &Vector3<f64>) {
+    /// Runs the next motor references `rm` (rad) through the loops' first-order recursion:
+    /// the correction `rm − planned` through the bare loop (eq. 20's `Gm` once delayed), the
+    /// planned path through the loop and the feedforward of the controller's model of it.
+    fn feed(&self, st: &mut TrialState, rm: &Vector3<f64>, planned: Option<&Vector3<f64>>) {
+        let plan = planned.zip(self.cfg.servo.feedforward_pole);
         for c in 0..3 {
             let p = self.cfg.servo.true_poles[c];
-            let rel = rm[c] - st.start[c];
+            let correction = match plan {
+                Some((n, pff)) => {
+                    // The inverse of the controller's model (1 − p̂)/(1 − p̂ q⁻¹) of its loop:
+                    // exact when p̂ is the true pole; a slower true loop lags by τ − τ̂.
+                    let x = n[c] - st.start[c];
+                    let ff = (x - pff * st.last_planned[c]) / (1.0 - pff);
+                    st.last_planned[c] = x;
+                    let prev = st.planned[c].last().copied().unwrap_or(0.0);
+                    st.planned[c].push((1.0 - p) * ff + p * prev);
+                    rm[c] - n[c]
+                }
+                None => rm[c] - st.start[c],
+            };
             let prev = st.filtered[c].last().copied().unwrap_or(0.0);
-            st.filtered[c].push((1.0 - p) * rel + p * prev);
+            st.filtered[c].push((1.0 - p) * correction + p * prev);
         }
     }
 

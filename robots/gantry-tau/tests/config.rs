@@ -39,7 +39,7 @@ fn unknown_key_and_wrong_type_are_named() {
 fn bad_values_are_named() {
     let err = load(&DEFAULT_TOML.replace("length = 2.00", "length = -2.0")).unwrap_err();
     assert!(err.contains("nominal.clusters[1].length"), "{err}");
-    let err = load(&DEFAULT_TOML.replace("true_poles = [0.965, 0.970, 0.975]", "true_poles = [0.965, 1.2, 0.975]"))
+    let err = load(&DEFAULT_TOML.replace("true_poles = [0.970, 0.970, 0.970]", "true_poles = [0.970, 1.2, 0.970]"))
         .unwrap_err();
     assert!(err.contains("servo.true_poles[1]"), "{err}");
     let err = load(&DEFAULT_TOML.replace("frequency_hz = 7.4", "frequency_hz = 300.0")).unwrap_err();

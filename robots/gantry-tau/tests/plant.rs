@@ -1,6 +1,6 @@
 //! The simulated Gantry-Tau: bit-for-bit repeatable per seed, noise with the configured σ,
 //! modal frequencies recovered from a pulse response, gauges flagged outside their range,
-//! unsafe commands refused, repeatability as in eq. 9, and the paper's estimation facts.
+//! unsafe commands refused (the paper's observations of its robot: `tests/paper.rs`).
 
 use gantry_tau::{GantryTauSim, path};
 use ilc_core::*;
@@ -169,42 +169,6 @@ fn unsafe_commands_are_refused_with_the_sample() {
     let err = GantryTauSim::default_robot(1).run_trial(&cmd).unwrap_err();
     assert!(matches!(err, PlantError::Refused { sample: 900, .. }), "{err}");
     assert!(err.to_string().contains("cart 3"));
-}
-
-#[test]
-fn five_identical_trials_repeat_as_in_eq9() {
-    let r = path::default_path();
-    let mut sim = GantryTauSim::default_robot(2);
-    let trials: Vec<Signals> = (0..5)
-        .map(|k| sim.run_trial(&command(k, &r)).unwrap().truth.unwrap())
-        .collect();
-    let mut devs = Vec::new();
-    for t in &trials[1..] {
-        for c in ["q1", "q2", "q3"] {
-            let (a, b) = (trials[0].get(c).unwrap(), t.get(c).unwrap());
-            devs.extend(a.iter().zip(b).map(|(x, y)| (x - y).abs()));
-        }
-    }
-    let max = devs.iter().cloned().fold(0.0, f64::max);
-    let within = devs.iter().filter(|d| **d <= 1e-5).count() as f64 / devs.len() as f64;
-    assert!(max <= 4e-5, "max cart deviation {max} m");
-    assert!(within > 0.8, "only {:.0}% within 0.01 mm", within * 100.0);
-    assert!(max > 0.0, "trials must not be identical");
-}
-
-#[test]
-fn kinematic_estimate_error_matches_the_paper() {
-    // Fig. 8: yc alone errs by up to ≈ 0.3 mm in Y, much less in X (stiffer).
-    let r = path::default_path();
-    let d = GantryTauSim::default_robot(1).run_trial(&command(0, &r)).unwrap();
-    let t = d.truth.unwrap();
-    let ex = max_abs_diff(d.measured.get("yc_x").unwrap(), t.get("x").unwrap());
-    let ey = max_abs_diff(d.measured.get("yc_y").unwrap(), t.get("y").unwrap());
-    assert!((1e-4..=5e-4).contains(&ey), "Y peak {ey} m");
-    assert!(ey >= 2.0 * ex, "Y {ey} vs X {ex}");
-    // Without ILC the servo lag gives a tool error of several mm.
-    let track = max_abs_diff(r.get("y").unwrap(), t.get("y").unwrap());
-    assert!(track > 2e-3, "nominal tracking error {track} m");
 }
 
 /// Local maxima of |DFT|² of `x` (mean removed) on a 0.01 Hz grid in 3–20 Hz, largest first.

@@ -14,14 +14,16 @@ fn the_robot_at_500_hz_identifies_designs_and_runs() {
         .replace("delay_samples = 5 ", "delay_samples = 10")
         .replace("design_pole = 0.97 ", "design_pole = 0.98489")
         .replace(
-            "true_poles = [0.965, 0.970, 0.975]",
-            "true_poles = [0.98234, 0.98489, 0.98742]",
-        );
+            "true_poles = [0.970, 0.970, 0.970]",
+            "true_poles = [0.98489, 0.98489, 0.98489]",
+        )
+        .replace("feedforward_pole = 0.96782", "feedforward_pole = 0.98378");
     for key in [
         "sample_time_s = 0.002",
         "delay_samples = 10",
         "design_pole = 0.98489",
-        "0.98742]",
+        "0.98489]",
+        "feedforward_pole = 0.98378",
     ] {
         assert!(text.contains(key), "the config change {key} applied");
     }
@@ -41,13 +43,15 @@ fn the_robot_at_500_hz_identifies_designs_and_runs() {
     let run = ilc_experiment::run(&spec, robot.as_ref(), &path, dir.path(), RunOptions::default(), &mut ()).unwrap();
 
     // The loops as configured: 10 samples of delay (20 ms), and each cart loop's response (its
-    // true pole: the same time constants as at 250 Hz) up to 5 Hz within 5 %.
-    for (m, pole) in run.design.identified.models.iter().zip([0.98234, 0.98489, 0.98742]) {
+    // true pole: the same time constants as at 250 Hz) up to 5 Hz within 10 % (the 4 s of
+    // PRBS at 500 Hz carry little below 1 Hz, where the non-repeatable disturbance of eq. 9
+    // lives: 5 % held before it was calibrated on Fig. 7, at a quarter of today's σ).
+    for (m, pole) in run.design.identified.models.iter().zip([0.98489; 3]) {
         let design = ilc_dsp::TransferOperator::new(&[1.0 - pole], &[1.0, -pole], -10).unwrap();
         assert_eq!(m.shift(), -10, "{m:?}");
         for f in [0.5, 1.0, 2.0, 5.0] {
             let (got, want) = (m.response_at(f, 500.0), design.response_at(f, 500.0));
-            assert!((got - want).norm() < 0.05 * want.norm(), "{f} Hz: {got} vs {want}");
+            assert!((got - want).norm() < 0.10 * want.norm(), "{f} Hz: {got} vs {want}");
         }
     }
     // eq. 8 over 0..250 Hz, and the zero-phase Q (|B|², 2nd order) at half power at 10 Hz.

@@ -67,13 +67,25 @@ fn assert_same_bits(a: &Signals, b: &Signals) {
     }
 }
 
+/// The shipped robot without its controller's feedforward: what a streamed trial plays (the
+/// whole reference comes in through the external interface, there is no planned path).
+fn without_feedforward(seed: u64) -> GantryTauSim {
+    let mut cfg = gantry_tau::GantryTauConfig::default_config();
+    assert!(
+        cfg.servo.feedforward_pole.is_some(),
+        "the shipped robot feeds its plan forward"
+    );
+    cfg.servo.feedforward_pole = None;
+    GantryTauSim::new(cfg, seed).unwrap()
+}
+
 #[test]
 fn streaming_equals_the_batch_trial_bit_for_bit() {
     for injection in [InjectionPoint::ToolReference, InjectionPoint::MotorReference] {
-        let mut sim = GantryTauSim::default_robot(7);
         let cmd = command(injection);
-        let batch = sim.run_trial(&cmd).unwrap();
-        let stream = streamed(&mut sim, &cmd);
+        let batch = without_feedforward(7).run_trial(&cmd).unwrap();
+        // Streamed into the shipped robot: no plan reaches its feedforward.
+        let stream = streamed(&mut GantryTauSim::default_robot(7), &cmd);
         assert_same_bits(&batch.measured, &stream.measured);
         assert_same_bits(batch.truth.as_ref().unwrap(), stream.truth.as_ref().unwrap());
     }
