@@ -223,7 +223,7 @@ fn a_disconnect_mid_trial_aborts_it_and_the_run_resumes_from_the_last_finished_i
     let run = over_egm(&setup, &mut plant, dir.path(), true).unwrap();
     drop(srv);
     let ks: Vec<usize> = run.result.records.iter().map(|r| r.k).collect();
-    assert_eq!(ks, (0..=ITERATIONS).collect::<Vec<_>>());
+    assert_eq!(ks, (0..=ITERATIONS).collect::<Vec<_>>(), "stop: {:?}", run.result.stop);
     assert_eq!(
         run.result.records[..2],
         saved.records[..],

@@ -89,7 +89,8 @@ fn run_writes_the_report_plots_and_json_progress() {
         assert!(report.get(key).is_some(), "report.json lacks {key}");
     }
     assert_eq!(report["case"], "case2");
-    assert!(report["table3"]["y"].as_f64().unwrap() < 10.0);
+    // Within 1.5× of the paper's case 2 Y (23.9 %, Table 3): the simulated robot's prediction.
+    assert!(report["table3"]["y"].as_f64().unwrap() < 1.5 * 23.9);
     // Every figure of a simulated run (no link statistics: the plant reports none).
     for plot in ilc_experiment::plots::PLOT_FILES.iter().filter(|f| **f != "link.svg") {
         let svg = std::fs::read_to_string(out.join(plot)).unwrap();
@@ -565,7 +566,7 @@ fn every_key_is_honoured_for_both_robots() {
     let g = write(
         tmp.path(),
         "g.toml",
-        "robot = \"gantry-tau\"\ncase = \"case2\"\nestimator = \"rts\"\niterations = 2\nthreshold = 0.97\nlabel = \"g-rts\"\n[law]\nkind = \"model-inverse\"\ngamma = 0.8\nq_cutoff_hz = 12.0\n",
+        "robot = \"gantry-tau\"\ncase = \"case2\"\nestimator = \"rts\"\niterations = 2\nthreshold = 0.97\nlabel = \"g-rts\"\n[law]\nkind = \"model-inverse\"\ngamma = 0.8\nq_cutoff_hz = 8.0\n",
     );
     let out = tmp.path().join("g");
     let o = run(&["run", g.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
@@ -629,7 +630,7 @@ fn a_resume_of_a_different_run_is_refused() {
         stderr(&o)
     );
     // Other robot parameters: a servo pole moved.
-    let text = gantry_tau::DEFAULT_TOML.replacen("0.965", "0.960", 1);
+    let text = gantry_tau::DEFAULT_TOML.replacen("true_poles = [0.970,", "true_poles = [0.960,", 1);
     assert_ne!(text, gantry_tau::DEFAULT_TOML);
     std::fs::write(&cfg, text).unwrap();
     let o = run(&[

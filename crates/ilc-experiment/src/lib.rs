@@ -31,8 +31,8 @@ pub use compare::{Comparison, Row, Summary, compare_estimators, table as compare
 pub use error::ExperimentError;
 pub use file::{DesignOverrides, ExperimentFile, IdentOverrides, LawKind, LawSpec, Loaded, load, load_text};
 pub use pipeline::{
-    Design, DesignedLaw, Identified, LiftedSummary, Plants, RunOutcome, TrialCheck, build_estimator, check,
-    check_capability, check_validation, claim_run_folder, complementary_candidates, design_grid, design_law,
+    Design, DesignedLaw, Identified, LiftedSummary, MAX_DESIGN_BYTES, Plants, RunOutcome, TrialCheck, build_estimator,
+    check, check_capability, check_validation, claim_run_folder, complementary_candidates, design_grid, design_law,
     design_on_models, ekf, ident_plan, identify, identity, learning_channels, lifted_check, problem, run, run_files,
     run_on, tool_kalman, tune_complementary, worst,
 };

@@ -864,19 +864,24 @@ fn comparison_figure(title: &str, runs: &[IndexEntry]) -> Option<ilc_plot::Figur
                 );
             }
         } else {
-            let (k, (lo, median, hi)) = spread(runs, value.as_ref());
+            let sp = spread(runs, value.as_ref());
             p = p
                 .band(
                     label(format!("range of {} runs", runs.len())),
-                    k.clone(),
-                    (lo, hi),
+                    sp.k.clone(),
+                    (sp.lo, sp.hi),
                     "#1f77b4",
                 )
                 .line(
-                    Line::new(label("median".into()), k, median)
+                    Line::new(label("mean".into()), sp.k.clone(), sp.mean)
                         .color("#1f77b4")
                         .width(2.0)
                         .markers(),
+                )
+                .line(
+                    Line::new(label("median".into()), sp.k, sp.median)
+                        .color("#08306b")
+                        .dashed(),
                 );
         }
         if p.has_data() {
@@ -899,10 +904,17 @@ fn comparison_figure(title: &str, runs: &[IndexEntry]) -> Option<ilc_plot::Figur
 /// One error measure of an iteration record, % of iteration 0 (None: the record has none).
 type Measure = Box<dyn Fn(&IterationRecord) -> Option<f64>>;
 
-/// Per iteration number any run has: the smallest, the median and the largest `value` over
-/// the runs that have it (NaN where none has). Over the numbers present, not
-/// 0 … the largest: a `report.json` from someone else's folder may claim any `k`.
-type Spread = (Vec<f64>, (Vec<f64>, Vec<f64>, Vec<f64>));
+/// Per iteration number any run has, over the runs that have a finite `value` there: the
+/// smallest, the mean, the median and the largest (NaN where none has). Over the numbers
+/// present, not 0 … the largest: a `report.json` from someone else's folder may claim any `k`.
+#[derive(Debug, Clone, PartialEq, Default)]
+struct Spread {
+    k: Vec<f64>,
+    lo: Vec<f64>,
+    mean: Vec<f64>,
+    median: Vec<f64>,
+    hi: Vec<f64>,
+}
 
 fn spread(runs: &[IndexEntry], value: &dyn Fn(&IterationRecord) -> Option<f64>) -> Spread {
     let mut at: std::collections::BTreeMap<usize, Vec<f64>> = Default::default();
@@ -912,20 +924,26 @@ fn spread(runs: &[IndexEntry], value: &dyn Fn(&IterationRecord) -> Option<f64>) 
             v.extend(value(x).filter(|v| v.is_finite()));
         }
     }
-    let (mut k, mut lo, mut mid, mut hi) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut out = Spread::default();
     for (n, mut v) in at {
         v.sort_by(f64::total_cmp);
-        let median = match v.len() {
+        let len = v.len();
+        let median = match len {
             0 => f64::NAN,
-            len if len % 2 == 1 => v[len / 2],
-            len => 0.5 * (v[len / 2 - 1] + v[len / 2]),
+            _ if len % 2 == 1 => v[len / 2],
+            _ => 0.5 * (v[len / 2 - 1] + v[len / 2]),
         };
-        k.push(n as f64);
-        lo.push(v.first().copied().unwrap_or(f64::NAN));
-        mid.push(median);
-        hi.push(v.last().copied().unwrap_or(f64::NAN));
+        out.k.push(n as f64);
+        out.lo.push(v.first().copied().unwrap_or(f64::NAN));
+        out.mean.push(if len == 0 {
+            f64::NAN
+        } else {
+            v.iter().sum::<f64>() / len as f64
+        });
+        out.median.push(median);
+        out.hi.push(v.last().copied().unwrap_or(f64::NAN));
     }
-    (k, (lo, mid, hi))
+    out
 }
 
 /// How many runs the comparison figure of an index names one by one.
@@ -945,7 +963,7 @@ mod tests {
 
     /// The spread of a sweep: smallest, median and largest per iteration, runs of any length.
     #[test]
-    fn the_spread_over_runs_is_min_median_max_per_iteration() {
+    fn the_spread_over_runs_is_min_mean_median_max_per_iteration() {
         use ilc_core::IterationRecord;
         let run = |vals: &[f64]| super::IndexEntry {
             rel: String::new(),
@@ -979,17 +997,22 @@ mod tests {
             run(&[100.0, 20.0, 4.0]),
             run(&[100.0, f64::NAN, 3.0]),
         ];
-        let (k, (lo, mid, hi)) = super::spread(&runs, &|r| r.tool_error_percent.get("x").copied());
-        assert_eq!(k, vec![0.0, 1.0, 2.0]);
-        assert_eq!(lo, vec![100.0, 10.0, 2.0]);
-        assert_eq!(mid, vec![100.0, 20.0, 3.0]);
-        assert_eq!(hi, vec![100.0, 30.0, 4.0]);
+        let sp = super::spread(&runs, &|r| r.tool_error_percent.get("x").copied());
+        assert_eq!(sp.k, vec![0.0, 1.0, 2.0]);
+        assert_eq!(sp.lo, vec![100.0, 10.0, 2.0]);
+        assert_eq!(sp.mean, vec![100.0, 20.0, 3.0]);
+        assert_eq!(sp.median, vec![100.0, 20.0, 3.0]);
+        assert_eq!(sp.hi, vec![100.0, 30.0, 4.0]);
+        // The mean is not the median where the runs are skewed.
+        let skewed = [run(&[100.0, 1.0]), run(&[100.0, 2.0]), run(&[100.0, 9.0])];
+        let sp = super::spread(&skewed, &|r| r.tool_error_percent.get("x").copied());
+        assert_eq!((sp.mean[1], sp.median[1]), (4.0, 2.0));
         // A report claiming k = usize::MAX costs one point, not a loop up to it.
         let mut huge = run(&[100.0, 5.0]);
         huge.report.iterations[1].k = usize::MAX;
-        let (k, (lo, _, _)) = super::spread(&[huge], &|r| r.tool_error_percent.get("x").copied());
-        assert_eq!(k, vec![0.0, usize::MAX as f64]);
-        assert_eq!(lo, vec![100.0, 5.0]);
+        let sp = super::spread(&[huge], &|r| r.tool_error_percent.get("x").copied());
+        assert_eq!(sp.k, vec![0.0, usize::MAX as f64]);
+        assert_eq!(sp.lo, vec![100.0, 5.0]);
     }
 
     #[test]

@@ -63,7 +63,7 @@ pub struct Design {
 }
 
 /// The largest `design.json` read: 256 MiB. Its bulk is the frequency grid (≤
-/// [`crate::file::MAX_GRID_POINTS`] points, ≈ 150 bytes per point and channel in JSON): 16
+/// `MAX_GRID_POINTS` = 100 000 points, ≈ 150 bytes per point and channel in JSON): 16
 /// channels on the largest grid; a larger one is refused unread.
 pub const MAX_DESIGN_BYTES: u64 = 256 << 20;
 
