@@ -73,21 +73,8 @@ pub const MAX_CONFIG_BYTES: u64 = 16 << 20;
 /// caller names the file.
 pub fn read_limited(file: &Path, max_bytes: u64) -> Result<Vec<u8>, String> {
     use std::io::Read;
-    let meta = std::fs::metadata(file).map_err(|e| e.to_string())?;
-    if !meta.is_file() {
-        return Err("not a regular file".into());
-    }
-    if meta.len() > max_bytes {
-        return Err(format!(
-            "{} bytes, more than the {max_bytes} this file may have",
-            meta.len()
-        ));
-    }
-    let mut bytes = Vec::with_capacity(meta.len() as usize);
-    // The limit holds even if the file grows while it is read.
-    std::fs::File::open(file)
-        .map_err(|e| e.to_string())?
-        .take(max_bytes + 1)
+    let mut bytes = Vec::new();
+    open_limited(file, max_bytes)?
         .read_to_end(&mut bytes)
         .map_err(|e| e.to_string())?;
     if bytes.len() as u64 > max_bytes {
@@ -105,8 +92,9 @@ pub fn read_text_limited(file: &Path, max_bytes: u64) -> Result<String, String> 
     String::from_utf8(read_limited(file, max_bytes)?).map_err(|e| format!("not UTF-8: {e}"))
 }
 
-/// `file` opened to be streamed, refused as [`read_limited`] refuses it; the reader ends after
-/// `max_bytes` even if the file grows while it is read.
+/// `file` opened to be streamed, refused when it is no regular file or longer than
+/// `max_bytes` (as [`read_limited`] refuses it). The limit holds even if the file grows while
+/// it is read: the reader ends one byte past it, so a caller that counts can tell.
 pub fn open_limited(file: &Path, max_bytes: u64) -> Result<std::io::Take<std::fs::File>, String> {
     use std::io::Read;
     let meta = std::fs::metadata(file).map_err(|e| e.to_string())?;
@@ -119,7 +107,9 @@ pub fn open_limited(file: &Path, max_bytes: u64) -> Result<std::io::Take<std::fs
             meta.len()
         ));
     }
-    Ok(std::fs::File::open(file).map_err(|e| e.to_string())?.take(max_bytes))
+    Ok(std::fs::File::open(file)
+        .map_err(|e| e.to_string())?
+        .take(max_bytes.saturating_add(1)))
 }
 
 /// Reads and parses a TOML file; an unreadable, non-regular or oversized file
