@@ -21,6 +21,13 @@ const ITERATIONS: usize = 4;
 fn spec() -> ExperimentSpec {
     let mut spec = shipped(CASE2, 1);
     spec.engine.iterations = ITERATIONS;
+    // The link's hiccups on a loaded 2-core debug build (held cycles, replies past the
+    // deadline: `egm_held_cycles`, `input_disturbed_samples`) disturb a trial now and then; with
+    // the default factor 2 one such trial stopped a resumed run at k = 3 in CI. These tests are
+    // about the link, the resume and the learning's end point, not the divergence guard (its
+    // own tests are the engine's), so the guard is set as the spec's rustdoc advises for a link
+    // with hiccups.
+    spec.engine.divergence_factor = 5.0;
     spec
 }
 
@@ -222,6 +229,9 @@ fn a_disconnect_mid_trial_aborts_it_and_the_run_resumes_from_the_last_finished_i
     assert_eq!(saved.records.len(), 2, "iterations 0 and 1 survived the abort");
     let run = over_egm(&setup, &mut plant, dir.path(), true).unwrap();
     drop(srv);
+    for r in &run.result.records {
+        println!("k {}: control error {:.3?} %, {:?}", r.k, r.control_error_percent, r.plant);
+    }
     let ks: Vec<usize> = run.result.records.iter().map(|r| r.k).collect();
     assert_eq!(ks, (0..=ITERATIONS).collect::<Vec<_>>(), "stop: {:?}", run.result.stop);
     assert_eq!(
