@@ -78,6 +78,20 @@ pub enum DspError {
         /// Why.
         reason: String,
     },
+    /// A band's edges are not increasing.
+    #[error("band edges {low} and {high} must be increasing (low < high)")]
+    BadBandEdges {
+        /// The lower edge given.
+        low: f64,
+        /// The upper edge given.
+        high: f64,
+    },
+    /// Second-order sections that are not `[b₀, b₁, b₂, 1, a₁, a₂]` rows of finite numbers.
+    #[error("second-order sections: {reason}")]
+    BadSections {
+        /// Why.
+        reason: String,
+    },
     /// The model has no stable inverse.
     #[error("the model cannot be inverted: {reason}")]
     NotInvertible {

@@ -71,6 +71,11 @@ impl Recursion {
         Ok(())
     }
 
+    /// The delay states.
+    pub fn state(&self) -> &[f64] {
+        &self.state
+    }
+
     /// Zeroes the delay states (the filter at rest).
     pub fn reset(&mut self) {
         self.state.fill(0.0);

@@ -19,15 +19,19 @@
 
 mod butter;
 mod error;
+mod gust;
 mod inverse;
 mod lfilter;
 mod lifted;
 mod operator;
+mod sos;
 mod state_space;
 mod zero_phase;
+mod zpk;
 
-pub use butter::{BandType, butter};
+pub use butter::{BandType, butter, butter_sos};
 pub use error::DspError;
+pub use gust::{GustOutput, Gustafsson, filtfilt_gust};
 pub use inverse::{StableInverse, polynomial_from_roots, polynomial_roots};
 pub use lfilter::{Recursion, lfilter, lfilter_with_state, lfilter_zi};
 pub use lifted::{
@@ -37,4 +41,6 @@ pub use lifted::{
 pub use nalgebra::Complex;
 pub use operator::{Adjoint, LinearOperator, TransferOperator, frequency_grid};
 pub use state_space::StateSpace;
-pub use zero_phase::{Padding, ZeroPhase, filtfilt};
+pub use sos::Sos;
+pub use zero_phase::{PadType, Padding, ZeroPhase, filtfilt, sosfiltfilt};
+pub use zpk::{Band, Zpk, bilinear, butter_analog_zpk, butter_zpk, buttap};

@@ -1,6 +1,6 @@
 //! Zero-phase (forward–backward) filtering, as SciPy's and MATLAB's `filtfilt`.
 
-use crate::{BandType, DspError, Recursion, TransferOperator, butter};
+use crate::{BandType, DspError, Recursion, Sos, TransferOperator, butter, zpk::convolve};
 use nalgebra::Complex;
 use serde::{Deserialize, Serialize};
 
@@ -17,23 +17,50 @@ pub enum Padding {
     Samples(usize),
 }
 
-/// A zero-phase filter `Q = H(q) H(q⁻¹)`: filter forward, then backward, with odd extension at
-/// both ends and each pass started in steady state (`lfilter_zi` scaled by the first sample).
+/// How the signal is extended at each end before forward–backward filtering (SciPy's
+/// `padtype`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PadType {
+    /// Point-symmetric about the end sample, `2x₀ − x[i]`: signal and slope continuous (the
+    /// default of SciPy and MATLAB).
+    #[default]
+    Odd,
+    /// Mirrored about the end sample, `x[i]`.
+    Even,
+    /// The end sample repeated.
+    Constant,
+    /// No extension (the pad length is ignored).
+    None,
+}
+
+/// A zero-phase filter `Q = H(q) H(q⁻¹)`: filter forward, then backward, with the ends
+/// extended ([`PadType`], odd by default) and each pass started in steady state (`lfilter_zi`
+/// scaled by the first sample). `H` is one transfer function `(b, a)` or a cascade of
+/// second-order sections ([`ZeroPhase::from_sos`], SciPy's `sosfiltfilt`).
 ///
 /// Its frequency response is real and non-negative, `|H(e^{iω})|²` — the magnitude squared of the
 /// one-pass filter, so a 2nd-order Butterworth at 10 Hz applied zero-phase is −6 dB at 10 Hz.
 /// Build once; [`ZeroPhase::filter_into`] then reuses its scratch buffer and does not allocate.
 #[derive(Debug, Clone)]
 pub struct ZeroPhase {
-    recursion: Recursion,
-    zi: Vec<f64>,
+    stages: Vec<Recursion>,
+    /// Each stage's steady state for a unit step at the cascade's input.
+    zi: Vec<Vec<f64>>,
+    pad: PadType,
     padlen: usize,
     scratch: Vec<f64>,
 }
 
 impl ZeroPhase {
-    /// Wraps `B(q⁻¹)/A(q⁻¹)` with the given edge padding.
+    /// Wraps `B(q⁻¹)/A(q⁻¹)` with odd extension of the given length.
     pub fn new(b: &[f64], a: &[f64], padding: Padding) -> Result<Self, DspError> {
+        Self::with_pad(b, a, PadType::Odd, padding)
+    }
+
+    /// Wraps `B(q⁻¹)/A(q⁻¹)` with `pad` extension of the given length, as
+    /// `scipy.signal.filtfilt(b, a, x, padtype=pad, padlen=...)`.
+    pub fn with_pad(b: &[f64], a: &[f64], pad: PadType, padding: Padding) -> Result<Self, DspError> {
         let recursion = Recursion::new(b, a)?;
         let zi = recursion.steady_state()?;
         let nfilt = b.len().max(a.len());
@@ -42,12 +69,28 @@ impl ZeroPhase {
             Padding::Matlab => 3 * (nfilt - 1),
             Padding::Samples(n) => n,
         };
-        Ok(Self {
-            recursion,
+        Ok(Self::assemble(vec![recursion], vec![zi], pad, padlen))
+    }
+
+    /// Second-order sections applied zero-phase, as `scipy.signal.sosfiltfilt(sos, x,
+    /// padtype=pad, padlen=...)`; `padlen` `None` is SciPy's default `3 · ntaps`
+    /// ([`Sos::ntaps`]).
+    pub fn from_sos(sos: &Sos, pad: PadType, padlen: Option<usize>) -> Result<Self, DspError> {
+        let zi = sos.steady_state()?.into_iter().map(|z| z.to_vec()).collect();
+        let stages = sos.stages().to_vec();
+        let padlen = padlen.unwrap_or(3 * sos.ntaps());
+        Ok(Self::assemble(stages, zi, pad, padlen))
+    }
+
+    fn assemble(stages: Vec<Recursion>, zi: Vec<Vec<f64>>, pad: PadType, padlen: usize) -> Self {
+        let padlen = if pad == PadType::None { 0 } else { padlen };
+        Self {
+            stages,
             zi,
+            pad,
             padlen,
             scratch: Vec::new(),
-        })
+        }
     }
 
     /// A Butterworth low/high-pass applied zero-phase (the paper's Q, eq. 21, and G, eq. 10).
@@ -62,15 +105,25 @@ impl ZeroPhase {
         Self::new(&b, &a, padding)
     }
 
-    /// Samples of odd extension at each end.
+    /// Samples of extension at each end.
     pub fn padlen(&self) -> usize {
         self.padlen
     }
 
-    /// The one-pass operator `H` (so `Q = H(q)H(q⁻¹)`).
+    /// How the ends are extended.
+    pub fn pad_type(&self) -> PadType {
+        self.pad
+    }
+
+    /// The one-pass operator `H` (so `Q = H(q)H(q⁻¹)`); a cascade as the product of its
+    /// sections.
     pub fn one_pass(&self) -> TransferOperator {
-        TransferOperator::new(self.recursion.b(), self.recursion.a(), 0)
-            .expect("coefficients were validated on construction")
+        let (mut b, mut a) = (vec![1.0], vec![1.0]);
+        for s in &self.stages {
+            b = convolve(&b, s.b());
+            a = convolve(&a, s.a());
+        }
+        TransferOperator::new(&b, &a, 0).expect("coefficients were validated on construction")
     }
 
     /// Zero-phase response `|H(e^{iωTs})|²` at `freq_hz` for sample rate `fs_hz`.
@@ -103,11 +156,36 @@ impl ZeroPhase {
         Ok(())
     }
 
+    /// Sets every stage's state to its steady state for a step of height `scale`.
+    fn start(&mut self, scale: f64) {
+        for (s, zi) in self.stages.iter_mut().zip(&self.zi) {
+            s.set_state_scaled(zi, scale);
+        }
+    }
+
+    fn forward(&mut self, buf: &mut [f64]) {
+        for s in &mut self.stages {
+            s.run_forward(buf);
+        }
+    }
+
+    fn backward(&mut self, buf: &mut [f64]) {
+        for s in &mut self.stages {
+            s.run_backward(buf);
+        }
+    }
+
+    fn reset(&mut self) {
+        for s in &mut self.stages {
+            s.reset();
+        }
+    }
+
     /// `y = Qᵀ x`, the transpose of [`ZeroPhase::filter_into`] as a linear map over one trial,
     /// O(N): what matrix-free convergence analysis needs (with edge padding Q is not symmetric).
     ///
-    /// With `Q = Trim · Bk · Fw · Ext` — odd extension, the forward pass `F₀ + f·e₀ᵀ` (F₀ from
-    /// rest, f its response to the start state `zi`), the backward pass `J(F₀ + f·e₀ᵀ)J` and
+    /// With `Q = Trim · Bk · Fw · Ext` — the extension, the forward pass `F₀ + f·e₀ᵀ` (F₀ from
+    /// rest, f its response to the start states `zi`), the backward pass `J(F₀ + f·e₀ᵀ)J` and
     /// the trim — and `F₀ᵀ = J F₀ J` (Toeplitz), `Qᵀ = Extᵀ · Fwᵀ · Bkᵀ · Trimᵀ` with
     /// `Bkᵀ = F₀ + e_{M−1}(Jf)ᵀ` and `Fwᵀ = J F₀ J + e₀ fᵀ`.
     pub fn filter_transpose_into(&mut self, x: &[f64], y: &mut [f64]) -> Result<(), DspError> {
@@ -123,34 +201,48 @@ impl ZeroPhase {
             return Err(DspError::SignalTooShort { len: n, padlen: pad });
         }
         let m = n + 2 * pad;
-        // f: the zero-input response to the start state zi over the extended length.
+        // f: the zero-input response to the start states zi over the extended length.
         let mut f = vec![0.0; m];
-        self.recursion.set_state_scaled(&self.zi, 1.0);
-        self.recursion.run_forward(&mut f);
-        let z = &mut self.scratch;
+        self.start(1.0);
+        self.forward(&mut f);
+        let mut z = std::mem::take(&mut self.scratch);
         // Trimᵀ: embed.
         z.clear();
         z.resize(m, 0.0);
         z[pad..pad + n].copy_from_slice(x);
         // Bkᵀ z = F₀ z + e_{M−1} · (Jf)ᵀ z.
         let jf_z: f64 = f.iter().rev().zip(z.iter()).map(|(a, b)| a * b).sum();
-        self.recursion.reset();
-        self.recursion.run_forward(z);
+        self.reset();
+        self.forward(&mut z);
         z[m - 1] += jf_z;
         // Fwᵀ z = J F₀ J z + e₀ · fᵀ z.
         let f_z: f64 = f.iter().zip(z.iter()).map(|(a, b)| a * b).sum();
-        self.recursion.reset();
-        self.recursion.run_backward(z);
+        self.reset();
+        self.backward(&mut z);
         z[0] += f_z;
-        // Extᵀ: ext[p − i] = 2x₀ − x[i], ext[p + j] = x[j], ext[p + n − 1 + i] = 2x_{n−1} − x[n−1−i].
+        // Extᵀ, the extension's entries read back onto the samples they copy.
         y.copy_from_slice(&z[pad..pad + n]);
         for i in 1..=pad {
             let (lo, hi) = (z[pad - i], z[pad + n - 1 + i]);
-            y[0] += 2.0 * lo;
-            y[i] -= lo;
-            y[n - 1] += 2.0 * hi;
-            y[n - 1 - i] -= hi;
+            match self.pad {
+                PadType::Odd => {
+                    y[0] += 2.0 * lo;
+                    y[i] -= lo;
+                    y[n - 1] += 2.0 * hi;
+                    y[n - 1 - i] -= hi;
+                }
+                PadType::Even => {
+                    y[i] += lo;
+                    y[n - 1 - i] += hi;
+                }
+                PadType::Constant => {
+                    y[0] += lo;
+                    y[n - 1] += hi;
+                }
+                PadType::None => {}
+            }
         }
+        self.scratch = z;
         Ok(())
     }
 
@@ -161,26 +253,48 @@ impl ZeroPhase {
         if n <= pad || n == 0 {
             return Err(DspError::SignalTooShort { len: n, padlen: pad });
         }
-        let ext = &mut self.scratch;
+        let mut ext = std::mem::take(&mut self.scratch);
         ext.clear();
         ext.reserve(n + 2 * pad);
-        // Odd extension: reflect about the end points so the signal and its slope stay continuous.
-        let (x0, xn) = (x[0], x[n - 1]);
-        ext.extend((1..=pad).rev().map(|i| 2.0 * x0 - x[i]));
-        ext.extend_from_slice(x);
-        ext.extend((1..=pad).map(|i| 2.0 * xn - x[n - 1 - i]));
-
+        extend(x, self.pad, pad, &mut ext);
         let first = ext[0];
-        self.recursion.set_state_scaled(&self.zi, first);
-        self.recursion.run_forward(ext);
+        self.start(first);
+        self.forward(&mut ext);
         let last = ext[ext.len() - 1];
-        self.recursion.set_state_scaled(&self.zi, last);
-        self.recursion.run_backward(ext);
-        Ok(&ext[pad..pad + n])
+        self.start(last);
+        self.backward(&mut ext);
+        self.scratch = ext;
+        Ok(&self.scratch[pad..pad + n])
     }
 }
+
+/// `x` with `pad` samples of `kind` extension at each end, appended to `ext`.
+fn extend(x: &[f64], kind: PadType, pad: usize, ext: &mut Vec<f64>) {
+    let n = x.len();
+    let (x0, xn) = (x[0], x[n - 1]);
+    match kind {
+        PadType::Odd => ext.extend((1..=pad).rev().map(|i| 2.0 * x0 - x[i])),
+        PadType::Even => ext.extend((1..=pad).rev().map(|i| x[i])),
+        PadType::Constant => ext.extend(std::iter::repeat_n(x0, pad)),
+        PadType::None => {}
+    }
+    ext.extend_from_slice(x);
+    match kind {
+        PadType::Odd => ext.extend((1..=pad).map(|i| 2.0 * xn - x[n - 1 - i])),
+        PadType::Even => ext.extend((1..=pad).map(|i| x[n - 1 - i])),
+        PadType::Constant => ext.extend(std::iter::repeat_n(xn, pad)),
+        PadType::None => {}
+    }
+}
+
 
 /// One-shot zero-phase filtering of `x` by `B/A` (SciPy / MATLAB `filtfilt`).
 pub fn filtfilt(b: &[f64], a: &[f64], x: &[f64], padding: Padding) -> Result<Vec<f64>, DspError> {
     ZeroPhase::new(b, a, padding)?.filter(x)
+}
+
+/// One-shot zero-phase filtering of `x` by second-order sections (SciPy `sosfiltfilt`, odd
+/// extension of `3 · ntaps` samples unless `padlen` says otherwise).
+pub fn sosfiltfilt(sos: &Sos, x: &[f64], pad: PadType, padlen: Option<usize>) -> Result<Vec<f64>, DspError> {
+    ZeroPhase::from_sos(sos, pad, padlen)?.filter(x)
 }
