@@ -466,13 +466,40 @@ struct Kept {
     error: Signals,
 }
 
-#[derive(Default)]
+/// Which iterations' signals `run_engine` hands back.
+#[derive(Clone, Copy, PartialEq)]
+enum Keep {
+    All,
+    Last,
+    None,
+}
+
+fn keep_of(keep: &str) -> PyResult<Keep> {
+    match keep {
+        "all" => Ok(Keep::All),
+        "last" => Ok(Keep::Last),
+        "none" => Ok(Keep::None),
+        other => Err(value_error(
+            "keep",
+            format!("{other:?} is not \"all\", \"last\" or \"none\""),
+        )),
+    }
+}
+
 struct Collect {
+    keep: Keep,
     kept: Vec<Kept>,
 }
 
 impl Observer for Collect {
     fn on_iteration(&mut self, v: &IterationView<'_>) -> Result<(), ObserverError> {
+        if self.keep == Keep::None {
+            return Ok(());
+        }
+        if self.keep == Keep::Last {
+            // Memory stays one iteration's signals however long the run.
+            self.kept.clear();
+        }
         self.kept.push(Kept {
             k: v.record.k,
             input: v.command.input.clone(),
@@ -529,9 +556,14 @@ impl AnyPlant<'_> {
 /// named as the reference's). With `checkpoint` (a file path) each finished iteration is saved
 /// there and `resume=True` continues from it. Returns a dict: `records` (one per iteration, as
 /// in report.json), `stop`, `best_k`, `best_input`, `last_input` and `signals` (per iteration
-/// run here: `input`, `measured`, `truth`, `estimate`, `error`).
+/// run here: `input`, `measured`, `truth`, `estimate`, `error`). `keep` says which
+/// iterations' signals are kept: "all" (the default), "last" (memory of one iteration however
+/// long the run) or "none" (the records only).
 #[pyfunction]
-#[pyo3(signature = (plant, reference, law, estimator = None, iterations = 10, injection = "tool_reference", checkpoint = None, resume = false, divergence_factor = Some(2.0), tolerance_rms = None, max_abs = None, max_step = None))]
+#[pyo3(
+    signature = (plant, reference, law, estimator = None, iterations = 10, injection = "tool_reference", checkpoint = None, resume = false, divergence_factor = Some(2.0), tolerance_rms = None, max_abs = None, max_step = None, keep = "all"),
+    text_signature = "(plant, reference, law, estimator=None, iterations=10, injection='tool_reference', checkpoint=None, resume=False, divergence_factor=2.0, tolerance_rms=None, max_abs=None, max_step=None, keep='all')"
+)]
 #[allow(clippy::too_many_arguments)]
 pub fn run_engine<'py>(
     py: Python<'py>,
@@ -547,9 +579,11 @@ pub fn run_engine<'py>(
     tolerance_rms: Option<f64>,
     max_abs: Option<f64>,
     max_step: Option<f64>,
+    keep: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let raised = Raised::default();
     let injection = injection_of(injection)?;
+    let keep = keep_of(keep)?;
     // The Rust objects stay borrowed (and locked) for the run; the closure gets `Send` views.
     let rust_plant = plant.cast::<LtiPlantPy>().ok().map(|p| p.borrow());
     let mut rust_plant_guard = rust_plant.as_ref().map(|p| lock(&p.inner, "LtiPlant")).transpose()?;
@@ -622,7 +656,7 @@ pub fn run_engine<'py>(
         if let Some(c) = checkpoint {
             engine = engine.with_checkpoint(c).resuming(resume);
         }
-        let mut collect = Collect::default();
+        let mut collect = Collect { keep, kept: Vec::new() };
         let result = engine.run(&mut plant, estimator, law, &mut collect)?;
         Ok::<_, ilc_core::EngineError>((result, collect))
     });

@@ -497,7 +497,10 @@ impl RustEstimator {
     /// `outputs`; `modes` per task axis `(frequency_hz, damping, coupling)` or None; `home` (m) a
     /// reachable tool point to count the joints by when the object has no `joint_count`.
     #[staticmethod]
-    #[pyo3(signature = (kinematics, joints, accel, outputs = ("x".to_string(), "y".to_string(), "z".to_string()), modes = None, jerk_psd = 50.0, bias_walk = 1e-6, accel_std = 0.07, joint_std = 1e-4, constraint_std_m = 1e-4, smooth = true, home = [0.0, 0.0, 0.0]))]
+    #[pyo3(
+        signature = (kinematics, joints, accel, outputs = ("x".to_string(), "y".to_string(), "z".to_string()), modes = None, jerk_psd = 50.0, bias_walk = 1e-6, accel_std = 0.07, joint_std = 1e-4, constraint_std_m = 1e-4, smooth = true, home = [0.0, 0.0, 0.0]),
+        text_signature = "(kinematics, joints, accel, outputs=('x', 'y', 'z'), modes=None, jerk_psd=50.0, bias_walk=1e-06, accel_std=0.07, joint_std=0.0001, constraint_std_m=0.0001, smooth=True, home=(0.0, 0.0, 0.0))"
+    )]
     #[allow(clippy::too_many_arguments)]
     fn ekf(
         kinematics: &Bound<'_, PyAny>,

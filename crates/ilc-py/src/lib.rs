@@ -13,6 +13,7 @@ mod estimate;
 mod ident;
 mod kinematics;
 mod learn;
+mod nd;
 mod workbench;
 
 use pyo3::prelude::*;
@@ -25,6 +26,9 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(dsp::lfilter, m)?)?;
     m.add_function(wrap_pyfunction!(dsp::lfilter_zi, m)?)?;
     m.add_function(wrap_pyfunction!(dsp::filtfilt, m)?)?;
+    m.add_function(wrap_pyfunction!(dsp::sosfilt, m)?)?;
+    m.add_function(wrap_pyfunction!(dsp::sosfilt_zi, m)?)?;
+    m.add_function(wrap_pyfunction!(dsp::sosfiltfilt, m)?)?;
     m.add_class::<dsp::TransferOperator>()?;
     m.add_class::<dsp::StableInverseOp>()?;
     m.add_function(wrap_pyfunction!(estimate::kalman_filter_py, m)?)?;

@@ -19,7 +19,7 @@ def test_butter_equals_scipy(order, btype):
     for _ in range(5):
         fs = RNG.uniform(50.0, 2000.0)
         fc = RNG.uniform(0.01, 0.45) * fs
-        b, a = ilc.butter(order, fc, fs, btype)
+        b, a = ilc.butter(order, fc, btype, fs=fs)
         b2, a2 = ss.butter(order, fc, btype, fs=fs)
         assert rel(b, b2) < 1e-12 and rel(a, a2) < 1e-12, (fc, fs)
 
@@ -42,14 +42,14 @@ def test_lfilter_equals_scipy_from_rest_and_from_a_state():
         assert rel(ilc.lfilter_zi(b, a), ss.lfilter_zi(b, a)) < 1e-12
 
 
-def test_filtfilt_equals_scipy_with_both_paddings():
+def test_filtfilt_equals_scipy_with_scipys_and_matlabs_padding():
     for _ in range(20):
         b, a = random_filter()
         x = RNG.standard_normal(int(RNG.integers(40, 3000)))
         assert rel(ilc.filtfilt(b, a, x), ss.filtfilt(b, a, x)) < 1e-12
         matlab = 3 * (max(len(a), len(b)) - 1)
-        assert rel(ilc.filtfilt(b, a, x, padding="matlab"), ss.filtfilt(b, a, x, padlen=matlab)) < 1e-12
-        assert rel(ilc.filtfilt(b, a, x, padding=7), ss.filtfilt(b, a, x, padlen=7)) < 1e-12
+        assert rel(ilc.filtfilt(b, a, x, padlen=matlab), ss.filtfilt(b, a, x, padlen=matlab)) < 1e-12
+        assert rel(ilc.filtfilt(b, a, x, padlen=7), ss.filtfilt(b, a, x, padlen=7)) < 1e-12
 
 
 def test_filtfilt_reads_any_memory_order_and_stride():
@@ -64,12 +64,13 @@ def test_filtfilt_reads_any_memory_order_and_stride():
 
 def test_the_shared_reference_vectors(testdata):
     for d in testdata("filtfilt.json"):
-        b, a = ilc.butter(d["order"], d["cutoff_hz"], d["fs_hz"], d["btype"])
+        b, a = ilc.butter(d["order"], d["cutoff_hz"], d["btype"], fs=d["fs_hz"])
         assert rel(b, np.asarray(d["b"])) < 1e-12 and rel(a, np.asarray(d["a"])) < 1e-12
         x = np.asarray(d["x"])
         assert rel(ilc.lfilter(b, a, x), np.asarray(d["lfilter"])) < 1e-12
         assert rel(ilc.filtfilt(b, a, x), np.asarray(d["filtfilt_scipy_default"])) < 1e-12
-        assert rel(ilc.filtfilt(b, a, x, padding="matlab"), np.asarray(d["filtfilt_matlab_padding"])) < 1e-12
+        matlab = 3 * (max(len(a), len(b)) - 1)
+        assert rel(ilc.filtfilt(b, a, x, padlen=matlab), np.asarray(d["filtfilt_matlab_padding"])) < 1e-12
 
 
 def test_transfer_operator_frequency_and_impulse_response():

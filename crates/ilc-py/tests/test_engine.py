@@ -208,3 +208,30 @@ def test_divergence_is_a_stop_not_a_crash():
     out = ilc.run_engine(ScipyPlant(), REFERENCE, wild, iterations=8)
     assert out["stop"] != "completed"
     assert out["best_k"] == 0
+
+
+def test_keep_chooses_which_iterations_signals_come_back():
+    def run(**kw):
+        return ilc.run_engine(ilc.LtiPlant(operators(), ["x", "y"], TS), REFERENCE, law(), iterations=4, **kw)
+
+    every = run()
+    assert [s["k"] for s in every["signals"]] == [0, 1, 2, 3, 4]
+    last = run(keep="last")
+    assert [s["k"] for s in last["signals"]] == [4]
+    assert np.array_equal(last["signals"][0]["error"]["x"], every["signals"][4]["error"]["x"])
+    none = run(keep="none")
+    assert none["signals"] == []
+    # The records do not depend on what is kept.
+    assert np.array_equal(numbers(none["records"]), numbers(every["records"]))
+    with pytest.raises(ValueError, match="keep"):
+        run(keep="some")
+
+
+def test_the_signatures_show_their_real_defaults():
+    import inspect
+
+    for f in (ilc.run_engine, ilc.filtfilt, ilc.lfilter, ilc.butter, ilc.sosfiltfilt, ilc.Estimator.ekf):
+        sig = inspect.signature(f)
+        assert "Ellipsis" not in str(sig), (f.__name__, sig)
+    assert inspect.signature(ilc.run_engine).parameters["divergence_factor"].default == 2.0
+    assert inspect.signature(ilc.filtfilt).parameters["axis"].default == -1

@@ -6,7 +6,7 @@ import pytest
 
 import ilc
 
-B, A = ilc.butter(2, 10.0, 250.0)
+B, A = ilc.butter(2, 10.0, fs=250.0)
 X = np.linspace(0.0, 1.0, 200)
 F = np.eye(2)
 H = np.array([[1.0, 0.0]])
@@ -20,17 +20,28 @@ Y = np.zeros((50, 1))
 @pytest.mark.parametrize(
     "call, error, message",
     [
-        (lambda: ilc.filtfilt(B, A, np.arange(200)), TypeError, "float64"),
-        (lambda: ilc.filtfilt(B, A, X.astype(np.float32)), TypeError, "float64"),
-        (lambda: ilc.filtfilt(B, A, X.reshape(20, 10)), ValueError, "1-D"),
-        (lambda: ilc.filtfilt(B, A, np.where(X > 0.5, np.nan, X)), ValueError, "NaN"),
-        (lambda: ilc.filtfilt(B, A, X[:5]), ValueError, "samples|long|pad"),
-        (lambda: ilc.filtfilt(B, A, X, padding="matlib"), ValueError, "matlib"),
+        # SciPy's names convert real numbers to float64 as SciPy does; complex is refused.
+        (lambda: ilc.filtfilt(B, A, X.astype(np.complex128)), TypeError, "complex|real"),
+        (lambda: ilc.filtfilt(B, A, np.array(["a"] * 200)), TypeError, "real"),
+        (lambda: ilc.filtfilt(B, A, X, axis=1), ValueError, "axis 1 is out of bounds"),
+        (lambda: ilc.filtfilt(B, A, np.where(X > 0.5, np.nan, X)), ValueError, "nan|not finite"),
+        (lambda: ilc.filtfilt(B, A, X[:5]), ValueError, "greater than padlen, which is 9"),
+        (lambda: ilc.filtfilt(B, A, X, padtype="odd "), ValueError, "padtype"),
+        (lambda: ilc.filtfilt(B, A, X, method="gustafsson"), ValueError, "method"),
+        (lambda: ilc.filtfilt(B, A, X, padding="matlab"), TypeError, "padding"),
         (lambda: ilc.filtfilt(B, [0.0, 1.0], X), ValueError, "a"),
-        (lambda: ilc.lfilter(B, A, X, zi=np.zeros(5)), ValueError, "zi|2"),
-        (lambda: ilc.butter(2, 10.0, 0.0), ValueError, "fs|sample"),
-        (lambda: ilc.butter(2, 200.0, 250.0), ValueError, "Nyquist|cutoff|125"),
-        (lambda: ilc.butter(2, 10.0, 250.0, "bandstop"), ValueError, "bandstop"),
+        (lambda: ilc.lfilter(B, A, X, zi=np.zeros(5)), ValueError, r"zi: expected shape \[2\]"),
+        (lambda: ilc.sosfilt(np.ones((2, 5)), X), ValueError, r"sos: expected an array of shape \(n_sections, 6\)"),
+        (lambda: ilc.sosfilt([[1.0, 0, 0, 2.0, 0, 0]], X), ValueError, "a₀"),
+        (lambda: ilc.sosfilt(ilc.butter(3, 0.2, output="sos"), X, zi=np.zeros((2, 3))), ValueError, "zi"),
+        (lambda: ilc.butter(2, 10.0, fs=0.0), ValueError, "fs|sample"),
+        (lambda: ilc.butter(2, 200.0, fs=250.0), ValueError, "Nyquist|cutoff|125"),
+        (lambda: ilc.butter(2, 1.5), ValueError, "Nyquist|cutoff"),
+        (lambda: ilc.butter(2, 10.0, "notch", fs=250.0), ValueError, "notch"),
+        (lambda: ilc.butter(2, 10.0, "bandstop", fs=250.0), ValueError, "start and stop"),
+        (lambda: ilc.butter(2, [0.4, 0.2], "bandpass"), ValueError, "increasing"),
+        (lambda: ilc.butter(2, 0.2, output="tf"), ValueError, "output"),
+        (lambda: ilc.butter(2, 3.0, analog=True, output="sos"), ValueError, "analog"),
         (lambda: ilc.double_integral(X, 0.0), ValueError, "positive"),
         (lambda: ilc.complementary_blend(X, X[:-1], 5.0, 250.0), ValueError, "199"),
         (lambda: ilc.kalman_filter(np.eye(3)[:2], H, Q, R, X0, P0, Y), ValueError, "F"),

@@ -38,7 +38,7 @@ def test_a_call_that_holds_the_gil_is_seen_as_one():
 
 def test_filtering_the_smoother_and_the_engine_release_the_gil():
     n = 100_000
-    b, a = ilc.butter(2, 10.0, 250.0)
+    b, a = ilc.butter(2, 10.0, fs=250.0)
     x = np.random.default_rng(0).standard_normal(3_000_000)
     for call in (lambda: ilc.filtfilt(b, a, x), lambda: ilc.lfilter(b, a, x)):
         stall, took = longest_stall(call)

@@ -3,8 +3,10 @@
 The Python face of the Rust framework ``ilc`` (the same code the CLI, the benches and the
 tests run; nothing here is a second implementation):
 
-* DSP: :func:`butter`, :func:`lfilter`, :func:`filtfilt`, :class:`TransferOperator`,
-  :class:`StableInverse`;
+* DSP shaped like ``scipy.signal`` (same names, arguments, defaults; N-D arrays along ``axis``):
+  :func:`butter` (every band; ``output`` "ba", "zpk", "sos"), :func:`lfilter`, :func:`lfilter_zi`,
+  :func:`filtfilt` (``padtype``, ``padlen``, ``method="gust"``), :func:`sosfilt`, :func:`sosfilt_zi`,
+  :func:`sosfiltfilt`; and :class:`TransferOperator`, :class:`StableInverse`;
 * estimation: :func:`kalman_filter`, :func:`rts_smoother`, :func:`complementary_blend`,
   :class:`Estimator` (complementary filter, eq. 10; tool Kalman model; measured channels);
 * learning: :class:`Law` (P-type, model-inverse, gradient, norm-optimal lifted and by Riccati)
@@ -17,7 +19,8 @@ tests run; nothing here is a second implementation):
   any ``concurrent.futures``-style executor, Dask included).
 
 Errors of the framework are :class:`IlcError`, a ``ValueError`` carrying the Rust message; a
-wrong type (say an int array where float64 is expected) is a ``TypeError``.
+wrong type (say an int array where float64 is expected, outside the SciPy-named functions, which
+convert real numbers as SciPy does) is a ``TypeError``.
 """
 
 from __future__ import annotations
@@ -53,6 +56,9 @@ from ._native import (
     rts_smoother,
     run_engine,
     run_experiment,
+    sosfilt,
+    sosfilt_zi,
+    sosfiltfilt,
     tune_complementary,
     welch_response,
 )
@@ -83,6 +89,9 @@ __all__ = [
     "rts_smoother",
     "run_engine",
     "run_experiment",
+    "sosfilt",
+    "sosfilt_zi",
+    "sosfiltfilt",
     "tune_complementary",
     "welch_response",
 ]

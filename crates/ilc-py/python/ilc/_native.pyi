@@ -36,6 +36,9 @@ __all__ = [
     "rts_smoother",
     "run_engine",
     "run_experiment",
+    "sosfilt",
+    "sosfilt_zi",
+    "sosfiltfilt",
     "sweep_output",
     "sweep_prepare",
     "sweep_run",
@@ -55,20 +58,49 @@ class IlcError(ValueError):
 
 # ---- DSP -------------------------------------------------------------------------------------
 
-def butter(order: int, cutoff_hz: float, fs_hz: float, btype: Literal["low", "high"] = "low") -> Tuple[_FloatArray, _FloatArray]:
-    """Digital Butterworth ``(b, a)``: −3 dB at ``cutoff_hz`` (Hz) for sample rate ``fs_hz`` (Hz);
-    equals ``scipy.signal.butter(order, cutoff_hz, btype, fs=fs_hz)``."""
+_BType = Literal["low", "lowpass", "lp", "l", "high", "highpass", "hp", "h", "band", "bandpass", "bp", "pass", "bandstop", "bs", "bands", "stop"]
+_PadType = Optional[Literal["odd", "even", "constant"]]
 
-def lfilter(b: ArrayLike, a: ArrayLike, x: ArrayLike, zi: Optional[ArrayLike] = None) -> Any:
-    """``y = B(q⁻¹)/A(q⁻¹) x`` from rest, or ``(y, zf)`` from state ``zi`` (``scipy.signal.lfilter``)."""
+def butter(
+    N: int,
+    Wn: ArrayLike,
+    btype: _BType = "low",
+    analog: bool = False,
+    output: Literal["ba", "zpk", "sos"] = "ba",
+    fs: Optional[float] = None,
+) -> Any:
+    """Butterworth design as ``scipy.signal.butter``: ``Wn`` a scalar (low/high) or ``[low, high]``
+    (band), a fraction of Nyquist without ``fs``, Hz with ``fs``, rad/s if ``analog``; ``output``
+    "ba" → ``(b, a)``, "zpk" → ``(z, p, k)``, "sos" → ``(n, 6)`` sections (digital only)."""
+
+def lfilter(b: ArrayLike, a: ArrayLike, x: ArrayLike, axis: int = -1, zi: Optional[ArrayLike] = None) -> Any:
+    """``y = B(q⁻¹)/A(q⁻¹) x`` along ``axis``, or ``(y, zf)`` from states ``zi`` (``scipy.signal.lfilter``)."""
 
 def lfilter_zi(b: ArrayLike, a: ArrayLike) -> _FloatArray:
     """Steady-state initial state for a unit step (``scipy.signal.lfilter_zi``)."""
 
-def filtfilt(b: ArrayLike, a: ArrayLike, x: ArrayLike, padding: Union[Literal["scipy", "matlab"], int, None] = None) -> _FloatArray:
-    """Zero-phase filtering, forward then backward with odd extension: ``padding`` "scipy"
-    (default, ``3·max(len a, len b)``), "matlab" (``3·(max − 1)``) or a pad length in samples.
-    The paper's Q filter (eq. 5) is ``filtfilt`` of a Butterworth."""
+def filtfilt(
+    b: ArrayLike,
+    a: ArrayLike,
+    x: ArrayLike,
+    axis: int = -1,
+    padtype: _PadType = "odd",
+    padlen: Optional[int] = None,
+    method: Literal["pad", "gust"] = "pad",
+    irlen: Optional[int] = None,
+) -> _FloatArray:
+    """Zero-phase filtering along ``axis`` as ``scipy.signal.filtfilt`` (MATLAB's padding:
+    ``padlen=3*(max(len(a), len(b)) - 1)``). The paper's Q filter (eq. 5) is ``filtfilt`` of a
+    Butterworth."""
+
+def sosfilt(sos: ArrayLike, x: ArrayLike, axis: int = -1, zi: Optional[ArrayLike] = None) -> Any:
+    """Second-order-section filtering along ``axis``, or ``(y, zf)`` from ``zi`` (``scipy.signal.sosfilt``)."""
+
+def sosfilt_zi(sos: ArrayLike) -> _FloatArray:
+    """The sections' steady states for a unit step, ``(n_sections, 2)`` (``scipy.signal.sosfilt_zi``)."""
+
+def sosfiltfilt(sos: ArrayLike, x: ArrayLike, axis: int = -1, padtype: _PadType = "odd", padlen: Optional[int] = None) -> _FloatArray:
+    """Zero-phase second-order-section filtering along ``axis`` (``scipy.signal.sosfiltfilt``)."""
 
 @final
 class TransferOperator:
@@ -170,7 +202,7 @@ class Estimator:
         kinematics: _Kinematics,
         joints: Sequence[Tuple[str, float]],
         accel: Sequence[Optional[str]],
-        outputs: Tuple[str, str, str] = ...,  # ("x", "y", "z")
+        outputs: Tuple[str, str, str] = ("x", "y", "z"),
         modes: Optional[Sequence[Optional[Tuple[float, float, float]]]] = None,
         jerk_psd: float = 50.0,
         bias_walk: float = 1e-6,
@@ -178,7 +210,7 @@ class Estimator:
         joint_std: float = 1e-4,
         constraint_std_m: float = 1e-4,
         smooth: bool = True,
-        home: Sequence[float] = ...,  # (0, 0, 0) m
+        home: Sequence[float] = (0.0, 0.0, 0.0),
     ) -> "Estimator":
         """EKF/EKS of the tool position through any robot's kinematics (a Python object)."""
     @staticmethod
@@ -260,14 +292,16 @@ def run_engine(
     injection: Literal["tool_reference", "motor_reference"] = "tool_reference",
     checkpoint: Optional[str] = None,
     resume: bool = False,
-    divergence_factor: Optional[float] = ...,  # 2.0
+    divergence_factor: Optional[float] = 2.0,
     tolerance_rms: Optional[float] = None,
     max_abs: Optional[float] = None,
     max_step: Optional[float] = None,
+    keep: Literal["all", "last", "none"] = "all",
 ) -> Dict[str, Any]:
     """The ILC loop (eq. 3–6 with the estimate): ``records``, ``stop``, ``best_k``,
-    ``best_input``, ``last_input``, ``signals``. A Python exception in the plant, estimator or
-    law is raised as itself; with ``checkpoint`` the finished iterations stay resumable."""
+    ``best_input``, ``last_input``, ``signals`` (of the iterations ``keep`` says: all, the last
+    one, none). A Python exception in the plant, estimator or law is raised as itself; with
+    ``checkpoint`` the finished iterations stay resumable."""
 
 # ---- The workbench ---------------------------------------------------------------------------
 
