@@ -1,5 +1,6 @@
 //! Zero-phase filtering cost: the paper's Q (2nd-order Butterworth, 10 Hz, 250 Hz sampling)
-//! over one 1500-sample trial, for 1 and 6 channels. Compare with SciPy's `filtfilt`
+//! over one 1500-sample trial, for 1 and 6 channels (one after another, and interleaved), and
+//! over 100 000 samples. Compare with SciPy's `filtfilt`
 //! (`benches/peers.py`). Run: `cargo bench --bench dsp`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -28,6 +29,17 @@ fn bench_filtfilt(c: &mut Criterion) {
                 q.filter_into(black_box(x), y).unwrap();
             }
         })
+    });
+    // The same six channels as one C-ordered (samples, channels) block, filtered interleaved.
+    let block: Vec<f64> = (0..n).flat_map(|t| xs.iter().map(move |x| x[t])).collect();
+    let mut out6 = vec![0.0; 6 * n];
+    c.bench_function("filtfilt_order2_1500x6_interleaved", |b| {
+        b.iter(|| q.filter_interleaved(black_box(&block), 6, &mut out6).unwrap())
+    });
+    let long = trial(100_000, 0.0);
+    let mut long_out = vec![0.0; long.len()];
+    c.bench_function("filtfilt_order2_100000x1", |b| {
+        b.iter(|| q.filter_into(black_box(&long), &mut long_out).unwrap())
     });
     let gm = TransferOperator::new(&[0.03], &[1.0, -0.97], -5).unwrap();
     let mut out = vec![0.0; n];

@@ -142,3 +142,34 @@ fn the_transpose_of_every_padding_is_the_transpose() {
     }
     assert!(Sos::new(vec![[1.0, 0.0, 0.0, 1.0, 0.0, 0.0]]).is_ok());
 }
+
+#[test]
+fn interleaved_channels_filter_bit_for_bit_as_one_at_a_time() {
+    let n = 300;
+    let sos = butter_sos(5, Band::Low(12.0), 250.0).unwrap();
+    let (b, a) = ilc::dsp::butter(2, 10.0, ilc::dsp::BandType::Low, 250.0).unwrap();
+    for width in [1, 2, 3, 6, 8, 9, 17] {
+        let x: Vec<f64> = (0..n * width).map(|i| ((i * 7919 % 1013) as f64 / 500.0) - 1.0).collect();
+        for pad in [PadType::Odd, PadType::Even, PadType::Constant, PadType::None] {
+            for mut q in [
+                ZeroPhase::from_sos(&sos, pad, None).unwrap(),
+                ZeroPhase::with_pad(&b, &a, pad, Padding::Matlab).unwrap(),
+            ] {
+                let mut y = vec![0.0; n * width];
+                q.filter_interleaved(&x, width, &mut y).unwrap();
+                for c in 0..width {
+                    let col: Vec<f64> = (0..n).map(|t| x[t * width + c]).collect();
+                    let want = q.filter(&col).unwrap();
+                    let got: Vec<f64> = (0..n).map(|t| y[t * width + c]).collect();
+                    assert!(
+                        got.iter().zip(&want).all(|(u, v)| u.to_bits() == v.to_bits()),
+                        "width {width}, channel {c}, {pad:?}"
+                    );
+                }
+            }
+        }
+    }
+    let mut q = ZeroPhase::from_sos(&sos, PadType::Odd, None).unwrap();
+    assert!(q.filter_interleaved(&[0.0; 10], 3, &mut [0.0; 10]).is_err(), "not a whole number of rows");
+    assert!(q.filter_interleaved(&[0.0; 20], 2, &mut [0.0; 20]).is_err(), "shorter than the padding");
+}

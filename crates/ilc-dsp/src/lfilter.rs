@@ -12,6 +12,10 @@ pub struct Recursion {
     b: Vec<f64>,
     a: Vec<f64>,
     state: Vec<f64>,
+    /// Sum each state update in `lfilter`'s order (`(zᵢ₊₁ + x bᵢ) − y aᵢ`) rather than
+    /// `sosfilt`'s (`(bᵢ x − aᵢ y) + zᵢ₊₁`): the same value to rounding, and SciPy's own
+    /// results bit for bit in each case (rounding is what a narrow band filter amplifies).
+    lfilter_order: bool,
 }
 
 impl Recursion {
@@ -36,6 +40,16 @@ impl Recursion {
             b: bn,
             a: an,
             state: vec![0.0; n - 1],
+            lfilter_order: true,
+        })
+    }
+
+    /// A second-order section `[b₀, b₁, b₂] / [1, a₁, a₂]` whose updates sum in SciPy's
+    /// `sosfilt` order (see [`Recursion::new`] for `lfilter`'s).
+    pub fn section(b: &[f64], a: &[f64]) -> Result<Self, DspError> {
+        Ok(Self {
+            lfilter_order: false,
+            ..Self::new(b, a)?
         })
     }
 
@@ -92,42 +106,26 @@ impl Recursion {
     /// paper's filters) keep their states in registers.
     #[inline(always)]
     fn run<'a>(&mut self, samples: impl Iterator<Item = &'a mut f64>) {
-        let (b, a) = (&self.b, &self.a);
-        match self.state.as_mut_slice() {
-            [] => samples.for_each(|v| *v *= b[0]),
-            [z0] => {
-                let mut s0 = *z0;
-                for v in samples {
-                    let x = *v;
-                    let y = b[0] * x + s0;
-                    s0 = b[1] * x - a[1] * y;
-                    *v = y;
-                }
-                *z0 = s0;
-            }
-            [z0, z1] => {
-                let (mut s0, mut s1) = (*z0, *z1);
-                for v in samples {
-                    let x = *v;
-                    let y = b[0] * x + s0;
-                    s0 = b[1] * x - a[1] * y + s1;
-                    s1 = b[2] * x - a[2] * y;
-                    *v = y;
-                }
-                (*z0, *z1) = (s0, s1);
-            }
-            state => {
-                let m = state.len();
-                for v in samples {
-                    let x = *v;
-                    let y = b[0] * x + state[0];
-                    for i in 0..m - 1 {
-                        state[i] = b[i + 1] * x - a[i + 1] * y + state[i + 1];
-                    }
-                    state[m - 1] = b[m] * x - a[m] * y;
-                    *v = y;
-                }
-            }
+        if self.lfilter_order {
+            scalar_kernel::<true>(&self.b, &self.a, &mut self.state, samples);
+        } else {
+            scalar_kernel::<false>(&self.b, &self.a, &mut self.state, samples);
+        }
+    }
+
+    /// Runs the recursion over `W` interleaved lanes in place: `buf` is row-major
+    /// `(samples, W)`, `state[i][c]` lane `c`'s delay state `i` (`order()` rows). Each lane's
+    /// arithmetic is exactly [`Recursion::run_forward`]'s, so the results are bit for bit the
+    /// same; the lanes' independent chains fill the FPU's pipeline that one lane's dependency
+    /// chain leaves idle. `backward` runs from the last row to the first.
+    pub fn run_lanes<const W: usize>(&self, buf: &mut [f64], state: &mut [[f64; W]], backward: bool) {
+        debug_assert_eq!(state.len(), self.order());
+        let (b, a) = (&self.b[..], &self.a[..]);
+        match (self.lfilter_order, backward) {
+            (true, false) => lanes_kernel::<W, true>(b, a, state, buf.chunks_exact_mut(W)),
+            (true, true) => lanes_kernel::<W, true>(b, a, state, buf.chunks_exact_mut(W).rev()),
+            (false, false) => lanes_kernel::<W, false>(b, a, state, buf.chunks_exact_mut(W)),
+            (false, true) => lanes_kernel::<W, false>(b, a, state, buf.chunks_exact_mut(W).rev()),
         }
     }
 
@@ -164,6 +162,112 @@ impl Recursion {
             return Err(DspError::NoSteadyState);
         }
         Ok(zi.iter().copied().collect())
+    }
+}
+
+/// One state update `zᵢ ← zᵢ₊₁ + bᵢ x − aᵢ y`, summed in `lfilter`'s order or `sosfilt`'s.
+#[inline(always)]
+fn update<const LF: bool>(next: f64, x: f64, y: f64, b: f64, a: f64) -> f64 {
+    if LF { next + x * b - y * a } else { b * x - a * y + next }
+}
+
+/// [`Recursion::run`]'s loop: orders 1 and 2 keep their states in registers.
+#[inline(always)]
+fn scalar_kernel<'a, const LF: bool>(
+    b: &[f64],
+    a: &[f64],
+    state: &mut [f64],
+    samples: impl Iterator<Item = &'a mut f64>,
+) {
+    match state {
+        [] => samples.for_each(|v| *v *= b[0]),
+        [z0] => {
+            let mut s0 = *z0;
+            for v in samples {
+                let x = *v;
+                let y = b[0] * x + s0;
+                s0 = b[1] * x - a[1] * y;
+                *v = y;
+            }
+            *z0 = s0;
+        }
+        [z0, z1] => {
+            let (mut s0, mut s1) = (*z0, *z1);
+            for v in samples {
+                let x = *v;
+                let y = b[0] * x + s0;
+                s0 = update::<LF>(s1, x, y, b[1], a[1]);
+                s1 = b[2] * x - a[2] * y;
+                *v = y;
+            }
+            (*z0, *z1) = (s0, s1);
+        }
+        state => {
+            let m = state.len();
+            for v in samples {
+                let x = *v;
+                let y = b[0] * x + state[0];
+                for i in 0..m - 1 {
+                    state[i] = update::<LF>(state[i + 1], x, y, b[i + 1], a[i + 1]);
+                }
+                state[m - 1] = b[m] * x - a[m] * y;
+                *v = y;
+            }
+        }
+    }
+}
+
+/// [`Recursion::run_lanes`]'s loop: orders 1 and 2 keep all lanes' states in registers.
+#[inline(always)]
+fn lanes_kernel<'a, const W: usize, const LF: bool>(
+    b: &[f64],
+    a: &[f64],
+    state: &mut [[f64; W]],
+    rows: impl Iterator<Item = &'a mut [f64]>,
+) {
+    match state {
+        [] => rows.for_each(|r| r.iter_mut().for_each(|v| *v *= b[0])),
+        [z0] => {
+            let mut s0 = *z0;
+            for r in rows {
+                let r: &mut [f64; W] = r.try_into().expect("rows of W");
+                for c in 0..W {
+                    let x = r[c];
+                    let y = b[0] * x + s0[c];
+                    s0[c] = b[1] * x - a[1] * y;
+                    r[c] = y;
+                }
+            }
+            *z0 = s0;
+        }
+        [z0, z1] => {
+            let (mut s0, mut s1) = (*z0, *z1);
+            for r in rows {
+                let r: &mut [f64; W] = r.try_into().expect("rows of W");
+                for c in 0..W {
+                    let x = r[c];
+                    let y = b[0] * x + s0[c];
+                    s0[c] = update::<LF>(s1[c], x, y, b[1], a[1]);
+                    s1[c] = b[2] * x - a[2] * y;
+                    r[c] = y;
+                }
+            }
+            (*z0, *z1) = (s0, s1);
+        }
+        state => {
+            let m = state.len();
+            for r in rows {
+                for c in 0..W {
+                    let x = r[c];
+                    let y = b[0] * x + state[0][c];
+                    for i in 0..m - 1 {
+                        state[i][c] = update::<LF>(state[i + 1][c], x, y, b[i + 1], a[i + 1]);
+                    }
+                    state[m - 1][c] = b[m] * x - a[m] * y;
+                    r[c] = y;
+                }
+            }
+        }
     }
 }
 

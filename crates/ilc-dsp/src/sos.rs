@@ -41,7 +41,7 @@ impl Sos {
         }
         let stages = rows
             .iter()
-            .map(|r| Recursion::new(&r[..3], &r[3..]))
+            .map(|r| Recursion::section(&r[..3], &r[3..]))
             .collect::<Result<_, _>>()?;
         Ok(Self { rows, stages })
     }

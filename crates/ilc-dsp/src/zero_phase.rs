@@ -156,6 +156,75 @@ impl ZeroPhase {
         Ok(())
     }
 
+    /// Filters `width` channels at once: `x` and `y` row-major `(samples, width)` (sample `t` of
+    /// channel `c` at `t·width + c`, the layout of a C-ordered `(samples, channels)` array).
+    /// Each channel's result is bit for bit [`ZeroPhase::filter_into`]'s; the channels run
+    /// interleaved, eight at a time, which is several times faster than one after another.
+    pub fn filter_interleaved(&mut self, x: &[f64], width: usize, y: &mut [f64]) -> Result<(), DspError> {
+        if y.len() != x.len() {
+            return Err(DspError::LengthMismatch {
+                input: x.len(),
+                output: y.len(),
+            });
+        }
+        if width == 0 || x.len() % width != 0 {
+            return Err(DspError::LengthMismatch {
+                input: x.len(),
+                output: width,
+            });
+        }
+        if width == 1 {
+            return self.filter_into(x, y);
+        }
+        let n = x.len() / width;
+        let pad = self.padlen;
+        if n <= pad || n == 0 {
+            return Err(DspError::SignalTooShort { len: n, padlen: pad });
+        }
+        const W: usize = 8;
+        let m = n + 2 * pad;
+        let mut block = std::mem::take(&mut self.scratch);
+        block.clear();
+        block.resize(m * W, 0.0);
+        let orders: Vec<usize> = self.stages.iter().map(|s| s.order()).collect();
+        let mut states: Vec<Vec<[f64; W]>> = orders.iter().map(|&o| vec![[0.0; W]; o]).collect();
+        for g in (0..width).step_by(W) {
+            let cols = W.min(width - g);
+            // Gather with the extension; lanes past `cols` stay zero (filtered, never read).
+            for t in 0..m {
+                let row = &mut block[t * W..(t + 1) * W];
+                for (c, v) in row.iter_mut().enumerate().take(cols) {
+                    let at = |j: usize| x[j * width + g + c];
+                    *v = extended(at, n, pad, self.pad, t);
+                }
+            }
+            let first: [f64; W] = block[..W].try_into().expect("a row");
+            for ((stage, zi), st) in self.stages.iter().zip(&self.zi).zip(states.iter_mut()) {
+                for (k, s) in st.iter_mut().enumerate() {
+                    for c in 0..W {
+                        s[c] = zi[k] * first[c];
+                    }
+                }
+                stage.run_lanes::<W>(&mut block, st, false);
+            }
+            let last: [f64; W] = block[(m - 1) * W..].try_into().expect("a row");
+            for ((stage, zi), st) in self.stages.iter().zip(&self.zi).zip(states.iter_mut()) {
+                for (k, s) in st.iter_mut().enumerate() {
+                    for c in 0..W {
+                        s[c] = zi[k] * last[c];
+                    }
+                }
+                stage.run_lanes::<W>(&mut block, st, true);
+            }
+            for t in 0..n {
+                let row = &block[(t + pad) * W..(t + pad) * W + cols];
+                y[t * width + g..t * width + g + cols].copy_from_slice(row);
+            }
+        }
+        self.scratch = block;
+        Ok(())
+    }
+
     /// Sets every stage's state to its steady state for a step of height `scale`.
     fn start(&mut self, scale: f64) {
         for (s, zi) in self.stages.iter_mut().zip(&self.zi) {
@@ -265,6 +334,29 @@ impl ZeroPhase {
         self.backward(&mut ext);
         self.scratch = ext;
         Ok(&self.scratch[pad..pad + n])
+    }
+}
+
+/// Sample `t` of the extended signal (`pad` samples of `kind` before and after `n` samples
+/// read by `x(j)`), the same values as [`extend`].
+#[inline(always)]
+fn extended(x: impl Fn(usize) -> f64, n: usize, pad: usize, kind: PadType, t: usize) -> f64 {
+    if t < pad {
+        let i = pad - t;
+        match kind {
+            PadType::Odd => 2.0 * x(0) - x(i),
+            PadType::Even => x(i),
+            PadType::Constant | PadType::None => x(0),
+        }
+    } else if t < pad + n {
+        x(t - pad)
+    } else {
+        let i = t - (pad + n - 1);
+        match kind {
+            PadType::Odd => 2.0 * x(n - 1) - x(n - 1 - i),
+            PadType::Even => x(n - 1 - i),
+            PadType::Constant | PadType::None => x(n - 1),
+        }
     }
 }
 

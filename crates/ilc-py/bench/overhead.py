@@ -92,13 +92,19 @@ def python_medians() -> dict:
     n = 1500
     i = np.arange(n)
     x = np.sin(i * 0.01) + 0.1 * np.cos(i * 0.7)
-    b, a = ilc.butter(2, 10.0, 250.0)
+    b, a = ilc.butter(2, 10.0, fs=250.0)
+    x6 = np.stack([np.sin(i * 0.01 + k) + 0.1 * np.cos(i * 0.7) for k in range(6)], axis=1)
+    long = np.sin(np.arange(100_000) * 0.01) + 0.1 * np.cos(np.arange(100_000) * 0.7)
     F, H, Q, R, x0, P0, y = rts_model()
     y1 = np.ascontiguousarray(y[:1])
     y6000 = np.ascontiguousarray(np.concatenate([y] * 4))
     out = {
-        "filtfilt": median_us(lambda: ilc.filtfilt(b, a, x, padding="matlab"), 3000),
+        "filtfilt": median_us(lambda: ilc.filtfilt(b, a, x, padlen=6), 3000),
         "scipy": median_us(lambda: ss.filtfilt(b, a, x, padlen=6), 3000),
+        "filtfilt_6": median_us(lambda: ilc.filtfilt(b, a, x6, axis=0, padlen=6), 3000),
+        "scipy_6": median_us(lambda: ss.filtfilt(b, a, x6, axis=0, padlen=6), 3000),
+        "filtfilt_100k": median_us(lambda: ilc.filtfilt(b, a, long, padlen=6), 300),
+        "scipy_100k": median_us(lambda: ss.filtfilt(b, a, long, padlen=6), 300),
         "rts": median_us(lambda: ilc.rts_smoother(F, H, Q, R, x0, P0, y), 1000),
         "rts_1": median_us(lambda: ilc.rts_smoother(F, H, Q, R, x0, P0, y1), 3000),
         "rts_6000": median_us(lambda: ilc.rts_smoother(F, H, Q, R, x0, P0, y6000), 300),
@@ -130,7 +136,7 @@ def main() -> None:
         return
 
     rows = {}
-    print(f"{'allocator':<25}{'workload':<16}{'ilc (Python)':>14}{'ilc (Rust)':>12}{'overhead':>11}   peers")
+    print(f"{'allocator':<25}{'workload':<24}{'ilc (Python)':>14}{'ilc (Rust)':>12}{'overhead':>11}   peers")
     for setting, tunables in SETTINGS.items():
         env = dict(os.environ)
         env.pop("GLIBC_TUNABLES", None)
@@ -138,6 +144,8 @@ def main() -> None:
             env["GLIBC_TUNABLES"] = tunables
         rust = {
             "filtfilt": rust_us("dsp", "filtfilt_order2_1500x1", not args.no_cargo, env),
+            "filtfilt_6": rust_us("dsp", "filtfilt_order2_1500x6_interleaved", not args.no_cargo, env),
+            "filtfilt_100k": rust_us("dsp", "filtfilt_order2_100000x1", not args.no_cargo, env),
             "rts": rust_us("estimators", "rts_3state_2meas_1500", not args.no_cargo, env),
         }
         # OpenBLAS's idle threads (SciPy's solves start them) spin on the second core for a
@@ -155,6 +163,18 @@ def main() -> None:
                 "overhead": py["filtfilt"] - rust["filtfilt"],
                 "scipy.signal.filtfilt": py["scipy"],
             },
+            "filtfilt 6x1500 axis 0": {
+                "ilc (Python)": py["filtfilt_6"],
+                "ilc (Rust bench)": rust["filtfilt_6"],
+                "overhead": py["filtfilt_6"] - rust["filtfilt_6"],
+                "scipy.signal.filtfilt": py["scipy_6"],
+            },
+            "filtfilt 100000": {
+                "ilc (Python)": py["filtfilt_100k"],
+                "ilc (Rust bench)": rust["filtfilt_100k"],
+                "overhead": py["filtfilt_100k"] - rust["filtfilt_100k"],
+                "scipy.signal.filtfilt": py["scipy_100k"],
+            },
             "KF + RTS 1500": {
                 "ilc (Python)": py["rts"],
                 "ilc (Rust bench)": rust["rts"],
@@ -165,11 +185,15 @@ def main() -> None:
             "rts_smoother, 6000 samples": py["rts_6000"],
         }
         label = setting
-        for name in ("filtfilt 1500", "KF + RTS 1500"):
+        for name in ("filtfilt 1500", "filtfilt 6x1500 axis 0", "filtfilt 100000", "KF + RTS 1500"):
             r = rows[setting][name]
-            peers = ", ".join(f"{k} {v:.1f} µs" for k, v in r.items() if k not in ("ilc (Python)", "ilc (Rust bench)", "overhead"))
+            peers = ", ".join(
+                f"{k} {v:.1f} µs ({v / r['ilc (Python)']:.1f}×)"
+                for k, v in r.items()
+                if k not in ("ilc (Python)", "ilc (Rust bench)", "overhead")
+            )
             print(
-                f"{label:<25}{name:<16}{r['ilc (Python)']:>11.1f} µs{r['ilc (Rust bench)']:>9.1f} µs"
+                f"{label:<25}{name:<24}{r['ilc (Python)']:>11.1f} µs{r['ilc (Rust bench)']:>9.1f} µs"
                 f"{r['overhead']:>8.1f} µs   {peers}"
             )
             label = ""

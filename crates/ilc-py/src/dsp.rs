@@ -252,7 +252,9 @@ pub fn filtfilt<'py>(
             let mut q = ZeroPhase::with_pad(&b, &a, pad, Padding::Samples(edge)).map_err(err)?;
             py.detach(|| {
                 nd::check_finite(&xv, "x")?;
-                nd::map_lanes(&xv, ax, |x, y| q.filter_into(x, y).map_err(|e| e.to_string()))
+                nd::map_lane_blocks(&xv, ax, 8, |x, w, y| {
+                    q.filter_interleaved(x, w, y).map_err(|e| e.to_string())
+                })
             })
         }
         "gust" => {
@@ -375,7 +377,7 @@ pub fn sosfiltfilt<'py>(
     let mut q = ZeroPhase::from_sos(&sos, pad, Some(edge)).map_err(err)?;
     let y = py.detach(|| {
         nd::check_finite(&xv, "x")?;
-        nd::map_lanes(&xv, ax, |x, y| q.filter_into(x, y).map_err(|e| e.to_string()))
+        nd::map_lane_blocks(&xv, ax, 8, |x, w, y| q.filter_interleaved(x, w, y).map_err(|e| e.to_string()))
     });
     Ok(nd::to_numpy(py, y.map_err(err)?))
 }

@@ -102,6 +102,41 @@ pub fn map_lanes(
     Ok(y)
 }
 
+/// Runs `f(block, width, out)` over the lanes of `x` along `axis` in blocks of up to `max`
+/// lanes gathered row-major `(samples, width)` (what [`ilc_dsp::ZeroPhase::filter_interleaved`]
+/// filters at once), into a new C-ordered array of the same shape.
+pub fn map_lane_blocks(
+    x: &ArrayViewD<'_, f64>,
+    axis: usize,
+    max: usize,
+    mut f: impl FnMut(&[f64], usize, &mut [f64]) -> Result<(), String>,
+) -> Result<ArrayD<f64>, String> {
+    let mut y = ArrayD::<f64>::zeros(IxDyn(x.shape()));
+    let n = x.shape()[axis];
+    let inputs: Vec<_> = x.lanes(Axis(axis)).into_iter().collect();
+    let mut outputs: Vec<_> = y.lanes_mut(Axis(axis)).into_iter().collect();
+    let mut block = Vec::with_capacity(n * max);
+    let mut out = vec![0.0; n * max];
+    for (ins, outs) in inputs.chunks(max).zip(outputs.chunks_mut(max)) {
+        let w = ins.len();
+        block.clear();
+        block.resize(n * w, 0.0);
+        for (c, lane) in ins.iter().enumerate() {
+            for (t, v) in lane.iter().enumerate() {
+                block[t * w + c] = *v;
+            }
+        }
+        f(&block, w, &mut out[..n * w])?;
+        for (c, lane) in outs.iter_mut().enumerate() {
+            for (t, v) in lane.iter_mut().enumerate() {
+                *v = out[t * w + c];
+            }
+        }
+    }
+    drop(outputs);
+    Ok(y)
+}
+
 /// The shape of `x` with `axis` replaced by `len` (a state array's shape, SciPy's `zi`).
 pub fn with_axis(shape: &[usize], axis: usize, len: usize) -> Vec<usize> {
     let mut s = shape.to_vec();
