@@ -230,7 +230,10 @@ fn a_disconnect_mid_trial_aborts_it_and_the_run_resumes_from_the_last_finished_i
     let run = over_egm(&setup, &mut plant, dir.path(), true).unwrap();
     drop(srv);
     for r in &run.result.records {
-        println!("k {}: control error {:.3?} %, {:?}", r.k, r.control_error_percent, r.plant);
+        println!(
+            "k {}: control error {:.3?} %, {:?}",
+            r.k, r.control_error_percent, r.plant
+        );
     }
     let ks: Vec<usize> = run.result.records.iter().map(|r| r.k).collect();
     assert_eq!(ks, (0..=ITERATIONS).collect::<Vec<_>>(), "stop: {:?}", run.result.stop);

@@ -98,7 +98,10 @@ fn filtfilt_matches_scipy_for_every_padtype_and_gustafssons_method() {
             ("constant", PadType::Constant),
             ("None", PadType::None),
         ] {
-            let y = ZeroPhase::with_pad(&b, &a, pad, Padding::Scipy).unwrap().filter(&x).unwrap();
+            let y = ZeroPhase::with_pad(&b, &a, pad, Padding::Scipy)
+                .unwrap()
+                .filter(&x)
+                .unwrap();
             let e = max_rel_err(&y, &vec_f64(&d["padtype"][key]));
             assert!(e < 1e-12, "{label} padtype {key}: rel err {e:e}");
         }
@@ -106,7 +109,10 @@ fn filtfilt_matches_scipy_for_every_padtype_and_gustafssons_method() {
         assert!(max_rel_err(&y, &vec_f64(&d["padlen_0"])) < 1e-12, "{label} padlen 0");
         let e = max_rel_err(&filtfilt_gust(&b, &a, &x, None).unwrap().y, &vec_f64(&d["gust"]));
         assert!(e < 1e-12, "{label} gust: rel err {e:e}");
-        let e = max_rel_err(&filtfilt_gust(&b, &a, &x, Some(50)).unwrap().y, &vec_f64(&d["gust_irlen_50"]));
+        let e = max_rel_err(
+            &filtfilt_gust(&b, &a, &x, Some(50)).unwrap().y,
+            &vec_f64(&d["gust_irlen_50"]),
+        );
         assert!(e < 1e-12, "{label} gust irlen 50: rel err {e:e}");
     }
 }
@@ -138,7 +144,10 @@ fn the_transpose_of_every_padding_is_the_transpose() {
         q.filter_transpose_into(&y, &mut qty).unwrap();
         let lhs: f64 = qx.iter().zip(&y).map(|(a, b)| a * b).sum();
         let rhs: f64 = x.iter().zip(&qty).map(|(a, b)| a * b).sum();
-        assert!((lhs - rhs).abs() < 1e-12 * lhs.abs().max(1.0), "{pad:?}: {lhs} vs {rhs}");
+        assert!(
+            (lhs - rhs).abs() < 1e-12 * lhs.abs().max(1.0),
+            "{pad:?}: {lhs} vs {rhs}"
+        );
     }
     assert!(Sos::new(vec![[1.0, 0.0, 0.0, 1.0, 0.0, 0.0]]).is_ok());
 }
@@ -149,7 +158,9 @@ fn interleaved_channels_filter_bit_for_bit_as_one_at_a_time() {
     let sos = butter_sos(5, Band::Low(12.0), 250.0).unwrap();
     let (b, a) = ilc::dsp::butter(2, 10.0, ilc::dsp::BandType::Low, 250.0).unwrap();
     for width in [1, 2, 3, 6, 8, 9, 17] {
-        let x: Vec<f64> = (0..n * width).map(|i| ((i * 7919 % 1013) as f64 / 500.0) - 1.0).collect();
+        let x: Vec<f64> = (0..n * width)
+            .map(|i| ((i * 7919 % 1013) as f64 / 500.0) - 1.0)
+            .collect();
         for pad in [PadType::Odd, PadType::Even, PadType::Constant, PadType::None] {
             for mut q in [
                 ZeroPhase::from_sos(&sos, pad, None).unwrap(),
@@ -170,6 +181,12 @@ fn interleaved_channels_filter_bit_for_bit_as_one_at_a_time() {
         }
     }
     let mut q = ZeroPhase::from_sos(&sos, PadType::Odd, None).unwrap();
-    assert!(q.filter_interleaved(&[0.0; 10], 3, &mut [0.0; 10]).is_err(), "not a whole number of rows");
-    assert!(q.filter_interleaved(&[0.0; 20], 2, &mut [0.0; 20]).is_err(), "shorter than the padding");
+    assert!(
+        q.filter_interleaved(&[0.0; 10], 3, &mut [0.0; 10]).is_err(),
+        "not a whole number of rows"
+    );
+    assert!(
+        q.filter_interleaved(&[0.0; 20], 2, &mut [0.0; 20]).is_err(),
+        "shorter than the padding"
+    );
 }

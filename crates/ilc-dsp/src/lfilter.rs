@@ -121,12 +121,39 @@ impl Recursion {
     pub fn run_lanes<const W: usize>(&self, buf: &mut [f64], state: &mut [[f64; W]], backward: bool) {
         debug_assert_eq!(state.len(), self.order());
         let (b, a) = (&self.b[..], &self.a[..]);
-        match (self.lfilter_order, backward) {
-            (true, false) => lanes_kernel::<W, true>(b, a, state, buf.chunks_exact_mut(W)),
-            (true, true) => lanes_kernel::<W, true>(b, a, state, buf.chunks_exact_mut(W).rev()),
-            (false, false) => lanes_kernel::<W, false>(b, a, state, buf.chunks_exact_mut(W)),
-            (false, true) => lanes_kernel::<W, false>(b, a, state, buf.chunks_exact_mut(W).rev()),
+        // The same loop compiled for the best instruction set the CPU has (AVX2 where there
+        // is one: four lanes per instruction instead of SSE2's two). No FMA: Rust never fuses
+        // a multiply and an add on its own, so the rounding, and the results, are the
+        // portable loop's.
+        let lf = self.lfilter_order;
+        if W == 8
+            && let [z0, z1] = state
+            && let (Ok(z0), Ok(z1)) = (
+                <&mut [f64; 8]>::try_from(&mut z0[..]),
+                <&mut [f64; 8]>::try_from(&mut z1[..]),
+            )
+        {
+            // Order 2, eight lanes: written with explicit vectors (the compiler's own
+            // vectorisation of the loop below leaves it scalar).
+            let k = Biquad8 {
+                b: [b[0], b[1], b[2]],
+                a: [a[1], a[2]],
+                s0: z0,
+                s1: z1,
+                buf,
+                backward,
+            };
+            if lf {
+                pulp::Arch::new().dispatch(Biquad8Op::<true>(k));
+            } else {
+                pulp::Arch::new().dispatch(Biquad8Op::<false>(k));
+            }
+            return;
         }
+        pulp::Arch::new().dispatch(
+            #[inline(always)]
+            || lanes_dispatch::<W>(b, a, state, buf, lf, backward),
+        );
     }
 
     /// Filters `buf` in place from first to last sample, continuing from the current state.
@@ -217,6 +244,91 @@ fn scalar_kernel<'a, const LF: bool>(
     }
 }
 
+/// Eight interleaved lanes of one second-order recursion (see [`Recursion::run_lanes`]).
+struct Biquad8<'a> {
+    b: [f64; 3],
+    a: [f64; 2],
+    s0: &'a mut [f64; 8],
+    s1: &'a mut [f64; 8],
+    buf: &'a mut [f64],
+    backward: bool,
+}
+
+/// [`Biquad8`] summed in `lfilter`'s order (`LF`) or `sosfilt`'s, for [`pulp`]'s dispatch.
+struct Biquad8Op<'a, const LF: bool>(Biquad8<'a>);
+
+impl<const LF: bool> pulp::WithSimd for Biquad8Op<'_, LF> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, simd: S) {
+        let k = self.0;
+        let [b0, b1, b2] = k.b.map(|v| simd.splat_f64s(v));
+        let [a1, a2] = k.a.map(|v| simd.splat_f64s(v));
+        let (s0, _) = S::as_mut_simd_f64s(k.s0);
+        let (s1, _) = S::as_mut_simd_f64s(k.s1);
+        // The same operations in the same order as `scalar_kernel`, lane by lane. (No
+        // closure: one would be compiled without the dispatched target features.)
+        if k.backward {
+            biquad8_rows::<S, LF>(simd, [b0, b1, b2], [a1, a2], s0, s1, k.buf.chunks_exact_mut(8).rev());
+        } else {
+            biquad8_rows::<S, LF>(simd, [b0, b1, b2], [a1, a2], s0, s1, k.buf.chunks_exact_mut(8));
+        }
+    }
+}
+
+#[inline(always)]
+fn biquad8_rows<'r, S: pulp::Simd, const LF: bool>(
+    simd: S,
+    [b0, b1, b2]: [S::f64s; 3],
+    [a1, a2]: [S::f64s; 2],
+    s0: &mut [S::f64s],
+    s1: &mut [S::f64s],
+    rows: impl Iterator<Item = &'r mut [f64]>,
+) {
+    // Vectors per row: a constant of each instruction set, so the loops unroll and the states
+    // stay in registers (through memory, the store-to-load forwarding would lengthen the
+    // recursion's dependency chain).
+    let nv = 8 / S::F64_LANES;
+    let zero = simd.splat_f64s(0.0);
+    let (mut z0, mut z1) = ([zero; 8], [zero; 8]);
+    z0[..nv].copy_from_slice(s0);
+    z1[..nv].copy_from_slice(s1);
+    for row in rows {
+        let (xs, _) = S::as_mut_simd_f64s(row);
+        for v in 0..nv {
+            let xv = xs[v];
+            let y = simd.add_f64s(simd.mul_f64s(b0, xv), z0[v]);
+            z0[v] = if LF {
+                simd.sub_f64s(simd.add_f64s(z1[v], simd.mul_f64s(xv, b1)), simd.mul_f64s(y, a1))
+            } else {
+                simd.add_f64s(simd.sub_f64s(simd.mul_f64s(b1, xv), simd.mul_f64s(a1, y)), z1[v])
+            };
+            z1[v] = simd.sub_f64s(simd.mul_f64s(b2, xv), simd.mul_f64s(a2, y));
+            xs[v] = y;
+        }
+    }
+    s0.copy_from_slice(&z0[..nv]);
+    s1.copy_from_slice(&z1[..nv]);
+}
+
+#[inline(always)]
+fn lanes_dispatch<const W: usize>(
+    b: &[f64],
+    a: &[f64],
+    state: &mut [[f64; W]],
+    buf: &mut [f64],
+    lfilter_order: bool,
+    backward: bool,
+) {
+    match (lfilter_order, backward) {
+        (true, false) => lanes_kernel::<W, true>(b, a, state, buf.chunks_exact_mut(W)),
+        (true, true) => lanes_kernel::<W, true>(b, a, state, buf.chunks_exact_mut(W).rev()),
+        (false, false) => lanes_kernel::<W, false>(b, a, state, buf.chunks_exact_mut(W)),
+        (false, true) => lanes_kernel::<W, false>(b, a, state, buf.chunks_exact_mut(W).rev()),
+    }
+}
+
 /// [`Recursion::run_lanes`]'s loop: orders 1 and 2 keep all lanes' states in registers.
 #[inline(always)]
 fn lanes_kernel<'a, const W: usize, const LF: bool>(
@@ -241,16 +353,22 @@ fn lanes_kernel<'a, const W: usize, const LF: bool>(
             *z0 = s0;
         }
         [z0, z1] => {
+            let (b0, b1, b2, a1, a2) = (b[0], b[1], b[2], a[1], a[2]);
             let (mut s0, mut s1) = (*z0, *z1);
             for r in rows {
                 let r: &mut [f64; W] = r.try_into().expect("rows of W");
+                let x = *r;
+                let mut y = [0.0; W];
                 for c in 0..W {
-                    let x = r[c];
-                    let y = b[0] * x + s0[c];
-                    s0[c] = update::<LF>(s1[c], x, y, b[1], a[1]);
-                    s1[c] = b[2] * x - a[2] * y;
-                    r[c] = y;
+                    y[c] = b0 * x[c] + s0[c];
                 }
+                for c in 0..W {
+                    s0[c] = update::<LF>(s1[c], x[c], y[c], b1, a1);
+                }
+                for c in 0..W {
+                    s1[c] = b2 * x[c] - a2 * y[c];
+                }
+                *r = y;
             }
             (*z0, *z1) = (s0, s1);
         }

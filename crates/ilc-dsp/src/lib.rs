@@ -40,7 +40,7 @@ pub use lifted::{
 };
 pub use nalgebra::Complex;
 pub use operator::{Adjoint, LinearOperator, TransferOperator, frequency_grid};
-pub use state_space::StateSpace;
 pub use sos::Sos;
+pub use state_space::StateSpace;
 pub use zero_phase::{PadType, Padding, ZeroPhase, filtfilt, sosfiltfilt};
-pub use zpk::{Band, Zpk, bilinear, butter_analog_zpk, butter_zpk, buttap};
+pub use zpk::{Band, Zpk, bilinear, buttap, butter_analog_zpk, butter_zpk};

@@ -247,7 +247,11 @@ fn cplxreal(z: &[C]) -> Result<Vec<C>, DspError> {
     let mut sorted = z.to_vec();
     sorted.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.abs().total_cmp(&b.im.abs())));
     let is_real = |v: &C| v.im.abs() <= tol * v.norm();
-    let real: Vec<C> = sorted.iter().filter(|v| is_real(v)).map(|v| C::new(v.re, 0.0)).collect();
+    let real: Vec<C> = sorted
+        .iter()
+        .filter(|v| is_real(v))
+        .map(|v| C::new(v.re, 0.0))
+        .collect();
     let pos: Vec<C> = sorted.iter().filter(|v| !is_real(v) && v.im > 0.0).copied().collect();
     let mut neg: Vec<C> = sorted.iter().filter(|v| !is_real(v) && v.im < 0.0).copied().collect();
     if pos.len() != neg.len() {
@@ -279,7 +283,6 @@ fn cplxreal(z: &[C]) -> Result<Vec<C>, DspError> {
     out.extend(real);
     Ok(out)
 }
-
 
 #[cfg(test)]
 mod tests {

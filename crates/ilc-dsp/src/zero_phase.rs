@@ -167,7 +167,7 @@ impl ZeroPhase {
                 output: y.len(),
             });
         }
-        if width == 0 || x.len() % width != 0 {
+        if width == 0 || !x.len().is_multiple_of(width) {
             return Err(DspError::LengthMismatch {
                 input: x.len(),
                 output: width,
@@ -190,12 +190,14 @@ impl ZeroPhase {
         let mut states: Vec<Vec<[f64; W]>> = orders.iter().map(|&o| vec![[0.0; W]; o]).collect();
         for g in (0..width).step_by(W) {
             let cols = W.min(width - g);
-            // Gather with the extension; lanes past `cols` stay zero (filtered, never read).
-            for t in 0..m {
-                let row = &mut block[t * W..(t + 1) * W];
-                for (c, v) in row.iter_mut().enumerate().take(cols) {
-                    let at = |j: usize| x[j * width + g + c];
-                    *v = extended(at, n, pad, self.pad, t);
+            // Gather: the samples row by row, then the extension rows; lanes past `cols` stay
+            // zero (filtered, never read).
+            for t in 0..n {
+                block[(t + pad) * W..(t + pad) * W + cols].copy_from_slice(&x[t * width + g..t * width + g + cols]);
+            }
+            for t in (0..pad).chain(pad + n..m) {
+                for c in 0..cols {
+                    block[t * W + c] = extended(|j| x[j * width + g + c], n, pad, self.pad, t);
                 }
             }
             let first: [f64; W] = block[..W].try_into().expect("a row");
@@ -378,7 +380,6 @@ fn extend(x: &[f64], kind: PadType, pad: usize, ext: &mut Vec<f64>) {
         PadType::None => {}
     }
 }
-
 
 /// One-shot zero-phase filtering of `x` by `B/A` (SciPy / MATLAB `filtfilt`).
 pub fn filtfilt(b: &[f64], a: &[f64], x: &[f64], padding: Padding) -> Result<Vec<f64>, DspError> {

@@ -128,7 +128,11 @@ fn check_increasing(edges: &[f64]) -> Result<(), DspError> {
 /// The low-pass prototype moved to `band` (edges already in the analog domain, rad/s):
 /// SciPy's `lp2lp_zpk`, `lp2hp_zpk`, `lp2bp_zpk` (`wo = √(w₁w₂)`, `bw = w₂ − w₁`), `lp2bs_zpk`.
 fn transform(proto: Zpk, band: Band) -> Zpk {
-    let Zpk { zeros: z, poles: p, gain: k } = proto;
+    let Zpk {
+        zeros: z,
+        poles: p,
+        gain: k,
+    } = proto;
     let degree = p.len() - z.len();
     match band {
         Band::Low(wo) => Zpk {
@@ -276,7 +280,10 @@ mod tests {
             butter_zpk(2, Band::Low(125.0), 250.0),
             Err(DspError::CutoffOutOfRange { .. })
         ));
-        assert!(matches!(butter_zpk(0, Band::Low(10.0), 250.0), Err(DspError::ZeroOrder)));
+        assert!(matches!(
+            butter_zpk(0, Band::Low(10.0), 250.0),
+            Err(DspError::ZeroOrder)
+        ));
         assert!(butter_analog_zpk(2, Band::High(-1.0)).is_err());
     }
 }

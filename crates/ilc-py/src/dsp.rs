@@ -32,11 +32,17 @@ fn band_of(btype: &str, edges: &[f64]) -> PyResult<ilc_dsp::Band> {
         ("stop", [lo, hi]) => Ok(Band::Stop(*lo, *hi)),
         ("low" | "high", _) => Err(value_error(
             "Wn",
-            format!("a {btype} filter takes a single critical frequency, got {}", edges.len()),
+            format!(
+                "a {btype} filter takes a single critical frequency, got {}",
+                edges.len()
+            ),
         )),
         _ => Err(value_error(
             "Wn",
-            format!("a {btype} filter takes start and stop frequencies [low, high], got {}", edges.len()),
+            format!(
+                "a {btype} filter takes start and stop frequencies [low, high], got {}",
+                edges.len()
+            ),
         )),
     }
 }
@@ -44,7 +50,10 @@ fn band_of(btype: &str, edges: &[f64]) -> PyResult<ilc_dsp::Band> {
 fn coefficients(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
     let a = nd::float_array(obj, name)?;
     if a.ndim() > 1 {
-        return Err(value_error(name, format!("expected a 1-D array, got shape {:?}", a.shape())));
+        return Err(value_error(
+            name,
+            format!("expected a 1-D array, got shape {:?}", a.shape()),
+        ));
     }
     Ok(a.as_array().iter().copied().collect())
 }
@@ -92,12 +101,18 @@ pub fn butter<'py>(
         "zpk" => Ok((complex_array(py, &zpk.zeros), complex_array(py, &zpk.poles), zpk.gain)
             .into_pyobject(py)?
             .into_any()),
-        "sos" if analog => Err(value_error("output", "analog second-order sections are not supported by ilc")),
+        "sos" if analog => Err(value_error(
+            "output",
+            "analog second-order sections are not supported by ilc",
+        )),
         "sos" => {
             let sos = ilc_dsp::Sos::from_zpk(&zpk).map_err(err)?;
             Ok(sos_array(py, &sos)?.into_any())
         }
-        other => Err(value_error("output", format!("{other:?} is not \"ba\", \"zpk\" or \"sos\""))),
+        other => Err(value_error(
+            "output",
+            format!("{other:?} is not \"ba\", \"zpk\" or \"sos\""),
+        )),
     }
 }
 
@@ -110,12 +125,12 @@ fn sos_of(obj: &Bound<'_, PyAny>) -> PyResult<ilc_dsp::Sos> {
     let a = nd::float_array(obj, "sos")?;
     let v = a.as_array();
     if v.ndim() != 2 || v.shape()[1] != 6 {
-        return Err(value_error("sos", format!("expected an array of shape (n_sections, 6), got {:?}", v.shape())));
+        return Err(value_error(
+            "sos",
+            format!("expected an array of shape (n_sections, 6), got {:?}", v.shape()),
+        ));
     }
-    let rows = v
-        .outer_iter()
-        .map(|r| std::array::from_fn(|j| r[j]))
-        .collect();
+    let rows = v.outer_iter().map(|r| std::array::from_fn(|j| r[j])).collect();
     ilc_dsp::Sos::new(rows).map_err(|e| value_error("sos", e))
 }
 
@@ -180,7 +195,9 @@ pub fn lfilter<'py>(
                 })
             });
             let y = y.map_err(err)?;
-            Ok((nd::to_numpy(py, y), nd::to_numpy(py, zf)).into_pyobject(py)?.into_any())
+            Ok((nd::to_numpy(py, y), nd::to_numpy(py, zf))
+                .into_pyobject(py)?
+                .into_any())
         }
     }
 }
@@ -267,7 +284,12 @@ pub fn filtfilt<'py>(
                 })
             })
         }
-        other => return Err(value_error("method", format!("{other:?}: method must be \"pad\" or \"gust\""))),
+        other => {
+            return Err(value_error(
+                "method",
+                format!("{other:?}: method must be \"pad\" or \"gust\""),
+            ));
+        }
     };
     Ok(nd::to_numpy(py, y.map_err(err)?))
 }
@@ -330,12 +352,19 @@ pub fn sosfilt<'py>(
     let y = y.map_err(err)?;
     let mut zf = ArrayD::<f64>::zeros(IxDyn(&expected));
     for s in 0..ns {
-        for (l, mut lane) in zf.index_axis_mut(Axis(0), s).lanes_mut(Axis(ax)).into_iter().enumerate() {
+        for (l, mut lane) in zf
+            .index_axis_mut(Axis(0), s)
+            .lanes_mut(Axis(ax))
+            .into_iter()
+            .enumerate()
+        {
             lane[0] = finals[l * ns + s][0];
             lane[1] = finals[l * ns + s][1];
         }
     }
-    Ok((nd::to_numpy(py, y), nd::to_numpy(py, zf)).into_pyobject(py)?.into_any())
+    Ok((nd::to_numpy(py, y), nd::to_numpy(py, zf))
+        .into_pyobject(py)?
+        .into_any())
 }
 
 /// The section states for which a unit step is in steady state, `(n_sections, 2)`, as
@@ -377,7 +406,9 @@ pub fn sosfiltfilt<'py>(
     let mut q = ZeroPhase::from_sos(&sos, pad, Some(edge)).map_err(err)?;
     let y = py.detach(|| {
         nd::check_finite(&xv, "x")?;
-        nd::map_lane_blocks(&xv, ax, 8, |x, w, y| q.filter_interleaved(x, w, y).map_err(|e| e.to_string()))
+        nd::map_lane_blocks(&xv, ax, 8, |x, w, y| {
+            q.filter_interleaved(x, w, y).map_err(|e| e.to_string())
+        })
     });
     Ok(nd::to_numpy(py, y.map_err(err)?))
 }

@@ -3,8 +3,8 @@
 //! C-ordered arrays.
 
 use crate::convert::value_error;
-use numpy::ndarray::{ArrayD, ArrayViewD, Axis, IxDyn};
 use numpy::ndarray::Dimension;
+use numpy::ndarray::{ArrayD, ArrayViewD, Axis, IxDyn};
 use numpy::{PyArrayDyn, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
@@ -39,14 +39,16 @@ pub fn float_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<PyReado
 pub fn axis_of(py: Python<'_>, axis: isize, ndim: usize, name: &str) -> PyResult<usize> {
     let n = ndim as isize;
     if ndim == 0 {
-        return Err(value_error(name, "expected an array with at least one dimension, got a scalar"));
+        return Err(value_error(
+            name,
+            "expected an array with at least one dimension, got a scalar",
+        ));
     }
     if axis < -n || axis >= n {
         // NumPy's AxisError (a ValueError and an IndexError), as SciPy raises it.
-        let error = py
-            .import("numpy.exceptions")?
-            .getattr("AxisError")?
-            .call1((format!("{name}: axis {axis} is out of bounds for array of dimension {ndim}"),))?;
+        let error = py.import("numpy.exceptions")?.getattr("AxisError")?.call1((format!(
+            "{name}: axis {axis} is out of bounds for array of dimension {ndim}"
+        ),))?;
         return Err(PyErr::from_value(error));
     }
     Ok(if axis < 0 { (axis + n) as usize } else { axis as usize })
@@ -156,7 +158,10 @@ pub fn broadcast_state<'a>(
         Some(v) if fits => Ok(v),
         _ => Err(value_error(
             name,
-            format!("expected shape {expected:?} (or one that broadcasts to it), got {:?}", zi.shape()),
+            format!(
+                "expected shape {expected:?} (or one that broadcasts to it), got {:?}",
+                zi.shape()
+            ),
         )),
     }
 }
