@@ -5,7 +5,9 @@
 use gantry_tau::{GantryTauSim, MOTOR_CHANNELS};
 use ilc::core::{Channel, InjectionPoint, Signals};
 use ilc::dsp::TransferOperator;
-use ilc::ident::{Experiment, IdentError, Structure, arx, estimate_delay, identify, nrmse_fit, output_error, prbs};
+use ilc::ident::{
+    Experiment, IdentError, Structure, arx, estimate_delay, identify, nrmse_fit, output_error, output_error_pem, prbs,
+};
 use rand::SeedableRng;
 use rand::rngs::Xoshiro256PlusPlus;
 use rand_distr::{Distribution, Normal};
@@ -84,6 +86,57 @@ fn output_error_removes_the_arx_bias_under_white_output_noise() {
     assert!(oe.fit_percent > 80.0, "{}", oe.fit_percent);
     assert!(nrmse_fit(&clean, &oe.operator().unwrap().apply(&u)) > 98.0);
     assert!((nrmse_fit(&clean, &clean) - 100.0).abs() < 1e-12);
+}
+
+/// Σ (y − q^-nk B/F u)² at `theta` = [f₁ …, b₀ …].
+fn sim_cost(u: &[f64], y: &[f64], na: usize, nk: usize, theta: &[f64]) -> f64 {
+    let mut a = vec![1.0];
+    a.extend_from_slice(&theta[..na]);
+    let yhat = TransferOperator::new(&theta[na..], &a, -(nk as i64)).unwrap().apply(u);
+    y.iter().zip(&yhat).map(|(y, h)| (y - h).powi(2)).sum()
+}
+
+#[test]
+fn the_prediction_error_fit_reaches_the_least_squares_minimum_steiglitz_mcbride_stops_short_of() {
+    // A resonant OE system (poles 0.9 ± 0.3i) under coloured-looking output noise, short data:
+    // where Steiglitz–McBride's fixed point and the minimum differ.
+    let (a, b, nk) = ([1.0, -1.8, 0.9], [0.05, 0.04], 2);
+    let u: Vec<f64> = prbs(8, 3, 1.0, 5).unwrap();
+    let clean = TransferOperator::new(&b, &a, -nk).unwrap().apply(&u);
+    let e = noise(u.len(), 0.15, 9);
+    let y: Vec<f64> = clean.iter().zip(&e).map(|(c, e)| c + e).collect();
+    let s = Structure { na: 2, nb: 2, nk: 2 };
+    let sm = output_error(&u, &y, s, 50).unwrap();
+    let pem = output_error_pem(&u, &y, s, 100).unwrap();
+    let theta = |f: &ilc::ident::Fit| -> Vec<f64> { f.a[1..].iter().chain(&f.b).copied().collect() };
+    let (c_sm, c_pem) = (
+        sim_cost(&u, &y, 2, 2, &theta(&sm)),
+        sim_cost(&u, &y, 2, 2, &theta(&pem)),
+    );
+    assert!(c_pem < c_sm, "PEM {c_pem} vs Steiglitz–McBride {c_sm}");
+    assert!(
+        (pem.loss - c_pem / u.len() as f64).abs() <= 1e-12 * pem.loss,
+        "loss is the mean square simulation error"
+    );
+    // A minimum: every central difference of the cost is zero to the step's truncation, and
+    // no coordinate step lowers it.
+    let t = theta(&pem);
+    for i in 0..t.len() {
+        let h = 1e-6 * t[i].abs().max(1e-3);
+        let (mut up, mut down) = (t.clone(), t.clone());
+        up[i] += h;
+        down[i] -= h;
+        let (cu, cd) = (sim_cost(&u, &y, 2, 2, &up), sim_cost(&u, &y, 2, 2, &down));
+        let slope = (cu - cd) / (2.0 * h);
+        let curvature = (cu - 2.0 * c_pem + cd) / (h * h);
+        assert!(slope.abs() * h < 1e-6 * c_pem, "∂cost/∂θ{i} = {slope} at the minimum");
+        assert!(curvature > 0.0 && cu >= c_pem && cd >= c_pem, "θ{i}");
+    }
+    // Without noise both find the system exactly.
+    let exact = output_error_pem(&u, &clean, s, 100).unwrap();
+    for (g, w) in theta(&exact).iter().zip([a[1], a[2], b[0], b[1]]) {
+        assert!((g - w).abs() < 1e-9, "{g} vs {w}");
+    }
 }
 
 #[test]

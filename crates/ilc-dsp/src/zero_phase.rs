@@ -317,6 +317,17 @@ impl ZeroPhase {
         Ok(())
     }
 
+    /// Filters `x` inside `ext`, which ends up holding the extended signal filtered; returns
+    /// where the result lies in it (`padlen..padlen + len`). For a caller that hands `ext` on
+    /// as it is (one buffer, no copy of a long result).
+    pub fn filter_padded(&mut self, x: &[f64], ext: &mut Vec<f64>) -> Result<std::ops::Range<usize>, DspError> {
+        std::mem::swap(&mut self.scratch, ext);
+        let pad = self.padlen;
+        let range = self.run(x).map(|_| pad..pad + x.len());
+        std::mem::swap(&mut self.scratch, ext);
+        range
+    }
+
     /// Extends, filters forward and backward inside the scratch buffer; returns the trimmed result.
     fn run<'s>(&'s mut self, x: &[f64]) -> Result<&'s [f64], DspError> {
         let n = x.len();

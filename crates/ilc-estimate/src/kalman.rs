@@ -40,6 +40,9 @@ pub enum KalmanError {
     /// No measurements were given.
     #[error("no measurements")]
     Empty,
+    /// A model of the any-size path ([`crate::gaussian`]) that does not fit together.
+    #[error("Kalman model: {0}")]
+    Model(String),
 }
 
 /// `x_{k+1} = F_k x_k + w_k`, `y_k = H_k x_k + v_k`, `w ~ N(0, Q_k)`, `v ~ N(0, R_k)`, with prior
@@ -162,6 +165,9 @@ pub struct FilterOutput<const N: usize> {
     pub predicted_mean: Vec<SVector<f64, N>>,
     /// `P_{k|k−1}`.
     pub predicted_cov: Vec<SMatrix<f64, N, N>>,
+    /// `ln p(y₀ … y_{n−1})`, the sum over the measurements taken of the innovations' Gaussian
+    /// log-densities (with diagonal `R` the scalar updates factor the joint density exactly).
+    pub loglik: f64,
 }
 
 /// Causal Kalman filter. Measurements are processed one scalar at a time with the Joseph form
@@ -184,6 +190,7 @@ impl<const N: usize> Default for FilterOutput<N> {
             cov: Vec::new(),
             predicted_mean: Vec::new(),
             predicted_cov: Vec::new(),
+            loglik: 0.0,
         }
     }
 }
@@ -220,6 +227,7 @@ pub fn filter_into<const N: usize, const M: usize>(
     }
     let mut x = model.initial_mean();
     let mut p = model.initial_covariance();
+    let mut loglik = 0.0;
     for (k, y) in measurements.iter().enumerate() {
         if k > 0 {
             let f = model.transition(k - 1);
@@ -245,7 +253,9 @@ pub fn filter_into<const N: usize, const M: usize>(
                 });
             }
             let gain = ph / s;
-            x += gain * (y[i] - (hi * x)[0]);
+            let innovation = y[i] - (hi * x)[0];
+            loglik -= 0.5 * (LN_2PI + s.ln() + innovation * innovation / s);
+            x += gain * innovation;
             // Joseph form (I − k h) P (I − k h)ᵀ + k r kᵀ as two rank-1 corrections, O(N²):
             // M = P − k (P hᵀ)ᵀ, then M − (M hᵀ) kᵀ + r k kᵀ, with M hᵀ = P hᵀ − k (h P hᵀ).
             let hph = s - r[i];
@@ -256,8 +266,12 @@ pub fn filter_into<const N: usize, const M: usize>(
         out.mean.push(x);
         out.cov.push(p);
     }
+    out.loglik = loglik;
     Ok(())
 }
+
+/// `ln 2π`.
+pub(crate) const LN_2PI: f64 = 1.837_877_066_409_345_3;
 
 /// Means and covariances of the RTS smoother, one per sample.
 #[derive(Debug, Clone, PartialEq)]
@@ -309,6 +323,7 @@ pub fn smooth_owned<const N: usize, const M: usize>(
         mut cov,
         predicted_mean,
         predicted_cov,
+        ..
     } = filtered;
     backward(model, &predicted_mean, &predicted_cov, &mut mean, &mut cov)?;
     Ok(SmootherOutput { mean, cov })

@@ -7,11 +7,14 @@
 //! - [`KinematicEkf`]: an extended Kalman filter / smoother fusing the joints through any
 //!   robot's `Kinematics` with the accelerometer.
 //! - [`kalman`]: the generic linear Kalman filter and RTS smoother underneath (Joseph-form
-//!   scalar updates, NaN = missing), matching pykalman to rounding.
+//!   scalar updates, NaN = missing), matching pykalman to rounding, at fixed sizes;
+//! - [`gaussian`]: the same at any size, with time-varying matrices, a full `R`, a control
+//!   input and the log-likelihood.
 
 mod axes;
 mod complementary;
 mod ekf;
+pub mod gaussian;
 pub mod kalman;
 mod tool_kalman;
 

@@ -1,4 +1,5 @@
-//! Least-squares model fits: ARX, output error (Steiglitz–McBride), delay scan, fit measure.
+//! Least-squares model fits: ARX, output error (Steiglitz–McBride, and the prediction-error
+//! minimum by Levenberg–Marquardt from it), delay scan, fit measure.
 
 use faer::Mat;
 use faer::linalg::solvers::SolveLstsq;
@@ -132,7 +133,9 @@ fn finish(a: Vec<f64>, b: Vec<f64>, nk: usize, loss: f64, u: &[f64], y: &[f64]) 
 
 /// Output-error fit `y = q^-nk B/F u + e` by Steiglitz–McBride: repeated ARX fits on data
 /// prefiltered by the previous `1/F`, from the ARX estimate, until no coefficient changes by more
-/// than 1e-9 of the largest (at most `max_iter` passes). Unlike ARX it is unbiased for white output noise.
+/// than 1e-9 of the largest (at most `max_iter` passes). Unlike ARX it is unbiased for white
+/// output noise, but its fixed point is not the least-squares minimum of the simulation error
+/// (it stops short of it by a little on noisy data): [`output_error_pem`] goes on to the minimum.
 pub fn output_error(u: &[f64], y: &[f64], s: Structure, max_iter: usize) -> Result<Fit, IdentError> {
     let mut fit = arx(u, y, s)?;
     for _ in 0..max_iter {
@@ -158,6 +161,102 @@ pub fn output_error(u: &[f64], y: &[f64], s: Structure, max_iter: usize) -> Resu
         }
     }
     Ok(fit)
+}
+
+/// Output-error fit `y = q^-nk B/F u + e` that minimises the simulation error `Σ (y − ŷ)²`,
+/// ŷ = `q^-nk B/F u` from rest (the prediction-error estimate of an OE model, MATLAB's `oe`):
+/// [`output_error`] (Steiglitz–McBride) to start, then Levenberg–Marquardt steps on the exact
+/// Jacobian (`∂ŷ/∂bⱼ = q^-(nk+j) u/F`, `∂ŷ/∂fⱼ = −q^-j ŷ/F`), keeping `F` stable, until a step
+/// lowers the cost by less than 1e-12 of it (at most `max_iter` steps). The fit's `loss` is the
+/// mean square simulation error (an OE model's one-step prediction error).
+pub fn output_error_pem(u: &[f64], y: &[f64], s: Structure, max_iter: usize) -> Result<Fit, IdentError> {
+    let start = output_error(u, y, s, max_iter)?;
+    let n = u.len();
+    let (na, nb, nk) = (s.na, s.nb, s.nk);
+    let p = na + nb;
+    // θ = [f₁ … f_na, b₀ … b_{nb−1}]
+    let mut theta: Vec<f64> = start.a[1..].iter().chain(&start.b).copied().collect();
+    let unpack = |t: &[f64]| {
+        let mut a = vec![1.0];
+        a.extend_from_slice(&t[..na]);
+        (a, t[na..].to_vec())
+    };
+    let simulate = |t: &[f64]| -> Result<(Vec<f64>, f64), IdentError> {
+        let (a, b) = unpack(t);
+        let yhat = TransferOperator::new(&b, &a, -(nk as i64))?.apply(u);
+        let cost = y.iter().zip(&yhat).map(|(y, h)| (y - h).powi(2)).sum::<f64>();
+        Ok((yhat, cost))
+    };
+    let stable = |t: &[f64]| polynomial_roots(&unpack(t).0).iter().all(|r| r.norm() < 1.0);
+    if !stable(&theta) {
+        // Steiglitz–McBride ended unstable: start from its stabilised poles.
+        let a = stabilised(&unpack(&theta).0);
+        theta[..na].copy_from_slice(&a[1..]);
+    }
+    let (mut yhat, mut cost) = simulate(&theta)?;
+    let mut lambda = 1e-3;
+    for _ in 0..max_iter {
+        let (a, _) = unpack(&theta);
+        let inv_f = TransferOperator::new(&[1.0], &a, 0)?;
+        let (uf, yf) = (inv_f.apply(u), inv_f.apply(&yhat));
+        // The Jacobian's columns, by shifting the two filtered signals.
+        let column = |j: usize, t: usize| -> f64 {
+            if j < na {
+                if t > j { -yf[t - 1 - j] } else { 0.0 }
+            } else {
+                let d = nk + (j - na);
+                if t >= d { uf[t - d] } else { 0.0 }
+            }
+        };
+        let mut jtj = vec![0.0; p * p];
+        let mut jte = vec![0.0; p];
+        let mut row = vec![0.0; p];
+        for t in 0..n {
+            for (j, r) in row.iter_mut().enumerate() {
+                *r = column(j, t);
+            }
+            let e = y[t] - yhat[t];
+            for i in 0..p {
+                jte[i] += row[i] * e;
+                for k in 0..p {
+                    jtj[i * p + k] += row[i] * row[k];
+                }
+            }
+        }
+        let mut improved = false;
+        while lambda < 1e12 {
+            let damped = Mat::<f64>::from_fn(p, p, |i, k| {
+                jtj[i * p + k]
+                    + if i == k {
+                        lambda * jtj[i * p + i].max(1e-300)
+                    } else {
+                        0.0
+                    }
+            });
+            let rhs = Mat::<f64>::from_fn(p, 1, |i, _| jte[i]);
+            let step = damped.qr().solve_lstsq(&rhs);
+            let trial: Vec<f64> = (0..p).map(|i| theta[i] + step[(i, 0)]).collect();
+            if trial.iter().all(|v| v.is_finite()) && stable(&trial) {
+                let (yh, c) = simulate(&trial)?;
+                if c < cost {
+                    let gain = cost - c;
+                    theta = trial;
+                    yhat = yh;
+                    let done = gain <= 1e-12 * cost;
+                    cost = c;
+                    lambda = (lambda / 10.0).max(1e-12);
+                    improved = !done;
+                    break;
+                }
+            }
+            lambda *= 10.0;
+        }
+        if !improved {
+            break;
+        }
+    }
+    let (a, b) = unpack(&theta);
+    finish(a, b, nk, cost / n as f64, u, y)
 }
 
 /// `a` with every root outside the unit circle replaced by its reciprocal conjugate.

@@ -3,7 +3,8 @@
 //!
 //! - [`prbs`]: maximum-length pseudo-random binary sequences (LFSR), held for a number of samples.
 //! - [`arx`]: `A(q⁻¹) y = q^-nk B(q⁻¹) u + e` by linear least squares (faer QR).
-//! - [`output_error`]: `y = q^-nk B/F u + e` by Steiglitz–McBride iterations from the ARX fit.
+//! - [`output_error`]: `y = q^-nk B/F u + e` by Steiglitz–McBride iterations from the ARX fit;
+//!   [`output_error_pem`] on from there to the least-squares minimum of the simulation error.
 //! - [`estimate_delay`]: the input delay that minimises the ARX residual.
 //! - [`identify`]: run a baseline and a PRBS trial on any `Plant` and fit the loop between them.
 //! - [`welch_response`]: the non-parametric frequency response (Welch H1) with coherence, to
@@ -27,6 +28,6 @@ mod prbs;
 mod spectral;
 
 pub use experiment::{Experiment, Recorded, identify, record, select_model};
-pub use fit::{Fit, IdentError, Structure, arx, estimate_delay, nrmse_fit, output_error};
+pub use fit::{Fit, IdentError, Structure, arx, estimate_delay, nrmse_fit, output_error, output_error_pem};
 pub use prbs::prbs;
-pub use spectral::{FrequencyResponse, welch_response};
+pub use spectral::{Detrend, FrequencyResponse, welch_response, welch_response_with};

@@ -17,16 +17,72 @@ pub struct FrequencyResponse {
     pub coherence: Vec<f64>,
 }
 
-/// Welch-averaged H1 estimate `Ĝ = S_yu / S_uu` of the map from `u` to `y`: Hann-windowed
-/// segments of `segment` samples with 50 % overlap, evaluated at `freq_hz` (any grid, Hz) for
-/// sample rate `fs_hz`. Unbiased under output noise; averaging over segments trades frequency
-/// resolution (≈ `fs / segment`) for variance.
+/// What is removed from each segment before its window (SciPy's `detrend` of `welch`/`csd`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Detrend {
+    /// Nothing: an offset of the data leaks into the lowest bins.
+    #[default]
+    None,
+    /// The segment's mean (SciPy's default).
+    Constant,
+    /// The segment's least-squares straight line.
+    Linear,
+}
+
+/// `x` less its mean or its least-squares line.
+fn detrended(x: &[f64], how: Detrend, out: &mut Vec<f64>) {
+    out.clear();
+    out.extend_from_slice(x);
+    let n = x.len() as f64;
+    match how {
+        Detrend::None => {}
+        Detrend::Constant => {
+            let mean = x.iter().sum::<f64>() / n;
+            out.iter_mut().for_each(|v| *v -= mean);
+        }
+        Detrend::Linear => {
+            // t centred on the segment's middle makes the two normal equations independent.
+            let mid = (n - 1.0) / 2.0;
+            let mean = x.iter().sum::<f64>() / n;
+            let (mut sxt, mut stt) = (0.0, 0.0);
+            for (t, v) in x.iter().enumerate() {
+                let tc = t as f64 - mid;
+                sxt += tc * v;
+                stt += tc * tc;
+            }
+            let slope = if stt > 0.0 { sxt / stt } else { 0.0 };
+            for (t, v) in out.iter_mut().enumerate() {
+                *v -= mean + slope * (t as f64 - mid);
+            }
+        }
+    }
+}
+
+/// [`welch_response_with`] without detrending (what the identification pipeline uses: its
+/// excitations are zero-mean by construction).
 pub fn welch_response(
     u: &[f64],
     y: &[f64],
     segment: usize,
     freq_hz: &[f64],
     fs_hz: f64,
+) -> Result<FrequencyResponse, IdentError> {
+    welch_response_with(u, y, segment, freq_hz, fs_hz, Detrend::None)
+}
+
+/// Welch-averaged H1 estimate `Ĝ = S_yu / S_uu` of the map from `u` to `y`: Hann-windowed
+/// segments of `segment` samples with 50 % overlap, evaluated at `freq_hz` (any grid, Hz) for
+/// sample rate `fs_hz`. Unbiased under output noise; averaging over segments trades frequency
+/// resolution (≈ `fs / segment`) for variance. Each segment is detrended first as `detrend`
+/// says (SciPy's `csd`/`welch` remove the mean by default).
+pub fn welch_response_with(
+    u: &[f64],
+    y: &[f64],
+    segment: usize,
+    freq_hz: &[f64],
+    fs_hz: f64,
+    detrend: Detrend,
 ) -> Result<FrequencyResponse, IdentError> {
     if u.len() != y.len() {
         return Err(IdentError::Data(format!(
@@ -55,14 +111,28 @@ pub fn welch_response(
         response: Vec::with_capacity(freq_hz.len()),
         coherence: Vec::with_capacity(freq_hz.len()),
     };
+    // The windowed, detrended segments, once for every frequency.
+    let (mut du, mut dy) = (Vec::with_capacity(segment), Vec::with_capacity(segment));
+    let windowed = |x: &[f64], d: &mut Vec<f64>| -> Vec<f64> {
+        detrended(x, detrend, d);
+        d.iter().zip(&window).map(|(v, w)| v * w).collect()
+    };
+    let segs: Vec<(Vec<f64>, Vec<f64>)> = starts
+        .iter()
+        .map(|&s| {
+            let wu = windowed(&u[s..s + segment], &mut du);
+            let wy = windowed(&y[s..s + segment], &mut dy);
+            (wu, wy)
+        })
+        .collect();
     for &f in freq_hz {
         let step = Complex::from_polar(1.0, -2.0 * PI * f / fs_hz);
         let (mut syu, mut suu, mut syy) = (zero, 0.0, 0.0);
-        for &s in &starts {
+        for (wu, wy) in &segs {
             let (mut uf, mut yf, mut phasor) = (zero, zero, Complex::new(1.0, 0.0));
             for t in 0..segment {
-                uf += phasor * (window[t] * u[s + t]);
-                yf += phasor * (window[t] * y[s + t]);
+                uf += phasor * wu[t];
+                yf += phasor * wy[t];
                 phasor *= step;
             }
             syu += yf * uf.conj();

@@ -267,6 +267,9 @@ pub fn filtfilt<'py>(
             };
             nd::check_padlen(n, edge)?;
             let mut q = ZeroPhase::with_pad(&b, &a, pad, Padding::Samples(edge)).map_err(err)?;
+            if xv.ndim() == 1 {
+                return padded_1d(py, &xv, &mut q);
+            }
             py.detach(|| {
                 nd::check_finite(&xv, "x")?;
                 nd::map_lane_blocks(&xv, ax, 8, |x, w, y| {
@@ -292,6 +295,36 @@ pub fn filtfilt<'py>(
         }
     };
     Ok(nd::to_numpy(py, y.map_err(err)?))
+}
+
+/// One channel filtered inside its extended buffer, handed to NumPy as it is and returned as the
+/// view of the result (as SciPy's own `filtfilt` returns a slice of its extended array): one
+/// allocation instead of three, which for long signals is most of the cost (each fresh large
+/// block is faulted in page by page).
+fn padded_1d<'py>(
+    py: Python<'py>,
+    x: &numpy::ndarray::ArrayViewD<'_, f64>,
+    q: &mut ZeroPhase,
+) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let out = py.detach(|| {
+        nd::check_finite(x, "x")?;
+        let mut ext = Vec::new();
+        let range = match x.as_slice() {
+            Some(s) => q.filter_padded(s, &mut ext),
+            None => q.filter_padded(&x.iter().copied().collect::<Vec<_>>(), &mut ext),
+        }
+        .map_err(|e| e.to_string())?;
+        Ok::<_, String>((ext, range))
+    });
+    let (ext, range) = out.map_err(err)?;
+    let full = PyArray1::from_vec(py, ext);
+    let view = full.get_item(pyo3::types::PySlice::new(
+        py,
+        range.start as isize,
+        range.end as isize,
+        1,
+    ))?;
+    Ok(view.cast_into::<PyArrayDyn<f64>>()?)
 }
 
 /// Filters along `axis` of an N-D `x` through second-order sections `sos` (`(n, 6)`), from rest
@@ -404,6 +437,9 @@ pub fn sosfiltfilt<'py>(
     };
     nd::check_padlen(xv.shape()[ax], edge)?;
     let mut q = ZeroPhase::from_sos(&sos, pad, Some(edge)).map_err(err)?;
+    if xv.ndim() == 1 {
+        return padded_1d(py, &xv, &mut q);
+    }
     let y = py.detach(|| {
         nd::check_finite(&xv, "x")?;
         nd::map_lane_blocks(&xv, ax, 8, |x, w, y| {

@@ -7,9 +7,10 @@ use crate::convert::{
 };
 use crate::engine::{TrialCommandPy, command_from};
 use ilc_core::Estimator as _;
+use ilc_estimate::gaussian::{GaussianModel, PerSample};
 use ilc_estimate::kalman::{self, LinearModel};
 use ilc_estimate::{AxisChannels, AxisMode, KalmanAxis, ToolKalmanParams};
-use nalgebra::{SMatrix, SVector};
+use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -159,10 +160,13 @@ impl<'py> Measurements<'py> {
 /// pass: the filter's own buffers, reinterpreted as `f64`, not copied.
 type Pass = (Vec<f64>, Vec<f64>);
 
-/// Filter or smoother outputs (the smoother returns only its own: the filter's are dropped).
-enum Passes {
-    Filter { filtered: Pass, predicted: Pass },
-    Smoother(Pass),
+/// A pass of the fixed-size path: filtered and predicted, smoothed when asked, the
+/// log-likelihood.
+struct Passes {
+    filtered: Pass,
+    predicted: Pass,
+    smoothed: Option<Pass>,
+    loglik: f64,
 }
 
 fn pass<const N: usize>(mean: Vec<SVector<f64, N>>, cov: Vec<SMatrix<f64, N, N>>) -> Pass {
@@ -190,13 +194,18 @@ fn run_sized<const N: usize, const M: usize>(
     // through `filter` LLVM inlined it here and the pass measured 3–4 % slower.
     let mut out = kalman::FilterOutput::default();
     kalman::filter_into(&model, y, &mut out)?;
-    if smooth {
-        let s = kalman::smooth_owned(&model, out)?;
-        return Ok(Passes::Smoother(pass(s.mean, s.cov)));
-    }
-    Ok(Passes::Filter {
+    let smoothed = if smooth {
+        let mut s = kalman::SmootherOutput::default();
+        kalman::smooth_into(&model, &out, &mut s)?;
+        Some(pass(s.mean, s.cov))
+    } else {
+        None
+    };
+    Ok(Passes {
+        loglik: out.loglik,
         filtered: pass(out.mean, out.cov),
         predicted: pass(out.predicted_mean, out.predicted_cov),
+        smoothed,
     })
 }
 
@@ -230,46 +239,72 @@ fn pass_arrays<'py>(py: Python<'py>, d: &Dense, p: Pass) -> PyResult<(Bound<'py,
     Ok((mean, cov))
 }
 
-/// The linear Kalman filter `x_{k+1} = F x_k + w`, `y_k = H x_k + v` (w ~ N(0, Q), v ~ N(0, R)
-/// with R diagonal: a vector of variances or a diagonal matrix), from `x0`, `P0`, on `y`
-/// (samples × measurements; NaN = missing, that measurement is skipped). Joseph-form update, one
-/// measurement at a time. Returns a dict: `mean` (samples × N), `cov` (samples × N × N),
-/// `predicted_mean`, `predicted_cov`.
-#[pyfunction]
-#[pyo3(name = "kalman_filter", signature = (F, H, Q, R, x0, P0, y))]
-#[allow(non_snake_case, clippy::too_many_arguments)]
-pub fn kalman_filter_py<'py>(
-    py: Python<'py>,
-    F: &Bound<'py, PyAny>,
-    H: &Bound<'py, PyAny>,
-    Q: &Bound<'py, PyAny>,
-    R: &Bound<'py, PyAny>,
-    x0: &Bound<'py, PyAny>,
-    P0: &Bound<'py, PyAny>,
-    y: &Bound<'py, PyAny>,
-) -> PyResult<Bound<'py, PyDict>> {
-    let d = dense(F, H, Q, R, x0, P0)?;
-    let y = Measurements::read(y, d.m)?;
-    let y = y.values(d.m)?;
-    let Passes::Filter { filtered, predicted } = py.detach(|| run(&d, &y, false))? else {
-        unreachable!("run(.., false) filters")
-    };
-    let dict = PyDict::new(py);
-    let (m, c) = pass_arrays(py, &d, filtered)?;
-    dict.set_item("mean", m)?;
-    dict.set_item("cov", c)?;
-    let (m, c) = pass_arrays(py, &d, predicted)?;
-    dict.set_item("predicted_mean", m)?;
-    dict.set_item("predicted_cov", c)?;
-    Ok(dict)
+/// A matrix argument of the any-size path: one `rows × cols` matrix, or a stack of them
+/// `(samples, rows, cols)`, float64.
+fn per_sample(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<PerSample> {
+    if let Ok(a) = obj.cast::<numpy::PyUntypedArray>()
+        && a.ndim() == 3
+    {
+        let Ok(a) = obj.extract::<numpy::PyReadonlyArray3<'_, f64>>() else {
+            return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+                "{name}: expected a float64 array, got dtype {}",
+                a.dtype()
+            )));
+        };
+        let v = a.as_array();
+        let (_, r, c) = v.dim();
+        return Ok(PerSample::Varying(
+            v.outer_iter()
+                .map(|m| DMatrix::from_fn(r, c, |i, j| m[(i, j)]))
+                .collect(),
+        ));
+    }
+    let (r, c, v) = matrix(obj, name)?;
+    Ok(PerSample::Constant(DMatrix::from_row_slice(r, c, &v)))
 }
 
-/// The Kalman filter followed by the Rauch–Tung–Striebel smoother (same arguments as
-/// `kalman_filter`): `(mean, cov)` of the smoothed states, samples × N and samples × N × N.
+/// `R` for the any-size path: a vector of variances, a matrix, or a stack of matrices.
+fn noise_r(obj: &Bound<'_, PyAny>) -> PyResult<PerSample> {
+    let is_vector = obj
+        .cast::<numpy::PyUntypedArray>()
+        .map_or_else(|_| obj.extract::<Vec<f64>>().is_ok(), |a| a.ndim() == 1);
+    if is_vector {
+        let v = vec_of(obj, "R")?;
+        return Ok(PerSample::Constant(DMatrix::from_diagonal(&DVector::from_vec(v))));
+    }
+    per_sample(obj, "R")
+}
+
+/// The fixed-size path takes the model when it is constant, `R` diagonal, without control and
+/// small enough (each size its own compiled filter).
+fn fixed_size(f: &Bound<'_, PyAny>, h: &Bound<'_, PyAny>, q: &Bound<'_, PyAny>, r: &Bound<'_, PyAny>) -> bool {
+    let two_d = |o: &Bound<'_, PyAny>| o.cast::<numpy::PyUntypedArray>().map_or(true, |a| a.ndim() <= 2);
+    if !(two_d(f) && two_d(h) && two_d(q) && two_d(r)) {
+        return false;
+    }
+    let Ok((n, _, _)) = matrix(f, "F") else { return false };
+    let Ok((m, _, _)) = matrix(h, "H") else { return false };
+    if n == 0 || n > MAX_STATES || m == 0 || m > MAX_MEASUREMENTS {
+        return false;
+    }
+    match matrix(r, "R") {
+        Ok((rr, rc, rv)) => rr == rc && (0..rr).all(|i| (0..rc).all(|j| i == j || rv[i * rc + j] == 0.0)),
+        Err(_) => true,
+    }
+}
+
+/// The linear-Gaussian model `x_{t+1} = F_t x_t + B_t u_t + w_t`, `y_t = H_t x_t + v_t`
+/// (`w ~ N(0, Q_t)`, `v ~ N(0, R_t)`, `x₀ ~ N(x0, P0)`: the prior of sample 0, pykalman's
+/// convention) filtered on `y` (samples × m; NaN = not measured) and smoothed (RTS) when
+/// `smooth`. `F`, `H`, `Q`, `R`, `B` are matrices or `(samples, rows, cols)` stacks (sample t's
+/// `F`, `Q`, `B u` carry it to t + 1); `R` a full covariance or a vector of variances; `u`
+/// (samples × p) the control. Any state size. A dict: `filtered_mean`, `filtered_cov`,
+/// `predicted_mean`, `predicted_cov`, `smoothed_mean`, `smoothed_cov` (None unless smoothed),
+/// `loglik` (ln p(y)).
 #[pyfunction]
-#[pyo3(name = "rts_smoother", signature = (F, H, Q, R, x0, P0, y))]
+#[pyo3(name = "kalman", signature = (F, H, Q, R, x0, P0, y, B = None, u = None, smooth = false))]
 #[allow(non_snake_case, clippy::too_many_arguments)]
-pub fn rts_smoother_py<'py>(
+pub fn kalman_py<'py>(
     py: Python<'py>,
     F: &Bound<'py, PyAny>,
     H: &Bound<'py, PyAny>,
@@ -278,14 +313,111 @@ pub fn rts_smoother_py<'py>(
     x0: &Bound<'py, PyAny>,
     P0: &Bound<'py, PyAny>,
     y: &Bound<'py, PyAny>,
-) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-    let d = dense(F, H, Q, R, x0, P0)?;
-    let y = Measurements::read(y, d.m)?;
-    let y = y.values(d.m)?;
-    let Passes::Smoother(smoothed) = py.detach(|| run(&d, &y, true))? else {
-        unreachable!("run(.., true) smooths")
+    B: Option<&Bound<'py, PyAny>>,
+    u: Option<&Bound<'py, PyAny>>,
+    smooth: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let dict = PyDict::new(py);
+    if B.is_some() != u.is_some() {
+        return Err(value_error("B", "the control needs both B and u"));
+    }
+    if B.is_none() && fixed_size(F, H, Q, R) {
+        let d = dense(F, H, Q, R, x0, P0)?;
+        let y = Measurements::read(y, d.m)?;
+        let y = y.values(d.m)?;
+        let out = py.detach(|| run(&d, &y, smooth))?;
+        let (m, c) = pass_arrays(py, &d, out.filtered)?;
+        dict.set_item("filtered_mean", m)?;
+        dict.set_item("filtered_cov", c)?;
+        let (m, c) = pass_arrays(py, &d, out.predicted)?;
+        dict.set_item("predicted_mean", m)?;
+        dict.set_item("predicted_cov", c)?;
+        match out.smoothed {
+            Some(p) => {
+                let (m, c) = pass_arrays(py, &d, p)?;
+                dict.set_item("smoothed_mean", m)?;
+                dict.set_item("smoothed_cov", c)?;
+            }
+            None => {
+                dict.set_item("smoothed_mean", py.None())?;
+                dict.set_item("smoothed_cov", py.None())?;
+            }
+        }
+        dict.set_item("loglik", out.loglik)?;
+        return Ok(dict);
+    }
+    let model_f = per_sample(F, "F")?;
+    let model_h = per_sample(H, "H")?;
+    let n = vec_of(x0, "x0")?.len();
+    let m = model_h.at(0).nrows();
+    let ys = Measurements::read(y, m)?;
+    let yv = ys.values(m)?;
+    let samples = yv.len().checked_div(m).unwrap_or(0);
+    let control = match (B, u) {
+        (Some(b), Some(u)) => {
+            let b = per_sample(b, "B")?;
+            let (ur, uc, uv) = match matrix(u, "u") {
+                Ok(t) => t,
+                Err(_) => {
+                    let v = vec_of(u, "u")?;
+                    (v.len(), 1, v)
+                }
+            };
+            if ur + 1 < samples {
+                return Err(value_error(
+                    "u",
+                    format!("{ur} samples of control for {samples} measurements"),
+                ));
+            }
+            let mut effects = Vec::with_capacity(samples.saturating_sub(1));
+            for t in 0..samples.saturating_sub(1) {
+                let bt = b.at(t.min(match &b {
+                    PerSample::Constant(_) => 0,
+                    PerSample::Varying(v) => v.len().saturating_sub(1),
+                }));
+                if bt.shape() != (n, uc) {
+                    return Err(value_error(
+                        "B",
+                        format!(
+                            "is {}×{}, must be {n}×{uc} (states × controls of u)",
+                            bt.nrows(),
+                            bt.ncols()
+                        ),
+                    ));
+                }
+                effects.push(bt * DVector::from_row_slice(&uv[t * uc..(t + 1) * uc]));
+            }
+            Some(effects)
+        }
+        _ => None,
     };
-    pass_arrays(py, &d, smoothed)
+    let (p0r, p0c, p0) = matrix(P0, "P0")?;
+    let model = GaussianModel {
+        f: model_f,
+        h: model_h,
+        q: per_sample(Q, "Q")?,
+        r: noise_r(R)?,
+        control,
+        x0: DVector::from_vec(vec_of(x0, "x0")?),
+        p0: DMatrix::from_row_slice(p0r, p0c, &p0),
+    };
+    let out = py.detach(|| model.run(&yv, smooth)).map_err(err)?;
+    let t = out.filtered_mean.len() / out.n.max(1);
+    let means = |v: Vec<f64>| array2(py, t, n, v);
+    let covs = |v: Vec<f64>| -> PyResult<Bound<'py, PyAny>> { Ok(array(py, v).reshape([t, n, n])?.into_any()) };
+    dict.set_item("filtered_mean", means(out.filtered_mean)?)?;
+    dict.set_item("filtered_cov", covs(out.filtered_cov)?)?;
+    dict.set_item("predicted_mean", means(out.predicted_mean)?)?;
+    dict.set_item("predicted_cov", covs(out.predicted_cov)?)?;
+    if smooth {
+        dict.set_item("smoothed_mean", means(out.smoothed_mean)?)?;
+        dict.set_item("smoothed_cov", covs(out.smoothed_cov)?)?;
+    } else {
+        dict.set_item("smoothed_mean", py.None())?;
+        dict.set_item("smoothed_cov", py.None())?;
+    }
+    dict.set_item("loglik", out.loglik)?;
+    Ok(dict)
 }
 
 /// The complementary filter of eq. 10 on one axis: `ẑ = G yc + (1 − G) ya`, `ya` the

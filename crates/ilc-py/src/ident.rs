@@ -3,6 +3,7 @@
 
 use crate::convert::{Array1, array, err, value_error, vector};
 use crate::dsp::TransferOperator;
+use ilc_ident::Detrend;
 use ilc_ident::Structure;
 use numpy::{Complex64, PyArray1};
 use pyo3::prelude::*;
@@ -65,10 +66,17 @@ pub fn arx<'py>(
     fit_dict(py, fit)
 }
 
-/// Output-error fit `y = q^-nk B/A u + e` (Gauss–Newton on the simulation error, started from
-/// ARX), same dict as `arx`.
+/// Output-error fit `y = q^-nk B/A u + e`, same dict as `arx`. `method` "pem" (the default)
+/// minimises the simulation error `Σ (y − ŷ)²` (Levenberg–Marquardt on the exact Jacobian from
+/// the Steiglitz–McBride estimate, MATLAB's `oe`); "steiglitz-mcbride" stops at that
+/// estimate's fixed point (iterated ARX on prefiltered data: close to the minimum, not at it on
+/// noisy data). `max_iter` bounds each stage's iterations.
 #[pyfunction]
-#[pyo3(signature = (u, y, na, nb, nk = 0, max_iter = 50))]
+#[pyo3(
+    signature = (u, y, na, nb, nk = 0, max_iter = 50, method = "pem"),
+    text_signature = "(u, y, na, nb, nk=0, max_iter=50, method='pem')"
+)]
+#[allow(clippy::too_many_arguments)]
 pub fn output_error<'py>(
     py: Python<'py>,
     u: &Bound<'py, PyAny>,
@@ -77,18 +85,43 @@ pub fn output_error<'py>(
     nb: usize,
     nk: usize,
     max_iter: usize,
+    method: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let (u, y) = data(u, y)?;
-    let fit = py
-        .detach(|| ilc_ident::output_error(&u, &y, Structure { na, nb, nk }, max_iter))
-        .map_err(err)?;
+    let s = Structure { na, nb, nk };
+    let fit = match method {
+        "pem" => py.detach(|| ilc_ident::output_error_pem(&u, &y, s, max_iter)),
+        "steiglitz-mcbride" => py.detach(|| ilc_ident::output_error(&u, &y, s, max_iter)),
+        other => {
+            return Err(value_error(
+                "method",
+                format!("{other:?} is not \"pem\" or \"steiglitz-mcbride\""),
+            ));
+        }
+    }
+    .map_err(err)?;
     fit_dict(py, fit)
 }
 
-/// Welch-averaged H1 estimate of the map from `u` to `y` (Hann segments of `segment` samples,
-/// 50 % overlap) at `freqs_hz` (Hz), sample rate `fs_hz`: `(response, coherence)`, complex and
-/// real arrays.
+/// SciPy's `detrend` argument: a name or `False`.
+#[derive(Debug, FromPyObject)]
+pub enum DetrendArg {
+    /// `False` (no detrending); `True` is refused.
+    Flag(bool),
+    /// "constant" or "linear".
+    Name(String),
+}
+
+/// Welch-averaged H1 estimate of the map from `u` to `y` (periodic Hann segments of
+/// `segment` samples, 50 % overlap) at `freqs_hz` (Hz), sample rate `fs_hz`: `(response,
+/// coherence)`, complex and real arrays. Each segment is detrended first as `detrend` says:
+/// "constant" (its mean, SciPy's default for `csd`/`welch`), "linear" (its least-squares line)
+/// or False / None (nothing).
 #[pyfunction]
+#[pyo3(
+    signature = (u, y, segment, freqs_hz, fs_hz, detrend = Some(DetrendArg::Name("constant".into()))),
+    text_signature = "(u, y, segment, freqs_hz, fs_hz, detrend='constant')"
+)]
 pub fn welch_response<'py>(
     py: Python<'py>,
     u: &Bound<'py, PyAny>,
@@ -96,11 +129,23 @@ pub fn welch_response<'py>(
     segment: usize,
     freqs_hz: &Bound<'py, PyAny>,
     fs_hz: f64,
+    detrend: Option<DetrendArg>,
 ) -> PyResult<(Array1<'py, Complex64>, Array1<'py>)> {
+    let detrend = match detrend {
+        None | Some(DetrendArg::Flag(false)) => Detrend::None,
+        Some(DetrendArg::Name(n)) if n == "constant" => Detrend::Constant,
+        Some(DetrendArg::Name(n)) if n == "linear" => Detrend::Linear,
+        Some(other) => {
+            return Err(value_error(
+                "detrend",
+                format!("{other:?} is not \"constant\", \"linear\", False or None"),
+            ));
+        }
+    };
     let (u, y) = data(u, y)?;
     let f = vector(freqs_hz, "freqs_hz")?.as_slice().into_owned();
     let r = py
-        .detach(|| ilc_ident::welch_response(&u, &y, segment, &f, fs_hz))
+        .detach(|| ilc_ident::welch_response_with(&u, &y, segment, &f, fs_hz, detrend))
         .map_err(err)?;
     let resp: Vec<Complex64> = r.response.iter().map(|c| Complex64::new(c.re, c.im)).collect();
     Ok((PyArray1::from_vec(py, resp), array(py, r.coherence)))

@@ -31,8 +31,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(dsp::sosfiltfilt, m)?)?;
     m.add_class::<dsp::TransferOperator>()?;
     m.add_class::<dsp::StableInverseOp>()?;
-    m.add_function(wrap_pyfunction!(estimate::kalman_filter_py, m)?)?;
-    m.add_function(wrap_pyfunction!(estimate::rts_smoother_py, m)?)?;
+    m.add_function(wrap_pyfunction!(estimate::kalman_py, m)?)?;
     m.add_function(wrap_pyfunction!(estimate::complementary_blend, m)?)?;
     m.add_function(wrap_pyfunction!(estimate::double_integral, m)?)?;
     m.add_function(wrap_pyfunction!(estimate::tune_complementary, m)?)?;

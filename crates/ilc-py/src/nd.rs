@@ -58,7 +58,16 @@ pub fn axis_of(py: Python<'_>, axis: isize, ndim: usize, name: &str) -> PyResult
 /// refused, never propagated through a filter's state into every later sample). Cheap enough to
 /// run with the GIL released, as the filters after it do.
 pub fn check_finite(x: &ArrayViewD<'_, f64>, name: &str) -> Result<(), String> {
-    if x.iter().all(|v| v.is_finite()) {
+    // A contiguous array (C or F) as one slice: iterating an N-D view element by element costs
+    // ~10× more per element than the filter itself.
+    let all_finite = match x.as_slice_memory_order() {
+        Some(s) => s.iter().fold(true, |ok, v| ok & v.is_finite()),
+        None => x
+            .lanes(Axis(x.ndim() - 1))
+            .into_iter()
+            .all(|l| l.iter().fold(true, |ok, v| ok & v.is_finite())),
+    };
+    if all_finite {
         return Ok(());
     }
     match x.indexed_iter().find(|(_, v)| !v.is_finite()) {
@@ -105,38 +114,74 @@ pub fn map_lanes(
 }
 
 /// Runs `f(block, width, out)` over the lanes of `x` along `axis` in blocks of up to `max`
-/// lanes gathered row-major `(samples, width)` (what [`ilc_dsp::ZeroPhase::filter_interleaved`]
-/// filters at once), into a new C-ordered array of the same shape.
+/// lanes laid out row-major `(samples, width)` (what [`ilc_dsp::ZeroPhase::filter_interleaved`]
+/// filters at once), into a new C-ordered array of the same shape. In C order the lanes next to
+/// each other along the dimensions after `axis` are already that layout, so they are filtered
+/// where they are (a `(samples, channels)` array along axis 0 is one block); lanes along the
+/// last axis are gathered eight at a time.
 pub fn map_lane_blocks(
     x: &ArrayViewD<'_, f64>,
     axis: usize,
     max: usize,
     mut f: impl FnMut(&[f64], usize, &mut [f64]) -> Result<(), String>,
 ) -> Result<ArrayD<f64>, String> {
-    let mut y = ArrayD::<f64>::zeros(IxDyn(x.shape()));
-    let n = x.shape()[axis];
-    let inputs: Vec<_> = x.lanes(Axis(axis)).into_iter().collect();
-    let mut outputs: Vec<_> = y.lanes_mut(Axis(axis)).into_iter().collect();
-    let mut block = Vec::with_capacity(n * max);
-    let mut out = vec![0.0; n * max];
-    for (ins, outs) in inputs.chunks(max).zip(outputs.chunks_mut(max)) {
-        let w = ins.len();
-        block.clear();
-        block.resize(n * w, 0.0);
-        for (c, lane) in ins.iter().enumerate() {
-            for (t, v) in lane.iter().enumerate() {
-                block[t * w + c] = *v;
+    let shape = x.shape().to_vec();
+    let n = shape[axis];
+    let inner: usize = shape[axis + 1..].iter().product();
+    let outer: usize = shape[..axis].iter().product();
+    let xc = x.as_standard_layout();
+    let xs = xc.as_slice().expect("standard layout is contiguous");
+    let mut y = vec![0.0; xs.len()];
+    let mut block = Vec::new();
+    let mut out = Vec::new();
+    if n > 0 && inner > 0 && outer > 0 {
+        if inner == 1 {
+            // Contiguous lanes: one alone as it is, several gathered side by side.
+            for o0 in (0..outer).step_by(max) {
+                let w = max.min(outer - o0);
+                if w == 1 {
+                    f(&xs[o0 * n..(o0 + 1) * n], 1, &mut y[o0 * n..(o0 + 1) * n])?;
+                    continue;
+                }
+                block.clear();
+                block.resize(n * w, 0.0);
+                out.resize(n * w, 0.0);
+                for c in 0..w {
+                    for (t, v) in xs[(o0 + c) * n..(o0 + c + 1) * n].iter().enumerate() {
+                        block[t * w + c] = *v;
+                    }
+                }
+                f(&block, w, &mut out[..n * w])?;
+                for c in 0..w {
+                    for (t, v) in y[(o0 + c) * n..(o0 + c + 1) * n].iter_mut().enumerate() {
+                        *v = out[t * w + c];
+                    }
+                }
             }
-        }
-        f(&block, w, &mut out[..n * w])?;
-        for (c, lane) in outs.iter_mut().enumerate() {
-            for (t, v) in lane.iter_mut().enumerate() {
-                *v = out[t * w + c];
+        } else {
+            for o in 0..outer {
+                let base = o * n * inner;
+                if inner <= max {
+                    let slab = base..base + n * inner;
+                    f(&xs[slab.clone()], inner, &mut y[slab])?;
+                    continue;
+                }
+                for j0 in (0..inner).step_by(max) {
+                    let w = max.min(inner - j0);
+                    block.clear();
+                    out.resize(n * w, 0.0);
+                    for t in 0..n {
+                        block.extend_from_slice(&xs[base + t * inner + j0..base + t * inner + j0 + w]);
+                    }
+                    f(&block, w, &mut out[..n * w])?;
+                    for t in 0..n {
+                        y[base + t * inner + j0..base + t * inner + j0 + w].copy_from_slice(&out[t * w..(t + 1) * w]);
+                    }
+                }
             }
         }
     }
-    drop(outputs);
-    Ok(y)
+    ArrayD::from_shape_vec(IxDyn(&shape), y).map_err(|e| e.to_string())
 }
 
 /// The shape of `x` with `axis` replaced by `len` (a state array's shape, SciPy's `zi`).

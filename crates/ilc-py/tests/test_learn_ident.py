@@ -105,18 +105,47 @@ def test_arx_and_output_error_recover_a_known_model():
     assert rel(oe["model"].apply(u), y) < 0.02
 
 
-def test_welch_response_equals_scipy_at_the_bins():
+def test_output_error_reaches_the_least_squares_minimum_of_scipys_optimizer():
+    """method="pem" ends where scipy.optimize.least_squares on the simulation error ends (from
+    the same start); Steiglitz–McBride stops short of it."""
+    from scipy.optimize import least_squares
+
+    b, a, nk = [0.05, 0.04], [1.0, -1.8, 0.9], 2
+    u = ilc.prbs(8, 3, 1.0, seed=5)
+    y = ss.lfilter(np.r_[np.zeros(nk), b], a, u) + 0.15 * RNG.standard_normal(len(u))
+
+    def residual(theta):
+        return y - ss.lfilter(np.r_[np.zeros(nk), theta[2:]], np.r_[1.0, theta[:2]], u)
+
+    sm = ilc.output_error(u, y, 2, 2, nk=nk, method="steiglitz-mcbride")
+    pem = ilc.output_error(u, y, 2, 2, nk=nk)
+    start = np.r_[sm["a"][1:], sm["b"]]
+    ref = least_squares(residual, start, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    cost = lambda f: float(np.sum(residual(np.r_[f["a"][1:], f["b"]]) ** 2))
+    assert cost(pem) <= 2 * ref.cost * (1 + 1e-9), (cost(pem), 2 * ref.cost)
+    assert cost(sm) > cost(pem)
+    assert rel(np.r_[pem["a"][1:], pem["b"]], ref.x) < 1e-6
+    with pytest.raises(ValueError, match="method"):
+        ilc.output_error(u, y, 2, 2, method="gauss-newton")
+
+
+@pytest.mark.parametrize("detrend", ["constant", "linear", False])
+def test_welch_response_equals_scipy_at_the_bins(detrend):
     fs, seg = 250.0, 256
-    u = RNG.standard_normal(8192)
+    # An offset and a drift: what SciPy's default detrending is for.
+    u = RNG.standard_normal(8192) + 0.3
     b, a = ss.butter(2, 20.0, fs=fs)
-    y = ss.lfilter(b, a, u) + 0.05 * RNG.standard_normal(len(u))
-    f = np.arange(1, 60) * fs / seg
-    h, coh = ilc.welch_response(u, y, seg, f, fs)
+    y = ss.lfilter(b, a, u) + 0.05 * RNG.standard_normal(len(u)) + 1e-4 * np.arange(len(u))
+    f = np.arange(0, 60) * fs / seg
+    h, coh = ilc.welch_response(u, y, seg, f, fs, detrend=detrend)
     win = ss.get_window("hann", seg)
-    _, puu = ss.welch(u, fs, window=win, nperseg=seg, noverlap=seg // 2, detrend=False)
-    _, pyy = ss.welch(y, fs, window=win, nperseg=seg, noverlap=seg // 2, detrend=False)
-    _, puy = ss.csd(u, y, fs, window=win, nperseg=seg, noverlap=seg // 2, detrend=False)
-    k = np.arange(1, 60)
+    kw = dict(window=win, nperseg=seg, noverlap=seg // 2, detrend=detrend)
+    _, puu = ss.welch(u, fs, **kw)
+    _, pyy = ss.welch(y, fs, **kw)
+    _, puy = ss.csd(u, y, fs, **kw)
+    k = np.arange(0, 60)
     assert rel(h, puy[k] / puu[k]) < 1e-9
     assert rel(coh, np.abs(puy[k]) ** 2 / (puu[k] * pyy[k])) < 1e-9
+    if detrend == "constant":
+        assert np.array_equal(h, ilc.welch_response(u, y, seg, f, fs)[0]), "SciPy's default"
     assert np.all((coh > 0.9)[f < 15.0])

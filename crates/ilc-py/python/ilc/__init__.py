@@ -7,7 +7,8 @@ tests run; nothing here is a second implementation):
   :func:`butter` (every band; ``output`` "ba", "zpk", "sos"), :func:`lfilter`, :func:`lfilter_zi`,
   :func:`filtfilt` (``padtype``, ``padlen``, ``method="gust"``), :func:`sosfilt`, :func:`sosfilt_zi`,
   :func:`sosfiltfilt`; and :class:`TransferOperator`, :class:`StableInverse`;
-* estimation: :func:`kalman_filter`, :func:`rts_smoother`, :func:`complementary_blend`,
+* estimation: :func:`kalman_filter`, :func:`rts_smoother` (any size, time-varying, full R,
+  control, log-likelihood; one :class:`KalmanResult`), :func:`complementary_blend`,
   :class:`Estimator` (complementary filter, eq. 10; tool Kalman model; measured channels);
 * learning: :class:`Law` (P-type, model-inverse, gradient, norm-optimal lifted and by Riccati)
   with ``update(u, e, sample_time_s)``, the criterion of eq. 8 and the lifted checks;
@@ -31,6 +32,7 @@ from typing import Any, Dict, List, Optional, Union
 import numpy as np
 
 from . import _native
+from .kalman import KalmanResult, kalman_filter, rts_smoother
 from ._native import (
     Estimator,
     IlcError,
@@ -45,7 +47,6 @@ from ._native import (
     complementary_blend,
     double_integral,
     filtfilt,
-    kalman_filter,
     lfilter,
     lfilter_zi,
     load_report,
@@ -53,7 +54,6 @@ from ._native import (
     output_error,
     prbs,
     robots,
-    rts_smoother,
     run_engine,
     run_experiment,
     sosfilt,
@@ -66,6 +66,7 @@ from ._native import (
 __all__ = [
     "Estimator",
     "IlcError",
+    "KalmanResult",
     "Law",
     "LtiPlant",
     "Run",

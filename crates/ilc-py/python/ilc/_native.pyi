@@ -25,7 +25,7 @@ __all__ = [
     "complementary_blend",
     "double_integral",
     "filtfilt",
-    "kalman_filter",
+    "kalman",
     "lfilter",
     "lfilter_zi",
     "load_report",
@@ -33,7 +33,6 @@ __all__ = [
     "output_error",
     "prbs",
     "robots",
-    "rts_smoother",
     "run_engine",
     "run_experiment",
     "sosfilt",
@@ -134,14 +133,20 @@ class StableInverse:
 
 # ---- Estimation ------------------------------------------------------------------------------
 
-def kalman_filter(F: ArrayLike, H: ArrayLike, Q: ArrayLike, R: ArrayLike, x0: ArrayLike, P0: ArrayLike, y: ArrayLike) -> Dict[str, _FloatArray]:
-    """Linear Kalman filter ``x+ = F x + w``, ``y = H x + v`` (R diagonal: variances or a diagonal
-    matrix), ``x0``/``P0`` the prior of sample 0, ``y`` samples × measurements with NaN =
-    missing. Returns ``mean`` (samples × N), ``cov`` (samples × N × N), ``predicted_mean``,
-    ``predicted_cov``. N ≤ 8 states, ≤ 4 measurements."""
-
-def rts_smoother(F: ArrayLike, H: ArrayLike, Q: ArrayLike, R: ArrayLike, x0: ArrayLike, P0: ArrayLike, y: ArrayLike) -> Tuple[_FloatArray, _FloatArray]:
-    """The Kalman filter then the Rauch–Tung–Striebel smoother: ``(mean, cov)``."""
+def kalman(
+    F: ArrayLike,
+    H: ArrayLike,
+    Q: ArrayLike,
+    R: ArrayLike,
+    x0: ArrayLike,
+    P0: ArrayLike,
+    y: ArrayLike,
+    B: Optional[ArrayLike] = None,
+    u: Optional[ArrayLike] = None,
+    smooth: bool = False,
+) -> Dict[str, Any]:
+    """The Kalman filter (and RTS smoother with ``smooth``) of ``ilc.kalman``: a dict of the
+    fields of :class:`ilc.KalmanResult`."""
 
 def complementary_blend(yc: ArrayLike, acc: ArrayLike, cutoff_hz: float, fs_hz: float, order: int = 2) -> _FloatArray:
     """Eq. 10 on one axis: ``ẑ = G yc + (1 − G) ∬acc`` (m), ``G`` a zero-phase Butterworth."""
@@ -259,11 +264,28 @@ def prbs(bits: int, hold: int, amplitude: float, seed: int = 1) -> _FloatArray:
 def arx(u: ArrayLike, y: ArrayLike, na: int, nb: int, nk: int = 0) -> Dict[str, Any]:
     """Least-squares ARX: ``a``, ``b``, ``nk``, ``loss``, ``fit_percent``, ``model`` (TransferOperator)."""
 
-def output_error(u: ArrayLike, y: ArrayLike, na: int, nb: int, nk: int = 0, max_iter: int = 50) -> Dict[str, Any]:
-    """Output-error fit (Gauss–Newton on the simulation error), same dict as ``arx``."""
+def output_error(
+    u: ArrayLike,
+    y: ArrayLike,
+    na: int,
+    nb: int,
+    nk: int = 0,
+    max_iter: int = 50,
+    method: Literal["pem", "steiglitz-mcbride"] = "pem",
+) -> Dict[str, Any]:
+    """Output-error fit, same dict as ``arx``: "pem" the least-squares minimum of the simulation
+    error (Levenberg–Marquardt from Steiglitz–McBride), "steiglitz-mcbride" its fixed point."""
 
-def welch_response(u: ArrayLike, y: ArrayLike, segment: int, freqs_hz: ArrayLike, fs_hz: float) -> Tuple[_ComplexArray, _FloatArray]:
-    """H1 estimate ``S_yu/S_uu`` (periodic Hann, 50 % overlap) and the coherence at ``freqs_hz``."""
+def welch_response(
+    u: ArrayLike,
+    y: ArrayLike,
+    segment: int,
+    freqs_hz: ArrayLike,
+    fs_hz: float,
+    detrend: Union[Literal["constant", "linear"], Literal[False], None] = "constant",
+) -> Tuple[_ComplexArray, _FloatArray]:
+    """H1 estimate ``S_yu/S_uu`` (periodic Hann, 50 % overlap) and the coherence at ``freqs_hz``;
+    each segment detrended as SciPy's ``csd`` does (its mean by default)."""
 
 # ---- The engine ------------------------------------------------------------------------------
 
