@@ -42,5 +42,5 @@ pub use nalgebra::Complex;
 pub use operator::{Adjoint, LinearOperator, TransferOperator, frequency_grid};
 pub use sos::Sos;
 pub use state_space::StateSpace;
-pub use zero_phase::{PadType, Padding, ZeroPhase, filtfilt, sosfiltfilt};
+pub use zero_phase::{PadType, Padding, SOS_FROM_ORDER, ZeroPhase, filtfilt, sosfiltfilt};
 pub use zpk::{Band, Zpk, bilinear, buttap, butter_analog_zpk, butter_zpk};

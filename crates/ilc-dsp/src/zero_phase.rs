@@ -4,6 +4,9 @@ use crate::{BandType, DspError, Recursion, Sos, TransferOperator, butter, zpk::c
 use nalgebra::Complex;
 use serde::{Deserialize, Serialize};
 
+/// From this order on, [`ZeroPhase::butterworth`] filters by second-order sections.
+pub const SOS_FROM_ORDER: usize = 5;
+
 /// How many samples of odd extension pad each end before forward–backward filtering.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -94,6 +97,9 @@ impl ZeroPhase {
     }
 
     /// A Butterworth low/high-pass applied zero-phase (the paper's Q, eq. 21, and G, eq. 10).
+    /// Above order [`SOS_FROM_ORDER`]` − 1` it runs as second-order sections (the `(b, a)`
+    /// form loses digits there, more the lower the cutoff), with the padding the `(b, a)` form
+    /// would have had.
     pub fn butterworth(
         order: usize,
         cutoff_hz: f64,
@@ -101,6 +107,16 @@ impl ZeroPhase {
         fs_hz: f64,
         padding: Padding,
     ) -> Result<Self, DspError> {
+        if order >= SOS_FROM_ORDER {
+            let nfilt = order + 1;
+            let padlen = match padding {
+                Padding::Scipy => 3 * nfilt,
+                Padding::Matlab => 3 * (nfilt - 1),
+                Padding::Samples(n) => n,
+            };
+            let sos = crate::butter_sos(order, band.at(cutoff_hz), fs_hz)?;
+            return Self::from_sos(&sos, PadType::Odd, Some(padlen));
+        }
         let (b, a) = butter(order, cutoff_hz, band, fs_hz)?;
         Self::new(&b, &a, padding)
     }

@@ -51,12 +51,13 @@ def pk(F, H, Q, R, x0, P0, offsets=None):
     )
 
 
-def against_pykalman(ours, ref, y, tol=1e-9):
+def against_pykalman(ours, ref, y, tol=1e-9, loglik=True):
     fm, fc = ref.filter(y)
     sm, sc = ref.smooth(y)
     assert rel(ours.filtered_mean, fm) < tol and rel(ours.filtered_cov, fc) < tol
     assert rel(ours.smoothed_mean, sm) < tol and rel(ours.smoothed_cov, sc) < tol
-    assert abs(ours.loglik - ref.loglikelihood(y)) < tol * abs(ref.loglikelihood(y))
+    if loglik:
+        assert abs(ours.loglik - ref.loglikelihood(y)) < tol * abs(ref.loglikelihood(y))
 
 
 def test_full_r_and_the_log_likelihood_equal_pykalman():
@@ -78,7 +79,18 @@ def test_time_varying_matrices_equal_pykalman():
     Qs = Q[None] * (1 + 0.5 * (k % 3))
     Rs = R[None] * (1 + 0.3 * (k % 2))
     res = ilc.rts_smoother(Fs, Hs, Qs, Rs, x0, P0, y)
-    against_pykalman(res, pk(Fs, Hs, Qs, Rs, x0, P0), y)
+    # pykalman's loglikelihood() fails on stacked matrices (a broadcasting error in its own
+    # code): the log-likelihood is checked against filterpy stepping through the same stacks.
+    against_pykalman(res, pk(Fs, Hs, Qs, Rs, x0, P0), y, loglik=False)
+    f = filterpy_kalman.KalmanFilter(dim_x=3, dim_z=2)
+    f.x, f.P = x0.copy(), P0.copy()
+    ll = 0.0
+    for t in range(T):
+        if t > 0:
+            f.predict(F=Fs[t - 1], Q=Qs[t - 1])
+        f.update(y[t], R=Rs[t], H=Hs[t])
+        ll += f.log_likelihood
+    assert abs(res.loglik - ll) < 1e-9 * abs(ll)
 
 
 def test_a_control_input_equals_pykalmans_transition_offsets_and_filterpys_predict():

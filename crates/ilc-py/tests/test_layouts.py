@@ -5,6 +5,8 @@ Data converted from MATLAB is Fortran-ordered more often than not, and a transpo
 slice with a step, a reversed view or a read-only array are what NumPy code passes without
 thinking. The values are the same; only the memory differs, so the answer must not."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -75,6 +77,8 @@ def same(a, b):
     elif isinstance(a, np.ndarray):
         assert a.shape == b.shape and a.dtype == b.dtype
         assert a.tobytes() == b.tobytes()
+    elif isinstance(a, ilc.KalmanResult):
+        same(dataclasses.asdict(a), dataclasses.asdict(b))
     elif isinstance(a, ilc.TransferOperator):
         same((a.b, a.a, a.shift), (b.b, b.a, b.shift))
     else:
