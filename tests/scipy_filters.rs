@@ -194,7 +194,9 @@ fn interleaved_channels_filter_bit_for_bit_as_one_at_a_time() {
 #[test]
 fn a_high_order_q_runs_as_sections_and_matches_scipys_sosfiltfilt() {
     // Order 8 at 2 Hz of 250: the (b, a) form has lost digits; the engine's Q uses sections.
-    let x: Vec<f64> = (0..800).map(|i| (i as f64 * 0.02).sin() + ((i * 7919 % 1013) as f64 / 1e4)).collect();
+    let x: Vec<f64> = (0..800)
+        .map(|i| (i as f64 * 0.02).sin() + ((i * 7919 % 1013) as f64 / 1e4))
+        .collect();
     let mut q = ZeroPhase::butterworth(8, 2.0, ilc::dsp::BandType::Low, 250.0, Padding::Matlab).unwrap();
     assert_eq!(q.padlen(), 24, "MATLAB's padding of the (b, a) form, 3·order");
     let sos = butter_sos(8, Band::Low(2.0), 250.0).unwrap();

@@ -227,7 +227,10 @@ pub fn filter_into<const N: usize, const M: usize>(
     }
     let mut x = model.initial_mean();
     let mut p = model.initial_covariance();
-    let mut loglik = 0.0;
+    // ln p(y) = −½ Σ (ln 2π + ln s + v²/s): the ln s terms as one running product, its
+    // logarithm taken only when it nears the range's ends (a logarithm per scalar update cost
+    // the smoother a fifth of its time).
+    let (mut quad, mut taken, mut prod, mut log_prod) = (0.0, 0usize, 1.0f64, 0.0);
     for (k, y) in measurements.iter().enumerate() {
         if k > 0 {
             let f = model.transition(k - 1);
@@ -254,7 +257,13 @@ pub fn filter_into<const N: usize, const M: usize>(
             }
             let gain = ph / s;
             let innovation = y[i] - (hi * x)[0];
-            loglik -= 0.5 * (LN_2PI + s.ln() + innovation * innovation / s);
+            quad += innovation * innovation / s;
+            taken += 1;
+            prod *= s;
+            if !(1e-200..=1e200).contains(&prod) {
+                log_prod += prod.ln();
+                prod = 1.0;
+            }
             x += gain * innovation;
             // Joseph form (I − k h) P (I − k h)ᵀ + k r kᵀ as two rank-1 corrections, O(N²):
             // M = P − k (P hᵀ)ᵀ, then M − (M hᵀ) kᵀ + r k kᵀ, with M hᵀ = P hᵀ − k (h P hᵀ).
@@ -266,7 +275,7 @@ pub fn filter_into<const N: usize, const M: usize>(
         out.mean.push(x);
         out.cov.push(p);
     }
-    out.loglik = loglik;
+    out.loglik = -0.5 * (taken as f64 * LN_2PI + log_prod + prod.ln() + quad);
     Ok(())
 }
 
