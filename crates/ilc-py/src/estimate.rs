@@ -369,12 +369,20 @@ pub fn kalman_py<'py>(
                     format!("{ur} samples of control for {samples} measurements"),
                 ));
             }
-            let mut effects = Vec::with_capacity(samples.saturating_sub(1));
-            for t in 0..samples.saturating_sub(1) {
-                let bt = b.at(t.min(match &b {
-                    PerSample::Constant(_) => 0,
-                    PerSample::Varying(v) => v.len().saturating_sub(1),
-                }));
+            let transitions = samples.saturating_sub(1);
+            // A stack of B must cover every transition, as F's and Q's must (never the last
+            // one reused for the rest).
+            if let PerSample::Varying(v) = &b
+                && v.len() < transitions
+            {
+                return Err(value_error(
+                    "B",
+                    format!("is given for {} samples, {transitions} are needed", v.len()),
+                ));
+            }
+            let mut effects = Vec::with_capacity(transitions);
+            for t in 0..transitions {
+                let bt = b.at(t);
                 if bt.shape() != (n, uc) {
                     return Err(value_error(
                         "B",

@@ -169,5 +169,7 @@ def test_bad_models_name_what_is_wrong():
         ilc.kalman_filter(F, H, Q, R + np.triu(np.ones_like(R), 1), x0, P0, y)
     with pytest.raises(ValueError, match="positive definite"):
         ilc.kalman_filter(np.repeat(F[None], 20, 0), H, Q, -R, x0, P0, y)
+    with pytest.raises(ValueError, match="B: is given for 3 samples, 19 are needed"):
+        ilc.kalman_filter(F, H, Q, R, x0, P0, y, B=np.ones((3, 3, 1)), u=np.ones((20, 1)))
     with pytest.raises(ValueError, match="B and u"):
         ilc.kalman_filter(F, H, Q, R, x0, P0, y, B=np.ones((3, 1)))
