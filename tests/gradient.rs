@@ -58,6 +58,36 @@ fn every_operator_transpose_equals_the_dense_transpose() {
             Box::new(StableInverse::new(&gm()).unwrap()),
         ),
         ("adjoint", Box::new(Adjoint(gm()))),
+        // Identified over EGM: sixth order, a zero at −1.034 (anticausal), slow poles.
+        (
+            "stable inverse of an identified loop",
+            Box::new(
+                StableInverse::new(
+                    &TransferOperator::new(
+                        &[
+                            0.0024188506815383095,
+                            -0.006766547760690255,
+                            0.003985433738685202,
+                            0.005026238355598636,
+                            -0.007026096684473624,
+                            0.0023621537223210485,
+                        ],
+                        &[
+                            1.0,
+                            -5.652657338033764,
+                            13.377272204368879,
+                            -16.962118596278245,
+                            12.14985967568977,
+                            -4.659154796271576,
+                            0.746798879774758,
+                        ],
+                        -3,
+                    )
+                    .unwrap(),
+                )
+                .unwrap(),
+            ),
+        ),
     ];
     let x = signal(n, 1);
     for (what, op) in &ops {

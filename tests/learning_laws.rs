@@ -70,6 +70,73 @@ fn inverse_of_a_non_minimum_phase_model_is_stable_and_exact_inside_the_trial() {
     }
 }
 
+/// The x-channel model identified over EGM on the Gantry-Tau's case 2 (estimate as output):
+/// fifth order, a near-cancelled pole-zero pair at 1.15 Hz, and a first Markov parameter 200×
+/// below its DC gain (a slow loop).
+fn identified_over_egm() -> TransferOperator {
+    TransferOperator::new(
+        &[
+            0.004902724962749072,
+            -0.011060472855467194,
+            0.00392403963333633,
+            0.005729756635067788,
+            -0.0034959366420263963,
+        ],
+        &[
+            1.0,
+            -4.7017420747024525,
+            8.816040492478818,
+            -8.237266797105438,
+            3.8333869941746435,
+            -0.7104184972796475,
+        ],
+        -4,
+    )
+    .unwrap()
+}
+
+#[test]
+fn a_constant_error_inverts_to_the_constant_input_at_every_sample_edges_included() {
+    // Closed form: H⁻¹ c = c / H(1) in steady state; the edges start and end in it.
+    let nmp = TransferOperator::new(&[1.0, -2.9, 1.0], &[1.0, -1.4, 0.45], -1).unwrap();
+    for (model, tol) in [(gm(), 1e-13), (nmp, 1e-13), (identified_over_egm(), 1e-7)] {
+        let inv = StableInverse::new(&model).unwrap();
+        let dc = model.response_at(0.0, FS).re;
+        let u = apply(&inv, &vec![2.5e-5; 400]);
+        let want = 2.5e-5 / dc;
+        let worst = u.iter().map(|v| (v - want).abs()).fold(0.0, f64::max);
+        // Rounding grows with how close the zeros sit to z = 1 (0.9993 in the identified one).
+        assert!(worst < tol * want.abs(), "{model:?}: worst {worst:e} of {want:e}");
+    }
+}
+
+#[test]
+fn an_initial_offset_does_not_make_the_learned_input_jump_at_the_start() {
+    // What a trial on the robot gives: an offset of 40 µm at the start (no input can change it
+    // within the delay), then a smooth error. From rest the inverse saw the offset as a step
+    // and answered e(0)/b₀: a first input sample of 8 mm, which the controller refused.
+    let model = identified_over_egm();
+    let inv = StableInverse::new(&model).unwrap();
+    let e: Vec<f64> = (0..1500)
+        .map(|i| -4.0e-5 + 2.0e-5 * (i as f64 / FS * 2.0).sin())
+        .collect();
+    let u = apply(&inv, &e);
+    assert!(u[0].abs() < 2.0 * 4.0e-5, "first sample {:e}", u[0]);
+    // The input stays of the error's size over the whole trial (the DC gain is ≈ 1).
+    let (umax, emax) = (u.iter().fold(0.0f64, |m, v| m.max(v.abs())), 6.0e-5);
+    assert!(umax < 1.5 * emax, "largest input {umax:e}");
+    // A signal at rest at both ends (every T u) is inverted as from rest: exactly, to the
+    // rounding that zeros at |z| = 0.9993 amplify.
+    let x: Vec<f64> = signal(1500)
+        .iter()
+        .enumerate()
+        .map(|(i, v)| v * (-(i as f64 - 700.0).powi(2) / 20000.0).exp())
+        .collect();
+    let back = apply(&inv, &model.apply(&x));
+    let worst = (0..1400).map(|i| (back[i] - x[i]).abs()).fold(0.0, f64::max);
+    assert!(worst < 1e-7, "{worst:e}");
+}
+
 #[test]
 fn a_zero_on_the_unit_circle_is_refused() {
     let model = TransferOperator::new(&[1.0, 1.0], &[1.0, -0.5], 0).unwrap();

@@ -16,14 +16,23 @@ const UNIT_CIRCLE_MARGIN: f64 = 1e-6;
 /// `H⁻¹ = q^{−s+m} · A(q⁻¹) / (c · B_in(q⁻¹)) · 1/P(q)`: `B_in` holds the zeros inside the unit
 /// circle (a causal recursion), `P(q) = ∏(1 − q/z_i)` the `m` zeros `z_i` outside it (a recursion
 /// run from the last sample to the first), `c` the remaining constant. Its frequency response is
-/// exactly `1 / H(e^{iω})`. Over a finite trial both recursions start from rest at their own end
-/// of the trial, so the inverse is exact in the interior and approximate within a few time
-/// constants of the edges.
+/// exactly `1 / H(e^{iω})`.
+///
+/// Over a finite trial each recursion starts at its own end of the trial in the steady state of
+/// that end's value (the signal held constant beyond the trial, as `lfilter_zi` starts a
+/// filter), and the shift holds the edge values: the trial's first error is the robot's
+/// initial offset, which no input can undo within the model's delay. Started from rest instead,
+/// the recursion would see that offset as a step, and a model whose numerator starts small
+/// (a slow plant: `b₀ ≪ B(1)`) answers a step with `e(0)/b₀` — a learned input of millimetres
+/// in its first sample for an error of micrometres, which a controller refuses as a jump.
+/// Signals that start and end at rest (every `T u`) are inverted exactly as from rest.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StableInverse {
     model: TransferOperator,
     causal: Recursion,
-    anticausal: Option<Recursion>,
+    /// The causal recursion's steady state per unit input (`lfilter_zi`).
+    causal_zi: Vec<f64>,
+    anticausal: Option<(Recursion, Vec<f64>)>,
     shift: i64,
 }
 
@@ -67,15 +76,20 @@ impl StableInverse {
         let constant = core[0] * outside_product.re;
         let denominator: Vec<f64> = inside.iter().map(|c| c.re * constant).collect();
         let causal = Recursion::new(model.a(), &denominator)?;
+        // A steady state exists: no zero of either recursion's denominator lies at z = 1.
+        let causal_zi = causal.steady_state()?;
         let anticausal = if m > 0 {
             let p: Vec<f64> = outside_rev.iter().map(|c| c.re).collect();
-            Some(Recursion::new(&[1.0], &p)?)
+            let r = Recursion::new(&[1.0], &p)?;
+            let zi = r.steady_state()?;
+            Some((r, zi))
         } else {
             None
         };
         Ok(Self {
             model: model.clone(),
             causal,
+            causal_zi,
             anticausal,
             shift: -model.shift() + lead as i64 + m,
         })
@@ -88,55 +102,98 @@ impl StableInverse {
 
     /// Number of model zeros outside the unit circle (inverted backwards in time).
     pub fn non_minimum_phase_zeros(&self) -> usize {
-        self.anticausal.as_ref().map_or(0, |r| r.a().len() - 1)
+        self.anticausal.as_ref().map_or(0, |(r, _)| r.a().len() - 1)
     }
 }
 
 impl LinearOperator for StableInverse {
+    /// `y = S U C x`: `C` the causal pass from the steady state of `x[0]`, `U` the anticausal
+    /// pass from the steady state of its input's last sample, `S` the shift holding the edges.
     fn apply_into(&self, x: &[f64], y: &mut [f64], scratch: &mut Vec<f64>) {
         assert_eq!(x.len(), y.len(), "apply_into: input and output lengths differ");
         let n = x.len();
+        if n == 0 {
+            return;
+        }
         scratch.clear();
         scratch.extend_from_slice(x);
         let mut c = self.causal.clone();
-        c.reset();
+        c.set_state_scaled(&self.causal_zi, x[0]);
         c.run_forward(scratch);
-        if let Some(a) = &self.anticausal {
+        if let Some((a, zi)) = &self.anticausal {
             let mut a = a.clone();
-            a.reset();
+            a.set_state_scaled(zi, scratch[n - 1]);
             a.run_backward(scratch);
         }
-        crate::operator::shift_into(&scratch[..n], y, self.shift);
+        hold_shift_into(&scratch[..n], y, self.shift);
     }
 
-    /// `(S·U·C)ᵀ = Cᵀ Uᵀ Sᵀ = J C U S₋ J`: the opposite shift, then the anti-causal and the
-    /// causal pass in swapped order on the reversed signal (the two do not commute at the
-    /// trial's edges).
+    /// The exact transpose of [`StableInverse::apply_into`]'s finite-trial map:
+    /// `Cᵀ Uᵀ Sᵀ`. The passes from rest are Toeplitz, so their transposes are the same
+    /// recursions run the other way (`Tᵀ = J T J`); each steady-state start is a rank-one term
+    /// `g x[0]` (`g` the recursion's free response from its unit steady state), whose
+    /// transpose adds `gᵀ·` to the edge sample it reads.
     fn apply_transpose_into(&self, x: &[f64], y: &mut [f64], scratch: &mut Vec<f64>) {
         assert_eq!(
             x.len(),
             y.len(),
             "apply_transpose_into: input and output lengths differ"
         );
-        crate::operator::shift_into(x, y, -self.shift);
-        scratch.clear();
-        scratch.extend(y.iter().rev());
-        if let Some(a) = &self.anticausal {
+        let n = x.len();
+        if n == 0 {
+            return;
+        }
+        y.fill(0.0);
+        for (t, v) in x.iter().enumerate() {
+            y[hold_index(t, self.shift, n)] += v;
+        }
+        if let Some((a, zi)) = &self.anticausal {
+            // Uᵀ: the backward pass's transpose runs forward; its start read s[n − 1].
+            let free = free_response(a, zi, y, scratch, true);
             let mut a = a.clone();
             a.reset();
-            a.run_backward(scratch);
+            a.run_forward(y);
+            y[n - 1] += free;
         }
+        // Cᵀ: the forward pass's transpose runs backward; its start read x[0].
+        let free = free_response(&self.causal, &self.causal_zi, y, scratch, false);
         let mut c = self.causal.clone();
         c.reset();
-        c.run_forward(scratch);
-        for (out, v) in y.iter_mut().zip(scratch.iter().rev()) {
-            *out = *v;
-        }
+        c.run_backward(y);
+        y[0] += free;
     }
 
     fn response_at(&self, freq_hz: f64, fs_hz: f64) -> Complex<f64> {
         1.0 / self.model.response_at(freq_hz, fs_hz)
     }
+}
+
+/// `y[t] = x[clamp(t + shift)]`: the shifted signal, its edge values held beyond the trial.
+fn hold_shift_into(x: &[f64], y: &mut [f64], shift: i64) {
+    let n = x.len();
+    for (t, out) in y.iter_mut().enumerate() {
+        *out = x[hold_index(t, shift, n)];
+    }
+}
+
+/// The sample `t + shift` of a trial of `n`, clamped to it.
+fn hold_index(t: usize, shift: i64, n: usize) -> usize {
+    (t as i64 + shift).clamp(0, n as i64 - 1) as usize
+}
+
+/// `⟨g, w⟩` for `g` the free response of `rec` (no input) from the state `zi`, run forward or
+/// backward over `w.len()` samples; `buf` is work space.
+fn free_response(rec: &Recursion, zi: &[f64], w: &[f64], buf: &mut Vec<f64>, backward: bool) -> f64 {
+    buf.clear();
+    buf.resize(w.len(), 0.0);
+    let mut r = rec.clone();
+    r.set_state_scaled(zi, 1.0);
+    if backward {
+        r.run_backward(buf);
+    } else {
+        r.run_forward(buf);
+    }
+    buf.iter().zip(w).map(|(g, v)| g * v).sum()
 }
 
 /// Roots in z of `c₀ + c₁ z⁻¹ + … + c_n z⁻ⁿ` (the zeros or poles of a transfer operator),
