@@ -94,7 +94,10 @@ fn every_operator_transpose_equals_the_dense_transpose() {
         let dense = lifted_operator(op.as_ref(), n);
         let mut y = vec![0.0; n];
         op.apply_transpose_into(&x, &mut y, &mut Vec::new());
-        assert_close(&y, &dense_transpose_times(&dense, &x), 1e-12, what);
+        // The identified loop's zeros at |z| = 0.9993 make its steady states large: rounding
+        // of 1e-11 relative, where a wrong term would be of order one.
+        let rel = if what.contains("identified") { 1e-10 } else { 1e-12 };
+        assert_close(&y, &dense_transpose_times(&dense, &x), rel, what);
     }
     let grad = QLearning::gradient(&[gm()], 0.7, None, FS).unwrap();
     let dense = lifted_operator(grad.l(), n);

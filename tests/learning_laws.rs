@@ -97,16 +97,22 @@ fn identified_over_egm() -> TransferOperator {
 
 #[test]
 fn a_constant_error_inverts_to_the_constant_input_at_every_sample_edges_included() {
-    // Closed form: H⁻¹ c = c / H(1) in steady state; the edges start and end in it.
+    // Closed form: H⁻¹ c = c / H(1) in steady state; both passes start in it. The last
+    // `advance` samples (the delay plus one per outside zero) come from beyond the trial: zero.
     let nmp = TransferOperator::new(&[1.0, -2.9, 1.0], &[1.0, -1.4, 0.45], -1).unwrap();
-    for (model, tol) in [(gm(), 1e-13), (nmp, 1e-13), (identified_over_egm(), 1e-7)] {
+    for (model, advance, tol) in [(gm(), 5, 1e-13), (nmp, 2, 1e-13), (identified_over_egm(), 4, 1e-7)] {
         let inv = StableInverse::new(&model).unwrap();
         let dc = model.response_at(0.0, FS).re;
         let u = apply(&inv, &vec![2.5e-5; 400]);
         let want = 2.5e-5 / dc;
-        let worst = u.iter().map(|v| (v - want).abs()).fold(0.0, f64::max);
+        let worst = u[..400 - advance].iter().map(|v| (v - want).abs()).fold(0.0, f64::max);
         // Rounding grows with how close the zeros sit to z = 1 (0.9993 in the identified one).
         assert!(worst < tol * want.abs(), "{model:?}: worst {worst:e} of {want:e}");
+        assert!(
+            u[400 - advance..].iter().all(|v| *v == 0.0),
+            "{model:?}: {:?}",
+            &u[390..]
+        );
     }
 }
 

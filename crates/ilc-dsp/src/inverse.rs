@@ -20,8 +20,9 @@ const UNIT_CIRCLE_MARGIN: f64 = 1e-6;
 ///
 /// Over a finite trial each recursion starts at its own end of the trial in the steady state of
 /// that end's value (the signal held constant beyond the trial, as `lfilter_zi` starts a
-/// filter), and the shift holds the edge values: the trial's first error is the robot's
-/// initial offset, which no input can undo within the model's delay. Started from rest instead,
+/// filter); the samples the shift brings in from beyond the trial are zero (no input reaches
+/// them: the update leaves them alone). The trial's first error is the robot's initial offset,
+/// which no input can undo within the model's delay. Started from rest instead,
 /// the recursion would see that offset as a step, and a model whose numerator starts small
 /// (a slow plant: `b₀ ≪ B(1)`) answers a step with `e(0)/b₀` — a learned input of millimetres
 /// in its first sample for an error of micrometres, which a controller refuses as a jump.
@@ -108,7 +109,7 @@ impl StableInverse {
 
 impl LinearOperator for StableInverse {
     /// `y = S U C x`: `C` the causal pass from the steady state of `x[0]`, `U` the anticausal
-    /// pass from the steady state of its input's last sample, `S` the shift holding the edges.
+    /// pass from the steady state of its input's last sample, `S` the shift.
     fn apply_into(&self, x: &[f64], y: &mut [f64], scratch: &mut Vec<f64>) {
         assert_eq!(x.len(), y.len(), "apply_into: input and output lengths differ");
         let n = x.len();
@@ -125,7 +126,7 @@ impl LinearOperator for StableInverse {
             a.set_state_scaled(zi, scratch[n - 1]);
             a.run_backward(scratch);
         }
-        hold_shift_into(&scratch[..n], y, self.shift);
+        crate::operator::shift_into(&scratch[..n], y, self.shift);
     }
 
     /// The exact transpose of [`StableInverse::apply_into`]'s finite-trial map:
@@ -143,10 +144,7 @@ impl LinearOperator for StableInverse {
         if n == 0 {
             return;
         }
-        y.fill(0.0);
-        for (t, v) in x.iter().enumerate() {
-            y[hold_index(t, self.shift, n)] += v;
-        }
+        crate::operator::shift_into(x, y, -self.shift);
         if let Some((a, zi)) = &self.anticausal {
             // Uᵀ: the backward pass's transpose runs forward; its start read s[n − 1].
             let free = free_response(a, zi, y, scratch, true);
@@ -166,19 +164,6 @@ impl LinearOperator for StableInverse {
     fn response_at(&self, freq_hz: f64, fs_hz: f64) -> Complex<f64> {
         1.0 / self.model.response_at(freq_hz, fs_hz)
     }
-}
-
-/// `y[t] = x[clamp(t + shift)]`: the shifted signal, its edge values held beyond the trial.
-fn hold_shift_into(x: &[f64], y: &mut [f64], shift: i64) {
-    let n = x.len();
-    for (t, out) in y.iter_mut().enumerate() {
-        *out = x[hold_index(t, shift, n)];
-    }
-}
-
-/// The sample `t + shift` of a trial of `n`, clamped to it.
-fn hold_index(t: usize, shift: i64, n: usize) -> usize {
-    (t as i64 + shift).clamp(0, n as i64 - 1) as usize
 }
 
 /// `⟨g, w⟩` for `g` the free response of `rec` (no input) from the state `zi`, run forward or

@@ -551,7 +551,10 @@ impl TransferOperator {
 }
 
 /// The stable inverse `G⁻¹` of a transfer operator over one trial: the minimum-phase part run
-/// forward, the non-minimum-phase part backward (the model-inverse law's L, eq. 7).
+/// forward, the non-minimum-phase part backward (the model-inverse law's L, eq. 7). Each pass
+/// starts in the steady state of its edge sample (the signal held beyond the trial), so a
+/// constant `c` maps to `c / G(1)` at every sample the shift does not bring in from beyond the
+/// trial (those are zero: no input reaches them).
 #[pyclass(module = "ilc", frozen, name = "StableInverse")]
 pub struct StableInverseOp {
     inner: StableInverse,

@@ -100,6 +100,11 @@ def test_stable_inverse_inverts_a_non_minimum_phase_model():
     n = 600
     t = np.arange(n)
     x = np.sin(2 * np.pi * t / 150.0) * np.exp(-(((t - 300) / 80.0) ** 2))
-    # G⁻¹ G x = x away from the ends (the anti-causal part starts from rest at the trial's end).
+    # G⁻¹ G x = x away from the ends (the anti-causal part starts at the trial's end).
     recovered = inv.apply(g.apply(x))
     assert np.max(np.abs(recovered[50:-50] - x[50:-50])) < 1e-9
+    # Closed form at the edges too: a constant c inverts to c / G(1) at every sample but the
+    # last, which the outside zero's advance brings in from beyond the trial (zero).
+    u = inv.apply(np.full(n, 3e-5))
+    np.testing.assert_allclose(u[:-1], 3e-5 / (np.sum(b) / np.sum(a)), rtol=1e-12)
+    assert u[-1] == 0.0

@@ -125,7 +125,12 @@ class TransferOperator:
 
 @final
 class StableInverse:
-    """``G⁻¹`` over one trial: minimum-phase part forward, the rest backward (the L of eq. 7)."""
+    """``G⁻¹`` over one trial: minimum-phase part forward, the rest backward (the L of eq. 7).
+
+    Each pass starts in the steady state of its edge sample (the signal held beyond the trial):
+    a constant ``c`` maps to ``c / G(1)`` at every sample the shift does not bring in from
+    beyond the trial (those are zero: no input reaches them).
+    """
 
     def apply(self, x: ArrayLike) -> _FloatArray: ...
     @property
