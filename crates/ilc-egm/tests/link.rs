@@ -192,6 +192,13 @@ fn fake_on(
                 replies.push(ilc_egm::codec::decode_sensor(&buf[..n]).unwrap());
             }
         }
+        // Replies still on their way: a loaded machine delays the adapter's last answers past
+        // the last send (CI counted too few once). Quiet for 300 ms means the adapter is done.
+        sock.set_nonblocking(false).unwrap();
+        sock.set_read_timeout(Some(Duration::from_millis(300))).unwrap();
+        while let Ok((n, _)) = sock.recv_from(&mut buf) {
+            replies.push(ilc_egm::codec::decode_sensor(&buf[..n]).unwrap());
+        }
         replies
     })
 }
@@ -357,7 +364,8 @@ fn a_stray_sender_neither_starts_nor_joins_a_session() {
     let robot = fake_on(controller, to, 70, |i| Some(message(i, START, true)));
     let data = plant.run_trial(&command(60, 0.001)).unwrap();
     // Every message but the last (which the session ends with) is answered.
-    assert!(robot.join().unwrap().len() >= 59, "the controller was answered");
+    let answered = robot.join().unwrap().len();
+    assert!(answered >= 59, "the controller was answered {answered} times");
     assert!(stray.join().unwrap().is_empty(), "the stray sender got no reply");
     let d = &data.diagnostics;
     assert!(d["egm_foreign_datagrams"] >= 10.0, "{d:?}");
