@@ -29,6 +29,15 @@ fn signal(n: usize) -> Vec<f64> {
         .collect()
 }
 
+/// [`signal`] under a Gaussian window `exp(−(i − centre)² / spread)`: at rest at both ends.
+fn windowed(n: usize, centre: f64, spread: f64) -> Vec<f64> {
+    signal(n)
+        .iter()
+        .enumerate()
+        .map(|(i, v)| v * (-(i as f64 - centre).powi(2) / spread).exp())
+        .collect()
+}
+
 fn apply(op: &dyn LinearOperator, x: &[f64]) -> Vec<f64> {
     let mut y = vec![0.0; x.len()];
     op.apply_into(x, &mut y, &mut Vec::new());
@@ -55,11 +64,7 @@ fn inverse_of_a_non_minimum_phase_model_is_stable_and_exact_inside_the_trial() {
     let inv = StableInverse::new(&model).unwrap();
     assert_eq!(inv.non_minimum_phase_zeros(), 1);
     // x ends at rest, so the anticausal part is exact away from the start.
-    let x: Vec<f64> = signal(800)
-        .iter()
-        .enumerate()
-        .map(|(i, v)| v * (-(i as f64 - 300.0).powi(2) / 8000.0).exp())
-        .collect();
+    let x = windowed(800, 300.0, 8000.0);
     let back = apply(&inv, &model.apply(&x));
     let worst = (50..780).map(|i| (back[i] - x[i]).abs()).fold(0.0, f64::max);
     assert!(worst < 1e-10, "interior error {worst}");
@@ -120,7 +125,8 @@ fn a_constant_error_inverts_to_the_constant_input_at_every_sample_edges_included
 fn an_initial_offset_does_not_make_the_learned_input_jump_at_the_start() {
     // What a trial on the robot gives: an offset of 40 µm at the start (no input can change it
     // within the delay), then a smooth error. From rest the inverse saw the offset as a step
-    // and answered e(0)/b₀: a first input sample of 8 mm, which the controller refused.
+    // and answered e(0)/b₀: a first input sample of −4.5 mm (this test on the old code), which
+    // the controller refused.
     let model = identified_over_egm();
     let inv = StableInverse::new(&model).unwrap();
     let e: Vec<f64> = (0..1500)
@@ -129,15 +135,12 @@ fn an_initial_offset_does_not_make_the_learned_input_jump_at_the_start() {
     let u = apply(&inv, &e);
     assert!(u[0].abs() < 2.0 * 4.0e-5, "first sample {:e}", u[0]);
     // The input stays of the error's size over the whole trial (the DC gain is ≈ 1).
-    let (umax, emax) = (u.iter().fold(0.0f64, |m, v| m.max(v.abs())), 6.0e-5);
+    let largest = |s: &[f64]| s.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let (umax, emax) = (largest(&u), largest(&e));
     assert!(umax < 1.5 * emax, "largest input {umax:e}");
-    // A signal at rest at both ends (every T u) is inverted as from rest: exactly, to the
-    // rounding that zeros at |z| = 0.9993 amplify.
-    let x: Vec<f64> = signal(1500)
-        .iter()
-        .enumerate()
-        .map(|(i, v)| v * (-(i as f64 - 700.0).powi(2) / 20000.0).exp())
-        .collect();
+    // A signal at rest at the start (every T u) is inverted as from rest (this model has no
+    // outside zero, so no end effect): exactly, to the rounding zeros at |z| = 0.9993 amplify.
+    let x = windowed(1500, 700.0, 20000.0);
     let back = apply(&inv, &model.apply(&x));
     let worst = (0..1400).map(|i| (back[i] - x[i]).abs()).fold(0.0, f64::max);
     assert!(worst < 1e-7, "{worst:e}");

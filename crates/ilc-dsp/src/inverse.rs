@@ -26,7 +26,9 @@ const UNIT_CIRCLE_MARGIN: f64 = 1e-6;
 /// the recursion would see that offset as a step, and a model whose numerator starts small
 /// (a slow plant: `b₀ ≪ B(1)`) answers a step with `e(0)/b₀` — a learned input of millimetres
 /// in its first sample for an error of micrometres, which a controller refuses as a jump.
-/// Signals that start and end at rest (every `T u`) are inverted exactly as from rest.
+/// A signal at rest at the start (every `T u`: the model's delay) meets the causal pass exactly
+/// as from rest; a non-minimum-phase model's anticausal pass differs from a start at rest only
+/// within its time constant of the trial's end, where the future is unknown either way.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StableInverse {
     model: TransferOperator,

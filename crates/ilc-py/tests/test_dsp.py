@@ -90,6 +90,18 @@ def test_transfer_operator_frequency_and_impulse_response():
     assert np.all(lead.apply(x)[95:] == 0.0)
 
 
+def test_stable_inverse_starts_as_scipy_lfilter_from_its_steady_state():
+    # Minimum phase, 3 samples of delay: G⁻¹ x is SciPy's lfilter(a, b) started in the steady
+    # state of x[0] (lfilter_zi), advanced by the delay; the last 3 samples no input reaches.
+    b, a, d = np.array([0.02, 0.01]), np.array([1.0, -0.97]), 3
+    inv = ilc.TransferOperator(b, a, shift=-d).stable_inverse()
+    x = 4e-5 + 1e-5 * np.sin(np.arange(500) / 40.0)
+    want, _ = ss.lfilter(a, b, x, zi=ss.lfilter_zi(a, b) * x[0])
+    got = inv.apply(x)
+    assert rel(got[:-d], want[d:]) < 1e-12
+    assert np.all(got[-d:] == 0.0)
+
+
 def test_stable_inverse_inverts_a_non_minimum_phase_model():
     # Zeros at 0.5 and -1.6 (outside the unit circle): a causal inverse would blow up.
     b = np.polymul([1.0, -0.5], [1.0, 1.6]) * 0.1
